@@ -1,0 +1,132 @@
+"""The core's settings, in one frozen dataclass.
+
+Every field carries its own description and range in ``dataclasses.field`` metadata, so
+the node declares each ROS parameter (with a ``ParameterDescriptor``) from this single
+source, and ``params/corrector.yaml`` documents the same keys.
+"""
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Optional
+
+
+def setting(default: Any, description: str, low: Optional[float] = None,
+            high: Optional[float] = None, odd: bool = False,
+            choices: Optional[tuple[str, ...]] = None) -> Any:
+    """Declare a config field with its description and inclusive range.
+
+    Args:
+        default: the default value; its type is the parameter's type.
+        description: one sentence for ``ros2 param describe``.
+        low: inclusive lower bound, or None.
+        high: inclusive upper bound, or None.
+        odd: for integers that must be odd (median kernel sizes).
+        choices: for strings, the allowed values.
+
+    Returns:
+        A dataclass field.
+    """
+    return dataclasses.field(default=default, metadata={
+        'description': description, 'low': low, 'high': high, 'odd': odd,
+        'choices': choices})
+
+
+@dataclass(frozen=True)
+class CorrectorConfig:
+    """Settings of the correction core (all lengths in metres, angles in degrees)."""
+
+    # Step 1: body region.
+    median_kernel: int = setting(
+        5, 'Kernel size (pixels, odd) of the depth median filter that smooths the body region.',
+        1, 15, odd=True)
+    body_band_m: float = setting(
+        0.4, 'Without a body index map: half-width of the depth band around the spine joints '
+        'that is taken as the body.', 0.05, 1.5)
+
+    # Step 2: arm segmentation.
+    pyramid_levels: int = setting(
+        2, 'Levels of the pyramid segmentation into uniform depth blocks.', 1, 5)
+    block_size_px: int = setting(
+        4, 'Side (pixels) of the depth blocks at full resolution.', 1, 32)
+    histogram_bin_m: float = setting(
+        0.02, 'Bin width of the block-depth histogram H_d.', 0.002, 0.2)
+
+    # Step 3: kinematics and the arm-swing table.
+    swing_table_bins: int = setting(
+        90, 'Upper-arm-angle bins of the arm-swing table, per swing direction.', 8, 720)
+    swing_table_max_age_s: float = setting(
+        30.0, 'Entries of the arm-swing table older than this are forgotten.', 1.0, 3600.0)
+    forearm_min_samples: int = setting(
+        5, 'TRACKED frames needed before the forearm length estimate is used.', 1, 1000)
+
+    # Step 4: hand.
+    hand_length_m: float = setting(
+        0.22, 'Hand pixels are kept up to this distance beyond the wrist along the forearm.',
+        0.05, 0.5)
+    hand_radius_m: float = setting(
+        0.12, 'Hand pixels are kept within this distance of the forearm axis.', 0.02, 0.4)
+    min_hand_pixels: int = setting(
+        15, 'Fewer segmented hand pixels than this fall back to the kinematic hand.', 1, 10000)
+    max_correction_m: float = setting(
+        0.35, 'A corrected joint farther than this from the kinematic prediction is refused.',
+        0.05, 2.0)
+
+    def validate(self) -> Optional[str]:
+        """Check every field against its range.
+
+        Returns:
+            None when valid, else a reason naming the first offending field.
+        """
+        for item in dataclasses.fields(self):
+            reason = validate_value(item.name, getattr(self, item.name))
+            if reason:
+                return reason
+        return None
+
+    def replace(self, **changes: Any) -> 'CorrectorConfig':
+        """Return a copy with ``changes`` applied (not validated)."""
+        return dataclasses.replace(self, **changes)
+
+
+def validate_value(name: str, value: Any, config_type: type = CorrectorConfig) -> Optional[str]:
+    """Check one value against the range declared for field ``name``.
+
+    Args:
+        name: the field name.
+        value: the candidate value.
+        config_type: the dataclass that declares the field.
+
+    Returns:
+        None when valid, else the reason it is not.
+    """
+    fields = {item.name: item for item in dataclasses.fields(config_type)}
+    if name not in fields:
+        return f'unknown setting {name!r}'
+    item = fields[name]
+    default = item.default
+    meta = item.metadata
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            return f'{name} must be a bool, got {value!r}'
+        return None
+    if isinstance(default, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f'{name} must be a number, got {value!r}'
+        if isinstance(default, int) and not isinstance(value, int):
+            return f'{name} must be an integer, got {value!r}'
+        if value != value or value in (float('inf'), float('-inf')):
+            return f'{name} must be finite, got {value!r}'
+        low, high = meta.get('low'), meta.get('high')
+        if low is not None and value < low:
+            return f'{name} must be >= {low}, got {value}'
+        if high is not None and value > high:
+            return f'{name} must be <= {high}, got {value}'
+        if meta.get('odd') and int(value) % 2 == 0:
+            return f'{name} must be odd, got {value}'
+        return None
+    if isinstance(default, str) and not isinstance(value, str):
+        return f'{name} must be a string, got {value!r}'
+    choices = meta.get('choices')
+    if choices and value not in choices:
+        return f'{name} must be one of {", ".join(choices)}, got {value!r}'
+    return None
