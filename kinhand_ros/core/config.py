@@ -64,12 +64,59 @@ class CorrectorConfig:
         0.22, 'Hand pixels are kept up to this distance beyond the wrist along the forearm.',
         0.05, 0.5)
     hand_radius_m: float = setting(
-        0.12, 'Hand pixels are kept within this distance of the forearm axis.', 0.02, 0.4)
+        0.08, 'Hand pixels are kept within this distance of the forearm axis.', 0.02, 0.4)
     min_hand_pixels: int = setting(
         15, 'Fewer segmented hand pixels than this fall back to the kinematic hand.', 1, 10000)
     max_correction_m: float = setting(
         0.35, 'A corrected joint farther than this from the kinematic prediction is refused.',
         0.05, 2.0)
+
+    # Added by the core (issue 3). Regions of interest.
+    roi_margin_m: float = setting(
+        0.12, 'Margin around every projected joint of the body\'s region of interest.',
+        0.0, 1.0)
+    arm_reach_m: float = setting(
+        0.6, 'Reach around each elbow kept in the region of interest (forearm plus hand).',
+        0.2, 1.5)
+    max_bodies: int = setting(
+        6, 'Bodies corrected per frame; further bodies are passed through.', 1, 6)
+    body_timeout_s: float = setting(
+        2.0, 'A body not seen for this long is forgotten (its swing tables reset).', 0.1, 600.0)
+
+    # Step 2, continued.
+    block_tolerance_m: float = setting(
+        0.03, 'Largest depth spread of a uniform block of the pyramid segmentation.',
+        0.002, 0.5)
+    torso_half_width_m: float = setting(
+        0.06, 'Depth removed on each side of the dominant (torso) depth of H_d (eq. 1).',
+        0.0, 0.5)
+
+    # Step 3, continued.
+    default_forearm_m: float = setting(
+        0.26, 'Forearm length used until enough TRACKED frames were seen.', 0.12, 0.45)
+    wrist_tolerance_m: float = setting(
+        0.06, 'A TRACKED wrist whose distance from the elbow differs from the forearm length '
+        'by more than this is replaced by kinematics.', 0.005, 0.5)
+    swing_max_gap_deg: float = setting(
+        25.0, 'Two swing-table entries farther apart in alpha than this are not interpolated.',
+        1.0, 180.0)
+    swing_max_extrapolation_deg: float = setting(
+        10.0, 'A lone swing-table entry serves upper-arm angles at most this far from it.',
+        0.0, 90.0)
+
+    # Step 4, continued.
+    hand_depth_m: float = setting(
+        0.08, 'Hand pixels are kept at most this far in depth from the expected hand (or, in '
+        'front of the body, behind the hand\'s front surface).', 0.01, 0.5)
+    hand_refine_radius_m: float = setting(
+        0.13, 'The hand centroid is refined on the pixels within this 3D distance of it.',
+        0.02, 0.4)
+    hand_offset_m: float = setting(
+        0.07, 'Wrist to visible hand centre along the forearm, used by the kinematic hand '
+        'until it is learned from TRACKED frames.', 0.0, 0.25)
+    agree_tolerance_m: float = setting(
+        0.015, 'A TRACKED hand within this distance (every axis) of the depth centroid is '
+        'passed through unchanged.', 0.0, 0.2)
 
     def validate(self) -> Optional[str]:
         """Check every field against its range.

@@ -1,0 +1,123 @@
+"""Core cost per frame against the medianBlur floor, and how it scales with bodies and pixels.
+
+Every measurement warms a fresh ``HandCorrector`` up first (its swing tables are built from
+the scene's all-TRACKED start), then times ``process`` frame by frame. Beside each frame it
+times one 5x5 ``cv2.medianBlur`` of the same depth image: the floor every depth pipeline pays.
+Both are timed interleaved, so a busy machine slows both alike. Wall time is the figure; the
+process's CPU time (``time.process_time``, all threads) is kept beside it, since on a shared
+machine it is far less disturbed by other processes.
+"""
+
+import time
+from typing import Callable, Optional, Sequence
+
+import cv2
+import numpy as np
+
+from kinhand_ros.bench.frames import resize_frame, restamped
+from kinhand_ros.bench.stats import summarize
+from kinhand_ros.core.corrector import HandCorrector
+from kinhand_ros.core.types import Frame
+
+FLOOR_KERNEL = 5
+STEPS = ('region', 'split', 'arms')
+
+
+def time_core(frames: Sequence[Frame], warmup: int,
+              transform: Optional[Callable[[Frame], Frame]] = None) -> dict:
+    """Time the core on ``frames[warmup:]`` after processing ``frames[:warmup]``.
+
+    Args:
+        frames: a clip of one scene, in order.
+        warmup: frames processed before timing starts (tables built, caches warm).
+        transform: applied to every frame before it is processed (outside the timing).
+
+    Returns:
+        ``core`` and ``median_blur`` wall-time summaries (ms), ``ratio`` (median core /
+        median blur), the same as CPU time (``core_cpu``, ``median_blur_cpu``, ``cpu_ratio``),
+        per-step medians ``steps_ms``, the mean ``bodies`` per timed frame, the median
+        ``table_entries`` per arm at the end, and ``pixels`` of the depth image.
+    """
+    if not 0 <= warmup < len(frames):
+        raise ValueError(f'warmup must leave frames to time: {warmup} of {len(frames)}')
+    transform = transform or (lambda frame: frame)
+    corrector = HandCorrector()
+    stamp_ns = frames[0].stamp_ns
+    clip = list(restamped(frames, len(frames), stamp_ns))
+    for frame in clip[:warmup]:
+        corrector.process(transform(frame))
+    core_s, blur_s, core_cpu_s, blur_cpu_s, bodies = [], [], [], [], []
+    steps = {name: [] for name in STEPS}
+    pixels = 0
+    for frame in clip[warmup:]:
+        frame = transform(frame)
+        cpu, started = time.process_time(), time.perf_counter()
+        corrector.process(frame)
+        core_s.append(time.perf_counter() - started)
+        core_cpu_s.append(time.process_time() - cpu)
+        cpu, started = time.process_time(), time.perf_counter()
+        cv2.medianBlur(frame.depth, FLOOR_KERNEL)
+        blur_s.append(time.perf_counter() - started)
+        blur_cpu_s.append(time.process_time() - cpu)
+        timings = corrector.timings()
+        for name in STEPS:
+            steps[name].append(timings.get(name, 0.0))
+        bodies.append(len(frame.skeletons))
+        pixels = int(frame.depth.size)
+    core = summarize(core_s)
+    blur = summarize(blur_s)
+    sizes = list(corrector.table_sizes().values())
+    core_cpu = summarize(core_cpu_s)
+    blur_cpu = summarize(blur_cpu_s)
+    return {
+        'core': core, 'median_blur': blur, 'ratio': core['median_ms'] / blur['median_ms'],
+        'core_cpu': core_cpu, 'median_blur_cpu': blur_cpu,
+        'cpu_ratio': core_cpu['median_ms'] / max(blur_cpu['median_ms'], 1e-6),
+        'steps_ms': {name: float(np.median(values) * 1e3) for name, values in steps.items()},
+        'bodies': float(np.mean(bodies)), 'pixels': pixels,
+        'table_entries': float(np.median(sizes)) if sizes else 0.0}
+
+
+def body_scaling(clips: dict[int, Sequence[Frame]], warmup: int) -> dict:
+    """Core time per frame for each body count, and its ratio to one body.
+
+    Args:
+        clips: body count -> a clip of a scene with that many people (must include 1).
+        warmup: frames processed before timing.
+
+    Returns:
+        body count (as a string key) -> ``time_core`` figures plus ``vs_one_body``.
+    """
+    results = {str(count): time_core(frames, warmup) for count, frames in sorted(clips.items())}
+    reference = results[str(min(clips))]['core']['median_ms']
+    for figures in results.values():
+        figures['vs_one_body'] = figures['core']['median_ms'] / reference
+    return results
+
+
+def pixel_scaling(frames: Sequence[Frame], sizes: Sequence[tuple[int, int]],
+                  warmup: int) -> dict:
+    """Core time per frame for each depth size, the same scene resized (nearest neighbour).
+
+    Args:
+        frames: a clip at the first size of ``sizes`` (the reference).
+        sizes: (width, height) depth sizes; the first is the reference.
+        warmup: frames processed before timing.
+
+    Returns:
+        ``'WxH'`` -> ``time_core`` figures plus ``pixel_ratio`` and ``time_ratio`` against
+        the reference, and ``linearity`` = time_ratio / pixel_ratio (1 = linear, below 1 =
+        grows slower than the pixel count).
+    """
+    results = {}
+    for width, height in sizes:
+        results[f'{width}x{height}'] = time_core(
+            frames, warmup, lambda frame, w=width, h=height: resize_frame(frame, w, h))
+    reference = next(iter(results.values()))
+    for figures in results.values():
+        figures['pixel_ratio'] = figures['pixels'] / reference['pixels']
+        figures['time_ratio'] = figures['core']['median_ms'] / reference['core']['median_ms']
+        figures['linearity'] = figures['time_ratio'] / figures['pixel_ratio']
+        figures['blur_ratio'] = (figures['median_blur']['median_ms']
+                                 / reference['median_blur']['median_ms'])
+    return results

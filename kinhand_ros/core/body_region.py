@@ -1,0 +1,228 @@
+"""Step 1 of the paper: the body's region in the depth image, median filtered.
+
+Everything here works on a crop around the body (its region of interest, from the
+skeleton's projection), never on the whole image. The body is taken from the Kinect body
+index map when there is one; otherwise from a depth band around the spine joints, kept to
+the connected component that holds the torso, so trackers without a body index work too.
+A depth median filter then removes isolated noise while keeping the body's edges.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from kinhand_ros.core.joints import ARMS, SPINE_JOINTS, Joint, TrackingState
+from kinhand_ros.core.types import BodySkeleton, Intrinsics
+
+NO_BODY = 255
+# Joints whose pixels should lie on the body's own surface (seeds for matching and labels).
+_SEED_JOINTS = SPINE_JOINTS + (Joint.SHOULDER_LEFT, Joint.SHOULDER_RIGHT,
+                               Joint.HIP_LEFT, Joint.HIP_RIGHT)
+
+
+@dataclass(frozen=True)
+class Roi:
+    """A rectangle of the image: rows [top, bottom), columns [left, right)."""
+
+    top: int
+    left: int
+    bottom: int
+    right: int
+
+    @property
+    def slices(self) -> tuple[slice, slice]:
+        """The (rows, columns) slices of this rectangle."""
+        return slice(self.top, self.bottom), slice(self.left, self.right)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(height, width)."""
+        return self.bottom - self.top, self.right - self.left
+
+    def is_empty(self) -> bool:
+        """True when the rectangle has no pixel."""
+        return self.bottom <= self.top or self.right <= self.left
+
+
+@dataclass(frozen=True)
+class BodyRegion:
+    """The body's pixels inside its region of interest.
+
+    Attributes:
+        roi: where the crop lies in the image.
+        mask: (h, w) bool, True on the body.
+        depth: (h, w) float32 median-filtered depth in metres, 0 off the body.
+        source: 'body_index' or 'depth_band'.
+        raw_depth: (h, w) float32 unfiltered depth in metres, 0 off the body. The hand is
+            measured on it: at a distance a hand is only a few pixels wide, and the median
+            filter would replace it by the leg or torso beside it.
+    """
+
+    roi: Roi
+    mask: np.ndarray
+    depth: np.ndarray
+    source: str
+    raw_depth: np.ndarray
+
+
+def usable_joints(skeleton: BodySkeleton) -> np.ndarray:
+    """(25,) bool: joints that are tracked or inferred, finite and in front of the camera."""
+    positions = skeleton.positions
+    return (np.all(np.isfinite(positions), axis=1) & (positions[:, 2] > 0.1)
+            & (skeleton.states >= TrackingState.INFERRED))
+
+
+def body_roi(skeleton: BodySkeleton, intrinsics: Intrinsics, margin_m: float,
+             reach_m: float) -> Optional[Roi]:
+    """The body's region of interest: its joints' projection plus margins.
+
+    Args:
+        skeleton: the body.
+        intrinsics: the depth image's intrinsics.
+        margin_m: margin around every joint (metres at the joint's depth).
+        reach_m: extra reach around each elbow, so a hand the tracker lost stays inside.
+
+    Returns:
+        The rectangle clipped to the image, or None when no joint can be projected.
+    """
+    usable = usable_joints(skeleton)
+    if not usable.any():
+        return None
+    points = skeleton.positions[usable]
+    radii = np.full(len(points), margin_m)
+    for chain in ARMS.values():
+        if usable[chain.elbow]:
+            points = np.vstack([points, skeleton.positions[chain.elbow]])
+            radii = np.append(radii, reach_m)
+    pixels = intrinsics.project(points)
+    radius_px = radii * intrinsics.fx / points[:, 2]
+    left = np.floor(np.min(pixels[:, 0] - radius_px))
+    right = np.ceil(np.max(pixels[:, 0] + radius_px)) + 1
+    top = np.floor(np.min(pixels[:, 1] - radius_px))
+    bottom = np.ceil(np.max(pixels[:, 1] + radius_px)) + 1
+    roi = Roi(int(np.clip(top, 0, intrinsics.height)), int(np.clip(left, 0, intrinsics.width)),
+              int(np.clip(bottom, 0, intrinsics.height)),
+              int(np.clip(right, 0, intrinsics.width)))
+    return None if roi.is_empty() else roi
+
+
+def joint_pixels(skeleton: BodySkeleton, joints: tuple[int, ...], intrinsics: Intrinsics,
+                 roi: Roi) -> np.ndarray:
+    """(n, 2) int (row, column) crop coordinates of the usable ``joints`` inside ``roi``."""
+    usable = usable_joints(skeleton)
+    chosen = [j for j in joints if usable[j]]
+    if not chosen:
+        return np.zeros((0, 2), dtype=np.int64)
+    pixels = np.rint(intrinsics.project(skeleton.positions[chosen])).astype(np.int64)
+    rows = pixels[:, 1] - roi.top
+    cols = pixels[:, 0] - roi.left
+    inside = (rows >= 0) & (rows < roi.shape[0]) & (cols >= 0) & (cols < roi.shape[1])
+    return np.stack([rows[inside], cols[inside]], axis=1)
+
+
+def match_body_index(body_index_crop: np.ndarray, seeds: np.ndarray) -> Optional[int]:
+    """The body index value under most of the seed pixels (None when all are background)."""
+    if len(seeds) == 0:
+        return None
+    values = body_index_crop[seeds[:, 0], seeds[:, 1]]
+    values = values[values != NO_BODY]
+    if values.size == 0:
+        return None
+    return int(np.bincount(values).argmax())
+
+
+def _median(depth: np.ndarray, kernel: int) -> np.ndarray:
+    """Median filter of a crop (uint16 or float32); exact for every odd kernel size."""
+    if kernel <= 1:
+        return depth
+    if kernel <= 5:
+        return cv2.medianBlur(np.ascontiguousarray(depth), kernel)
+    # OpenCV only filters 8-bit images with kernels above 5.
+    pad = kernel // 2
+    padded = np.pad(depth, pad, mode='constant')
+    windows = np.lib.stride_tricks.sliding_window_view(padded, (kernel, kernel))
+    return np.median(windows, axis=(2, 3)).astype(depth.dtype)
+
+
+def _depth_band_mask(raw: np.ndarray, skeleton: BodySkeleton, intrinsics: Intrinsics,
+                     roi: Roi, band_m: float, unit_m: float) -> np.ndarray:
+    """The body without a body index: a depth band around the spine, its torso component."""
+    seeds = joint_pixels(skeleton, _SEED_JOINTS, intrinsics, roi)
+    usable = usable_joints(skeleton)
+    spine = [j for j in SPINE_JOINTS if usable[j]]
+    spine_z = float(np.median(skeleton.positions[spine, 2])) if spine else None
+    if len(seeds):
+        samples = raw[seeds[:, 0], seeds[:, 1]].astype(np.float64) * unit_m
+        samples = samples[np.isfinite(samples) & (samples > 0)]
+        if samples.size:
+            spine_z = float(np.median(samples))
+    if spine_z is None:
+        return np.zeros(raw.shape, dtype=bool)
+    joints_z = skeleton.positions[usable, 2]
+    near = min(spine_z - band_m, float(joints_z.min()) - 0.25)
+    far = spine_z + band_m
+    metres = raw.astype(np.float32) * np.float32(unit_m)
+    band = (metres > near) & (metres < far)
+    if len(seeds) == 0:
+        return band
+    count, labels = cv2.connectedComponents(band.view(np.uint8), connectivity=8)
+    keep = np.zeros(count, dtype=bool)
+    keep[labels[seeds[:, 0], seeds[:, 1]]] = True
+    keep[0] = False
+    return keep[labels] & band
+
+
+def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySkeleton,
+                        intrinsics: Intrinsics, roi: Roi, median_kernel: int, band_m: float,
+                        body_index: Optional[np.ndarray] = None,
+                        index_value: Optional[int] = None) -> BodyRegion:
+    """Step 1: the body's median-filtered depth inside ``roi``.
+
+    Args:
+        depth: (H, W) full depth image (uint16 units or float metres; 0 or NaN = no reading).
+        depth_unit_m: metres per depth unit.
+        skeleton: the body.
+        intrinsics: the depth image's intrinsics.
+        roi: the body's region of interest.
+        median_kernel: odd kernel size of the depth median filter.
+        band_m: half-width of the depth band used without a body index.
+        body_index: optional (H, W) uint8 body index map.
+        index_value: this body's value in ``body_index``; matched from the skeleton's
+            projection when None.
+
+    Returns:
+        The body region (its mask may be empty when nothing matched).
+    """
+    rows, cols = roi.slices
+    raw = depth[rows, cols]
+    if raw.dtype.kind == 'f':
+        raw = np.nan_to_num(raw.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+        raw[raw < 0] = 0
+    elif raw.dtype != np.uint16:
+        raw = np.clip(raw, 0, 65535).astype(np.uint16)
+    source = 'depth_band'
+    mask = None
+    if body_index is not None and body_index.shape == depth.shape:
+        index_crop = body_index[rows, cols]
+        if index_value is None:
+            seeds = joint_pixels(skeleton, _SEED_JOINTS, intrinsics, roi)
+            index_value = match_body_index(index_crop, seeds)
+        if index_value is not None:
+            mask = index_crop == index_value
+            source = 'body_index'
+    if mask is None:
+        mask = _depth_band_mask(raw, skeleton, intrinsics, roi, band_m, depth_unit_m)
+    mask &= raw > 0
+    masked = np.where(mask, raw, raw.dtype.type(0))
+    filtered = _median(masked, median_kernel)
+    # Keep the edges: the filter reads the background as zeros, so along the silhouette it
+    # would erase the body's outer pixels (a hand at 4 m is only a few pixels wide); those
+    # keep their own reading. The filter may also fill background pixels next to the body:
+    # the body's own silhouette is kept.
+    filtered = np.where(filtered > 0, filtered, masked)
+    metres = filtered.astype(np.float32) * np.float32(depth_unit_m)
+    metres[~mask] = 0
+    raw_metres = masked.astype(np.float32) * np.float32(depth_unit_m)
+    return BodyRegion(roi, mask, metres, source, raw_metres)

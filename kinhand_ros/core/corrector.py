@@ -1,0 +1,451 @@
+"""The correction core: a frame in, corrected wrists and hands of every body out.
+
+``HandCorrector`` runs each body of a frame through the paper's four steps (body region,
+arm segmentation, wrist by forward kinematics, hand centroid), for both arms, and keeps
+each body's state (arm-swing tables, forearm lengths, swing direction) between frames.
+"""
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core import kinematics
+from kinhand_ros.core.arm_segmentation import ArmSplit, arm_region, split_arm_depth
+from kinhand_ros.core.body_region import (BodyRegion, Roi, body_roi, extract_body_region,
+                                          usable_joints)
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.hand_centroid import segment_hand
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Side, TrackingState
+from kinhand_ros.core.swing_table import SwingHalf, SwingTable
+from kinhand_ros.core.types import (ArmResult, BodyResult, BodySkeleton, Frame, FrameResult,
+                                    Intrinsics, JointEstimate, Method)
+
+STATE_VERSION = 1
+# Smoothing of the upper-arm angle's rate, which says which half of the swing the arm is in.
+_ALPHA_RATE_SMOOTHING = 0.5
+_ALPHA_RATE_DEADBAND = np.radians(0.3)
+_HAND_OFFSET_RANGE_M = (0.0, 0.25)
+_SEED_FRACTIONS = np.linspace(0.35, 1.0, 8)
+
+
+@dataclass
+class ArmState:
+    """What the corrector remembers about one arm of one body."""
+
+    table: SwingTable
+    forearm: kinematics.ForearmLengthEstimator
+    hand_offsets: deque = field(default_factory=lambda: deque(maxlen=120))
+    previous_alpha: Optional[float] = None
+    alpha_rate: float = 0.0
+    half: SwingHalf = SwingHalf.FORWARD
+
+
+@dataclass
+class BodyState:
+    """What the corrector remembers about one body."""
+
+    arms: dict[Side, ArmState]
+    last_seen_s: float
+
+
+def _estimate(position: Optional[np.ndarray], method: Method, reason: str = '') -> JointEstimate:
+    if position is None or method == Method.FAILED or not np.all(np.isfinite(position)):
+        return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'not_finite')
+    return JointEstimate(np.asarray(position, dtype=np.float64).copy(), method, reason)
+
+
+class HandCorrector:
+    """The stateful hand and wrist corrector (numpy and OpenCV only)."""
+
+    def __init__(self, config: CorrectorConfig = CorrectorConfig()) -> None:
+        """Create a corrector.
+
+        Args:
+            config: the settings; raises ValueError when they are out of range.
+        """
+        reason = config.validate()
+        if reason:
+            raise ValueError(reason)
+        self._config = config
+        self._pending: Optional[CorrectorConfig] = None
+        self._bodies: dict[int, BodyState] = {}
+        self._last_stamp_s: Optional[float] = None
+        self._timings: dict[str, float] = {}
+
+    # The public API ----------------------------------------------------------------------
+
+    @property
+    def config(self) -> CorrectorConfig:
+        """The settings in use (a pending ``set_config`` applies on the next frame)."""
+        return self._config
+
+    def set_config(self, config: CorrectorConfig) -> None:
+        """Use ``config`` from the next frame on; raises ValueError when it is invalid."""
+        reason = config.validate()
+        if reason:
+            raise ValueError(reason)
+        self._pending = config
+
+    def reset(self) -> None:
+        """Forget every body (swing tables, forearm lengths)."""
+        self._bodies.clear()
+        self._last_stamp_s = None
+
+    def table_sizes(self) -> dict[tuple[int, Side], int]:
+        """The number of swing-table entries per (body_id, side)."""
+        return {(body_id, side): arm.table.size()
+                for body_id, body in self._bodies.items() for side, arm in body.arms.items()}
+
+    def timings(self) -> dict[str, float]:
+        """Seconds spent per step in the last frame ('region', 'split', 'arms', 'total')."""
+        return dict(self._timings)
+
+    def save_state(self) -> dict:
+        """The learned state (swing tables, forearm lengths, hand offsets) as a plain dict."""
+        bodies = {}
+        for body_id, body in self._bodies.items():
+            bodies[str(body_id)] = {
+                side.value: {'table': arm.table.to_dict(), 'forearm': arm.forearm.to_dict(),
+                             'hand_offsets': [float(v) for v in arm.hand_offsets]}
+                for side, arm in body.arms.items()}
+        return {'version': STATE_VERSION, 'bodies': bodies}
+
+    def load_state(self, state: dict) -> None:
+        """Restore a state saved by ``save_state``; malformed parts are skipped.
+
+        Restored bodies count as just seen, so they are kept until they time out.
+        """
+        self._bodies.clear()
+        if not isinstance(state, dict) or state.get('version') != STATE_VERSION:
+            return
+        for key, sides in (state.get('bodies') or {}).items():
+            try:
+                body_id = int(key)
+            except (TypeError, ValueError):
+                continue
+            body = self._new_body(np.nan)
+            for side in Side:
+                saved = sides.get(side.value) if isinstance(sides, dict) else None
+                if not isinstance(saved, dict):
+                    continue
+                arm = body.arms[side]
+                arm.table.load_dict(saved.get('table') or {})
+                arm.forearm.load_dict(saved.get('forearm') or {})
+                for value in saved.get('hand_offsets') or []:
+                    value = float(value)
+                    if _HAND_OFFSET_RANGE_M[0] <= value <= _HAND_OFFSET_RANGE_M[1]:
+                        arm.hand_offsets.append(value)
+            self._bodies[body_id] = body
+
+    def process(self, frame: Frame) -> FrameResult:
+        """Correct the wrists and hands of every body of ``frame``.
+
+        Args:
+            frame: the depth image, intrinsics, optional body index and skeletons.
+
+        Returns:
+            One ``BodyResult`` per skeleton, in the order given. Every non-FAILED estimate
+            is finite; a side is FAILED only when neither the elbow nor the tracker's
+            joint can be used.
+        """
+        start = time.perf_counter()
+        if self._pending is not None:
+            self._apply_config(self._pending)
+            self._pending = None
+        self._timings = {'region': 0.0, 'split': 0.0, 'arms': 0.0}
+        stamp_s = frame.stamp_ns * 1e-9
+        self._forget(stamp_s)
+        problem = _frame_problem(frame)
+        index_of = {}
+        if frame.body_index_ids:
+            index_of = {body_id: index for index, body_id in frame.body_index_ids.items()}
+        results = []
+        for order, skeleton in enumerate(frame.skeletons):
+            if problem or order >= self._config.max_bodies:
+                results.append(self._passed_on(skeleton, problem or 'too_many_bodies'))
+                continue
+            results.append(self._process_body(frame, skeleton, stamp_s,
+                                              index_of.get(skeleton.body_id)))
+        total = time.perf_counter() - start
+        self._timings['total'] = total
+        return FrameResult(frame.stamp_ns, tuple(results), total)
+
+    # Per body ----------------------------------------------------------------------------
+
+    def _apply_config(self, config: CorrectorConfig) -> None:
+        rebuild = (config.swing_table_bins != self._config.swing_table_bins)
+        self._config = config
+        for body in self._bodies.values():
+            for arm in body.arms.values():
+                if rebuild:
+                    arm.table = self._new_table()
+                else:
+                    arm.table.max_age_s = config.swing_table_max_age_s
+                    arm.table.max_gap = np.radians(config.swing_max_gap_deg)
+                    arm.table.max_extrapolation = np.radians(config.swing_max_extrapolation_deg)
+                arm.forearm.min_samples = config.forearm_min_samples
+
+    def _new_table(self) -> SwingTable:
+        config = self._config
+        return SwingTable(config.swing_table_bins, config.swing_table_max_age_s,
+                          config.swing_max_gap_deg, config.swing_max_extrapolation_deg)
+
+    def _new_body(self, stamp_s: float) -> BodyState:
+        return BodyState({side: ArmState(self._new_table(), kinematics.ForearmLengthEstimator(
+            self._config.forearm_min_samples)) for side in Side}, stamp_s)
+
+    def _forget(self, stamp_s: float) -> None:
+        if self._last_stamp_s is not None and stamp_s < self._last_stamp_s - 1.0:
+            # Time went back (a bag restarted): the old state belongs to another recording.
+            self._bodies.clear()
+        self._last_stamp_s = stamp_s
+        timeout = self._config.body_timeout_s
+        for body_id in [b for b, body in self._bodies.items()
+                        if stamp_s - body.last_seen_s > timeout]:
+            del self._bodies[body_id]
+
+    def _passed_on(self, skeleton: BodySkeleton, reason: str) -> BodyResult:
+        arms = {}
+        methods = np.full(JOINT_COUNT, Method.PASSED_THROUGH, dtype=np.uint8)
+        usable = usable_joints(skeleton)
+        for side, chain in ARMS.items():
+            wrist = _tracker(skeleton, chain.wrist, usable, reason)
+            hand = _tracker(skeleton, chain.hand, usable, reason)
+            arms[side] = ArmResult(side, wrist, hand)
+            methods[chain.wrist] = wrist.method
+            methods[chain.hand] = hand.method
+        return BodyResult(skeleton.body_id, skeleton.positions.copy(), skeleton.states.copy(),
+                          methods, arms)
+
+    def _process_body(self, frame: Frame, skeleton: BodySkeleton, stamp_s: float,
+                      index_value: Optional[int]) -> BodyResult:
+        config = self._config
+        body = self._bodies.get(skeleton.body_id)
+        if body is None or np.isnan(body.last_seen_s):
+            body = body or self._new_body(stamp_s)
+            self._bodies[skeleton.body_id] = body
+        body.last_seen_s = stamp_s
+        started = time.perf_counter()
+        roi = body_roi(skeleton, frame.intrinsics, config.roi_margin_m, config.arm_reach_m)
+        if roi is None:
+            return self._passed_on(skeleton, 'no_usable_joint')
+        region = extract_body_region(frame.depth, frame.depth_unit_m, skeleton,
+                                     frame.intrinsics, roi, config.median_kernel,
+                                     config.body_band_m, frame.body_index, index_value)
+        split_started = time.perf_counter()
+        split = split_arm_depth(region.depth, region.mask, config.block_size_px,
+                                config.pyramid_levels, config.block_tolerance_m,
+                                config.histogram_bin_m, config.torso_half_width_m)
+        arms_started = time.perf_counter()
+        axes = kinematics.body_axes(skeleton.positions)
+        usable = usable_joints(skeleton)
+        positions = skeleton.positions.copy()
+        methods = np.full(JOINT_COUNT, Method.PASSED_THROUGH, dtype=np.uint8)
+        arms = {}
+        for side, chain in ARMS.items():
+            result = self._process_arm(body.arms[side], chain, skeleton, usable, axes, region,
+                                       split, frame.intrinsics, stamp_s)
+            arms[side] = result
+            for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
+                methods[joint] = estimate.method
+                if estimate.method != Method.FAILED:
+                    positions[joint] = estimate.position
+        done = time.perf_counter()
+        self._timings['region'] += split_started - started
+        self._timings['split'] += arms_started - split_started
+        self._timings['arms'] += done - arms_started
+        return BodyResult(skeleton.body_id, positions, skeleton.states.copy(), methods, arms)
+
+    # Per arm -----------------------------------------------------------------------------
+
+    def _process_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+                     usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
+                     intrinsics: Intrinsics, stamp_s: float) -> ArmResult:
+        config = self._config
+        positions, states = skeleton.positions, skeleton.states
+        shoulder, elbow = positions[chain.shoulder], positions[chain.elbow]
+        upper_frame = None
+        if usable[chain.shoulder] and usable[chain.elbow]:
+            upper_frame = kinematics.upper_arm_frame(shoulder, elbow, axes)
+        if upper_frame is None:
+            reason = 'no_elbow' if not usable[chain.elbow] else 'no_shoulder'
+            return ArmResult(chain.side, _tracker(skeleton, chain.wrist, usable, reason),
+                             _tracker(skeleton, chain.hand, usable, reason))
+        alpha = kinematics.upper_arm_angle(shoulder, elbow, axes)
+        self._update_half(state, alpha)
+        tracked_wrist = positions[chain.wrist]
+        all_tracked = bool(usable[chain.wrist] and np.all(
+            states[[chain.shoulder, chain.elbow, chain.wrist]] == TrackingState.TRACKED))
+        if all_tracked and state.forearm.add(elbow, tracked_wrist):
+            local = kinematics.forearm_local(upper_frame, elbow, tracked_wrist)
+            if local is not None:
+                beta = kinematics.paper_forearm_angle(shoulder, elbow, tracked_wrist)
+                state.table.update(alpha, state.half, beta, local, stamp_s)
+        forearm_length = state.forearm.length() or config.default_forearm_m
+
+        wrist, wrist_method, wrist_reason = self._wrist(
+            state, chain, skeleton, usable, upper_frame, alpha, forearm_length, stamp_s)
+        axis = kinematics.unit(wrist - elbow)
+        if axis is None:
+            axis = upper_frame[0]
+        hand_offset = (float(np.median(np.fromiter(state.hand_offsets, dtype=np.float64)))
+                       if len(state.hand_offsets) >= config.forearm_min_samples
+                       else config.hand_offset_m)
+        kinematic_hand = wrist + hand_offset * axis
+
+        # Where to look for the hand beside the body: the tracker's hand when it is TRACKED
+        # and plausible, else the kinematic hand.
+        expected = kinematic_hand
+        tracked_hand = positions[chain.hand]
+        if (states[chain.hand] == TrackingState.TRACKED and usable[chain.hand]
+                and np.linalg.norm(tracked_hand - kinematic_hand) <= config.max_correction_m):
+            expected = tracked_hand
+        segment, seg_reason = self._segment(region, split, intrinsics, elbow, wrist, axis,
+                                            kinematic_hand, expected)
+        count = segment.count if segment is not None else 0
+        if segment is not None and not seg_reason:
+            found = segment.position
+            tracked_hand = positions[chain.hand]
+            if (states[chain.hand] == TrackingState.TRACKED and usable[chain.hand]
+                    and np.all(np.abs(tracked_hand - found) <= config.agree_tolerance_m)):
+                hand = _estimate(tracked_hand, Method.PASSED_THROUGH, 'agrees_with_depth')
+            else:
+                hand = _estimate(found, Method.DEPTH_CENTROID)
+            if all_tracked and wrist_method == Method.PASSED_THROUGH:
+                offset = float(np.dot(found - wrist, axis))
+                if _HAND_OFFSET_RANGE_M[0] <= offset <= _HAND_OFFSET_RANGE_M[1]:
+                    state.hand_offsets.append(offset)
+        else:
+            hand = _estimate(kinematic_hand, Method.KINEMATICS, seg_reason)
+        wrist_estimate = _estimate(wrist, wrist_method, wrist_reason)
+        if hand.method == Method.FAILED:
+            hand = _tracker(skeleton, chain.hand, usable, 'hand_not_finite')
+        return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
+
+    def _update_half(self, state: ArmState, alpha: float) -> None:
+        if state.previous_alpha is not None:
+            rate = alpha - state.previous_alpha
+            state.alpha_rate += _ALPHA_RATE_SMOOTHING * (rate - state.alpha_rate)
+            if state.alpha_rate > _ALPHA_RATE_DEADBAND:
+                state.half = SwingHalf.FORWARD
+            elif state.alpha_rate < -_ALPHA_RATE_DEADBAND:
+                state.half = SwingHalf.BACKWARD
+        state.previous_alpha = alpha
+
+    def _wrist(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+               usable: np.ndarray, upper_frame: np.ndarray, alpha: float,
+               forearm_length: float, stamp_s: float) -> tuple[np.ndarray, Method, str]:
+        """The wrist: the TRACKED one when it is consistent, else forward kinematics."""
+        positions, states = skeleton.positions, skeleton.states
+        elbow, tracked = positions[chain.elbow], positions[chain.wrist]
+        if usable[chain.wrist] and states[chain.wrist] == TrackingState.TRACKED:
+            length = float(np.linalg.norm(tracked - elbow))
+            if abs(length - forearm_length) <= self._config.wrist_tolerance_m:
+                return tracked.copy(), Method.PASSED_THROUGH, ''
+        entry = state.table.lookup(alpha, state.half, stamp_s)
+        if entry is not None:
+            wrist = kinematics.wrist_from_local(elbow, upper_frame, entry.local, forearm_length)
+            if wrist is not None:
+                reason = '' if entry.half == state.half else 'other_swing_half'
+                return wrist, Method.KINEMATICS, reason
+        direction = kinematics.unit(tracked - elbow) if usable[chain.wrist] else None
+        if direction is not None:
+            return elbow + forearm_length * direction, Method.KINEMATICS, 'no_swing_entry'
+        return (elbow + forearm_length * upper_frame[0], Method.KINEMATICS,
+                'no_swing_entry_straight_arm')
+
+    def _segment(self, region: BodyRegion, split: ArmSplit, intrinsics: Intrinsics,
+                 elbow: np.ndarray, wrist: np.ndarray, axis: np.ndarray,
+                 kinematic_hand: np.ndarray, expected: np.ndarray):
+        """Steps 2 (per arm) and 4: the arm's region, cut at the wrist, and the hand in it.
+
+        Returns:
+            (segment or None, reason); the reason is '' when the segment can be used.
+        """
+        config = self._config
+        hand_pixel = intrinsics.project(kinematic_hand)
+        if not (0 <= hand_pixel[0] < intrinsics.width and 0 <= hand_pixel[1] < intrinsics.height):
+            return None, 'hand_outside_image'
+        crop = _arm_crop(region.roi, intrinsics, elbow, kinematic_hand,
+                         config.hand_length_m + 0.05)
+        if crop is None:
+            return None, 'hand_outside_image'
+        rows, cols = crop.slices
+        mask = region.mask[rows, cols]
+        depth = region.depth[rows, cols]
+        raw = region.raw_depth[rows, cols]
+        offset = (region.roi.top + crop.top, region.roi.left + crop.left)
+        arguments = (config.hand_length_m, config.hand_radius_m, config.hand_depth_m,
+                     config.hand_refine_radius_m)
+        segment = None
+        if split.threshold_m is not None:
+            seeds = _segment_seeds(intrinsics, elbow, kinematic_hand, offset, mask.shape)
+            region_b = arm_region(mask & (depth < split.threshold_m), seeds)
+            segment = segment_hand(raw, region_b, offset, intrinsics, wrist, axis, None,
+                                   *arguments)
+        if segment is None or segment.count < config.min_hand_pixels:
+            segment = segment_hand(raw, mask, offset, intrinsics, wrist, axis, expected,
+                                   *arguments)
+        if segment.count < config.min_hand_pixels:
+            return segment, 'hand_too_few_pixels'
+        if not np.all(np.isfinite(segment.position)):
+            return segment, 'hand_no_depth'
+        if np.linalg.norm(segment.position - kinematic_hand) > config.max_correction_m:
+            return segment, 'hand_correction_too_large'
+        return segment, ''
+
+
+def _tracker(skeleton: BodySkeleton, joint: int, usable: np.ndarray,
+             reason: str) -> JointEstimate:
+    if usable[joint]:
+        return _estimate(skeleton.positions[joint], Method.TRACKER_FALLBACK, reason)
+    return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'joint_not_usable')
+
+
+def _frame_problem(frame: Frame) -> str:
+    """Why a frame cannot be processed at all, or ''."""
+    intrinsics = frame.intrinsics
+    depth = frame.depth
+    if not isinstance(depth, np.ndarray) or depth.ndim != 2:
+        return 'depth_not_2d'
+    if not intrinsics.is_valid():
+        return 'bad_intrinsics'
+    if depth.shape != (intrinsics.height, intrinsics.width):
+        return 'depth_size_mismatch'
+    unit_m = frame.depth_unit_m
+    if not (np.isfinite(unit_m) and unit_m > 0):
+        return 'bad_depth_unit'
+    if frame.body_index is not None and frame.body_index.shape != depth.shape:
+        return 'body_index_size_mismatch'
+    return ''
+
+
+def _arm_crop(body: Roi, intrinsics: Intrinsics, elbow: np.ndarray, hand: np.ndarray,
+              radius_m: float) -> Optional[Roi]:
+    """The arm's crop inside the body crop: around the forearm and hand, in crop coordinates."""
+    points = np.stack([elbow, hand])
+    if np.any(points[:, 2] <= 0.1):
+        return None
+    pixels = intrinsics.project(points)
+    radius = radius_m * intrinsics.fx / points[:, 2].min()
+    left = int(np.floor(pixels[:, 0].min() - radius)) - body.left
+    right = int(np.ceil(pixels[:, 0].max() + radius)) + 1 - body.left
+    top = int(np.floor(pixels[:, 1].min() - radius)) - body.top
+    bottom = int(np.ceil(pixels[:, 1].max() + radius)) + 1 - body.top
+    height, width = body.shape
+    crop = Roi(max(top, 0), max(left, 0), min(bottom, height), min(right, width))
+    return None if crop.is_empty() else crop
+
+
+def _segment_seeds(intrinsics: Intrinsics, elbow: np.ndarray, hand: np.ndarray,
+                   offset: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+    """Pixels along the forearm, elbow to hand, in crop (row, column) coordinates."""
+    points = elbow + _SEED_FRACTIONS[:, None] * (hand - elbow)
+    pixels = np.rint(intrinsics.project(points)).astype(np.int64)
+    rows = pixels[:, 1] - offset[0]
+    cols = pixels[:, 0] - offset[1]
+    inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+    return np.stack([rows[inside], cols[inside]], axis=1)

@@ -1,0 +1,202 @@
+"""Step 3 of the paper: the wrist by forward kinematics (eq. 8-10) and its 3D generalisation.
+
+The paper works in the Y-Z plane of the Kinect's camera space (Y up). The core works in the
+depth camera's optical frame (y down, z forward), so eq. 8-10 read here as
+
+    W(x) = E(x),   W(y) = E(y) + cos(beta - alpha) L,   W(z) = E(z) + sin(beta - alpha) L,
+
+with alpha the upper-arm angle from the downward vertical, positive toward the camera (-z),
+and beta the forearm angle relative to the upper arm, so that beta - alpha is the forearm's
+own angle from the downward vertical toward +z (a straight arm has beta = 0).
+
+Beyond the paper's plane, the forearm's direction is expressed in a frame attached to the
+upper arm (``upper_arm_frame``): the same local direction gives the same elbow bend whatever
+plane the arm swings in.
+"""
+
+from collections import deque
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core.joints import Joint
+
+_EPS = 1e-9
+# A forearm length sample outside this range (metres) is a tracking error, not an arm.
+FOREARM_PLAUSIBLE_M = (0.12, 0.45)
+
+
+def unit(vector: np.ndarray) -> Optional[np.ndarray]:
+    """Return ``vector`` scaled to length 1, or None when it is degenerate or not finite."""
+    norm = float(np.linalg.norm(vector))
+    if not np.isfinite(norm) or norm < _EPS:
+        return None
+    return vector / norm
+
+
+def paper_wrist(elbow: np.ndarray, alpha: float, beta: float,
+                forearm_length: float) -> np.ndarray:
+    """The wrist by the paper's eq. 8-10, in the optical frame.
+
+    Args:
+        elbow: (3,) elbow position E, metres.
+        alpha: upper-arm angle (radians) from the downward vertical, positive toward -z.
+        beta: forearm angle (radians) relative to the upper arm.
+        forearm_length: L, metres.
+
+    Returns:
+        (3,) wrist position W.
+    """
+    swing = beta - alpha
+    return np.array([elbow[0],
+                     elbow[1] + np.cos(swing) * forearm_length,
+                     elbow[2] + np.sin(swing) * forearm_length])
+
+
+def paper_upper_arm_angle(shoulder: np.ndarray, elbow: np.ndarray) -> float:
+    """Alpha of the paper: the upper arm's angle in the Y-Z plane (radians).
+
+    Zero when the upper arm hangs straight down, positive when it swings toward the camera.
+    """
+    upper = elbow - shoulder
+    return float(np.arctan2(-upper[2], upper[1]))
+
+
+def paper_forearm_angle(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> float:
+    """Beta of the paper: the forearm's angle relative to the upper arm in the Y-Z plane."""
+    forearm = wrist - elbow
+    swing = float(np.arctan2(forearm[2], forearm[1]))
+    return swing + paper_upper_arm_angle(shoulder, elbow)
+
+
+def body_axes(positions: np.ndarray) -> np.ndarray:
+    """The body's own axes from its skeleton: rows lateral, down and forward.
+
+    Lateral points from the right shoulder to the left one, down from the spine's top to its
+    base, forward out of the chest. For a person facing the camera upright these are the
+    optical x, y and -z axes; degenerate joints fall back to those.
+
+    Args:
+        positions: (25, 3) joint positions.
+
+    Returns:
+        (3, 3) orthonormal rows (lateral, down, forward).
+    """
+    lateral = unit(positions[Joint.SHOULDER_LEFT] - positions[Joint.SHOULDER_RIGHT])
+    if lateral is None:
+        lateral = np.array([1.0, 0.0, 0.0])
+    down = positions[Joint.SPINE_BASE] - positions[Joint.SPINE_SHOULDER]
+    down = unit(down - np.dot(down, lateral) * lateral) if np.all(np.isfinite(down)) else None
+    if down is None:
+        down = unit(np.array([0.0, 1.0, 0.0]) - lateral[1] * lateral)
+        if down is None:
+            down = np.array([0.0, 0.0, 1.0])
+    forward = np.cross(down, lateral)
+    return np.stack([lateral, down, forward])
+
+
+def upper_arm_angle(shoulder: np.ndarray, elbow: np.ndarray, axes: np.ndarray) -> float:
+    """Alpha generalised: the upper arm's angle in the body's sagittal plane (radians).
+
+    Equals ``paper_upper_arm_angle`` for a person facing the camera upright.
+    """
+    upper = elbow - shoulder
+    return float(np.arctan2(np.dot(upper, axes[2]), np.dot(upper, axes[1])))
+
+
+def upper_arm_frame(shoulder: np.ndarray, elbow: np.ndarray,
+                    axes: np.ndarray) -> Optional[np.ndarray]:
+    """An orthonormal frame attached to the upper arm.
+
+    Rows: along the upper arm (shoulder to elbow), the body's lateral axis made orthogonal
+    to it, and their cross product. None when the upper arm is degenerate.
+    """
+    along = unit(elbow - shoulder)
+    if along is None:
+        return None
+    side = unit(axes[0] - np.dot(axes[0], along) * along)
+    if side is None:
+        side = unit(axes[2] - np.dot(axes[2], along) * along)
+        if side is None:
+            return None
+    return np.stack([along, side, np.cross(along, side)])
+
+
+def forearm_local(frame: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> Optional[np.ndarray]:
+    """The forearm's unit direction expressed in the upper-arm frame."""
+    direction = unit(wrist - elbow)
+    if direction is None:
+        return None
+    return frame @ direction
+
+
+def wrist_from_local(elbow: np.ndarray, frame: np.ndarray, local: np.ndarray,
+                     forearm_length: float) -> Optional[np.ndarray]:
+    """Forward kinematics in 3D: the wrist from the elbow, the upper-arm frame and a local
+    forearm direction (the generalisation of eq. 8-10 to any swing plane)."""
+    direction = unit(frame.T @ local)
+    if direction is None:
+        return None
+    return elbow + forearm_length * direction
+
+
+def beta_to_local(shoulder: np.ndarray, elbow: np.ndarray, beta: float,
+                  axes: np.ndarray) -> Optional[np.ndarray]:
+    """The local forearm direction of the paper's in-plane beta (for a table seeded in-plane)."""
+    frame = upper_arm_frame(shoulder, elbow, axes)
+    if frame is None:
+        return None
+    alpha = upper_arm_angle(shoulder, elbow, axes)
+    swing = beta - alpha
+    direction = np.cos(swing) * axes[1] - np.sin(swing) * axes[2]
+    return frame @ direction
+
+
+class ForearmLengthEstimator:
+    """A robust forearm length L: the median of recent TRACKED elbow-wrist distances.
+
+    Implausible samples are ignored and the history is bounded, so the estimate follows
+    the person without being moved by single tracking errors.
+    """
+
+    def __init__(self, min_samples: int = 5, capacity: int = 120) -> None:
+        """Create an empty estimator.
+
+        Args:
+            min_samples: samples needed before ``length`` returns a value.
+            capacity: the number of most recent samples kept.
+        """
+        self.min_samples = min_samples
+        self._samples: deque[float] = deque(maxlen=capacity)
+
+    def add(self, elbow: np.ndarray, wrist: np.ndarray) -> bool:
+        """Add one TRACKED frame; returns False when the sample was rejected."""
+        length = float(np.linalg.norm(wrist - elbow))
+        low, high = FOREARM_PLAUSIBLE_M
+        if not np.isfinite(length) or not low <= length <= high:
+            return False
+        self._samples.append(length)
+        return True
+
+    @property
+    def count(self) -> int:
+        """The number of samples held."""
+        return len(self._samples)
+
+    def length(self) -> Optional[float]:
+        """The median length, or None before ``min_samples`` samples were seen."""
+        if len(self._samples) < self.min_samples:
+            return None
+        return float(np.median(np.fromiter(self._samples, dtype=np.float64)))
+
+    def to_dict(self) -> dict:
+        """The samples as a plain dict."""
+        return {'samples': list(self._samples)}
+
+    def load_dict(self, state: dict) -> None:
+        """Restore samples saved by ``to_dict`` (implausible values are dropped)."""
+        self._samples.clear()
+        for value in state.get('samples', []):
+            value = float(value)
+            if np.isfinite(value) and FOREARM_PLAUSIBLE_M[0] <= value <= FOREARM_PLAUSIBLE_M[1]:
+                self._samples.append(value)

@@ -1,0 +1,201 @@
+"""Step 3 of the paper: the arm-swing table, beta (and the 3D forearm direction) by alpha.
+
+Built from frames where shoulder, elbow and wrist are all TRACKED, the table maps the
+upper-arm angle alpha to the forearm's pose relative to the upper arm: the paper's beta,
+and, beyond the paper's plane, the forearm's unit direction in the upper-arm frame. The
+same alpha occurs twice per swing (once swinging forward, once back), and the elbow bends
+differently on the way out and back, so each half of the swing has its own table.
+
+The table is bounded: a fixed number of alpha bins per half, each holding a running mean
+that follows the person, and entries older than ``max_age_s`` are forgotten.
+"""
+
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Optional
+
+import numpy as np
+
+
+class SwingHalf(IntEnum):
+    """Which half of the swing: alpha increasing (forward) or decreasing (backward)."""
+
+    FORWARD = 0
+    BACKWARD = 1
+
+
+@dataclass(frozen=True)
+class SwingEntry:
+    """The result of a table lookup.
+
+    Attributes:
+        beta: the paper's forearm angle (radians).
+        local: (3,) unit forearm direction in the upper-arm frame.
+        half: the half the entry came from (differs from the asked one on a fallback).
+        interpolated: True when two entries bracketing alpha were blended.
+    """
+
+    beta: float
+    local: np.ndarray
+    half: SwingHalf
+    interpolated: bool
+
+
+class SwingTable:
+    """One arm's arm-swing table (one per body and per side)."""
+
+    def __init__(self, bins: int = 90, max_age_s: float = 30.0, max_gap_deg: float = 25.0,
+                 max_extrapolation_deg: float = 8.0, min_rate: float = 0.2) -> None:
+        """Create an empty table.
+
+        Args:
+            bins: alpha bins per half over [-180, 180) degrees.
+            max_age_s: entries not updated for this long are ignored and dropped.
+            max_gap_deg: two entries farther apart than this are not interpolated.
+            max_extrapolation_deg: a lone entry serves alphas at most this far away.
+            min_rate: the running mean's smallest update weight, so it keeps following.
+        """
+        self.bins = int(bins)
+        self.max_age_s = float(max_age_s)
+        self.max_gap = np.radians(max_gap_deg)
+        self.max_extrapolation = np.radians(max_extrapolation_deg)
+        self.min_rate = float(min_rate)
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget every entry."""
+        shape = (2, self.bins)
+        self._count = np.zeros(shape, dtype=np.int64)
+        self._alpha = np.zeros(shape)
+        self._beta = np.zeros(shape)
+        self._local = np.zeros(shape + (3,))
+        self._stamp = np.full(shape, -np.inf)
+
+    def _bin(self, alpha: float) -> int:
+        wrapped = (alpha + np.pi) % (2.0 * np.pi)
+        return min(int(wrapped / (2.0 * np.pi) * self.bins), self.bins - 1)
+
+    def update(self, alpha: float, half: SwingHalf, beta: float, local: np.ndarray,
+               stamp_s: float) -> None:
+        """Add one TRACKED frame.
+
+        Args:
+            alpha: upper-arm angle (radians).
+            half: the swing half the arm is in.
+            beta: the paper's forearm angle (radians).
+            local: (3,) forearm direction in the upper-arm frame.
+            stamp_s: frame time, seconds.
+        """
+        if not (np.isfinite(alpha) and np.isfinite(beta) and np.all(np.isfinite(local))):
+            return
+        self.expire(stamp_s)
+        index = (int(half), self._bin(alpha))
+        count = self._count[index] + 1
+        rate = max(1.0 / count, self.min_rate)
+        if count == 1:
+            rate = 1.0
+        self._alpha[index] += rate * (alpha - self._alpha[index])
+        self._beta[index] += rate * (beta - self._beta[index])
+        mixed = self._local[index] + rate * (local - self._local[index])
+        self._local[index] = mixed / max(np.linalg.norm(mixed), 1e-9)
+        self._count[index] = count
+        self._stamp[index] = stamp_s
+
+    def expire(self, stamp_s: float) -> None:
+        """Drop entries older than ``max_age_s`` at time ``stamp_s``."""
+        # Entries restored by load_dict carry no clock of this session: they start now.
+        restored = np.isnan(self._stamp)
+        self._stamp[restored] = stamp_s
+        old = (stamp_s - self._stamp) > self.max_age_s
+        self._count[old] = 0
+
+    def size(self) -> int:
+        """The number of filled entries (both halves)."""
+        return int(np.count_nonzero(self._count))
+
+    def lookup(self, alpha: float, half: SwingHalf, stamp_s: float) -> Optional[SwingEntry]:
+        """Beta and the local forearm direction at ``alpha`` in the given half.
+
+        Interpolates linearly between the nearest entries on each side of alpha; a lone
+        entry serves alphas close to it. When the asked half has nothing near, the other
+        half is used (and ``half`` of the result says so).
+
+        Returns:
+            The entry, or None when neither half has anything near alpha.
+        """
+        if not np.isfinite(alpha):
+            return None
+        self.expire(stamp_s)
+        for candidate in (half, SwingHalf(1 - int(half))):
+            entry = self._lookup_half(alpha, candidate)
+            if entry is not None:
+                return entry
+        return None
+
+    def _lookup_half(self, alpha: float, half: SwingHalf) -> Optional[SwingEntry]:
+        filled = np.flatnonzero(self._count[half] > 0)
+        if filled.size == 0:
+            return None
+        alphas = self._alpha[half, filled]
+        below = alphas <= alpha
+        above = ~below
+        low = filled[below][np.argmax(alphas[below])] if below.any() else None
+        high = filled[above][np.argmin(alphas[above])] if above.any() else None
+        if low is not None and high is not None:
+            gap = self._alpha[half, high] - self._alpha[half, low]
+            if gap <= self.max_gap:
+                weight = (alpha - self._alpha[half, low]) / max(gap, 1e-12)
+                beta = (1 - weight) * self._beta[half, low] + weight * self._beta[half, high]
+                local = (1 - weight) * self._local[half, low] + weight * self._local[half, high]
+                norm = np.linalg.norm(local)
+                if norm > 1e-6:
+                    return SwingEntry(float(beta), local / norm, half, True)
+        nearest = None
+        distance = np.inf
+        for index in (low, high):
+            if index is not None and abs(self._alpha[half, index] - alpha) < distance:
+                nearest, distance = index, abs(self._alpha[half, index] - alpha)
+        if nearest is None or distance > self.max_extrapolation:
+            return None
+        return SwingEntry(float(self._beta[half, nearest]), self._local[half, nearest].copy(),
+                          half, False)
+
+    def to_dict(self) -> dict:
+        """The table as a plain dict of lists (JSON-friendly)."""
+        filled = np.argwhere(self._count > 0)
+        return {
+            'bins': self.bins,
+            'entries': [
+                {'half': int(h), 'bin': int(b), 'count': int(self._count[h, b]),
+                 'alpha': float(self._alpha[h, b]), 'beta': float(self._beta[h, b]),
+                 'local': [float(v) for v in self._local[h, b]]}
+                for h, b in filled],
+        }
+
+    def load_dict(self, state: dict) -> None:
+        """Restore a table saved by ``to_dict``; malformed entries are skipped.
+
+        Restored entries are aged from the first frame seen after loading, since the saved
+        stamps may come from another clock.
+        """
+        self.clear()
+        for entry in state.get('entries', []):
+            try:
+                half = SwingHalf(int(entry['half']))
+                alpha = float(entry['alpha'])
+                beta = float(entry['beta'])
+                local = np.asarray(entry['local'], dtype=np.float64).reshape(3)
+                count = max(int(entry['count']), 1)
+            except (KeyError, TypeError, ValueError):
+                continue
+            if not (np.isfinite(alpha) and np.isfinite(beta) and np.all(np.isfinite(local))):
+                continue
+            norm = np.linalg.norm(local)
+            if norm < 1e-6:
+                continue
+            index = (int(half), self._bin(alpha))
+            self._count[index] = count
+            self._alpha[index] = alpha
+            self._beta[index] = beta
+            self._local[index] = local / norm
+            self._stamp[index] = np.nan

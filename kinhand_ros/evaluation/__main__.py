@@ -1,0 +1,119 @@
+"""Evaluate the corrector on a simulated scene: replay over DDS (or offline), score, report.
+
+    python -m kinhand_ros.evaluation --scene paper            # the node, over DDS, 30 Hz
+    python -m kinhand_ros.evaluation --scene out_of_plane --speed 2
+    python -m kinhand_ros.evaluation --scene crossing --offline
+    python -m kinhand_ros.evaluation --bag path/to/scene_bag  # a bag written by kinhand_ros.sim
+
+Prints the paper's Table 2 and Table 3 beside ours, the wrist error, the latency and the frames
+without output, and writes report.json and report.png.
+"""
+
+import argparse
+import pathlib
+import shutil
+import sys
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.evaluation.outputs import OutputTable
+from kinhand_ros.evaluation.report import make_report
+from kinhand_ros.sim.bag import fixture_bag, read_truth
+from kinhand_ros.sim.config import SCENES
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
+DEFAULT_OUT = REPO_ROOT / 'out' / 'evaluation'
+
+
+def progress_bar(label: str):
+    """Return a callable(done, total) that shows progress on stderr.
+
+    On a terminal it redraws one line; otherwise it prints a line every tenth of the way.
+    """
+    shown = {'step': -1}
+    interactive = sys.stderr.isatty()
+
+    def show(done: int, total: int) -> None:
+        step = int(10 * done / max(total, 1)) if not interactive else int(30 * done /
+                                                                           max(total, 1))
+        if step == shown['step'] and done < total:
+            return
+        shown['step'] = step
+        if interactive:
+            sys.stderr.write(f'\r{label} [{"#" * step}{"." * (30 - step)}] {done}/{total}')
+            if done >= total:
+                sys.stderr.write('\n')
+        else:
+            sys.stderr.write(f'{label}: {done}/{total}\n')
+        sys.stderr.flush()
+    return show
+
+
+def evaluate_bag(bag: pathlib.Path, out_dir: pathlib.Path, offline: bool = False,
+                 speed: float = 1.0, ros_args: tuple[str, ...] = ()) -> tuple[dict, str]:
+    """Run the corrector on a scene bag and write the report.
+
+    Args:
+        bag: a scene bag written by ``kinhand_ros.sim`` (with its truth beside it).
+        out_dir: where report.json and report.png go.
+        offline: run the core on the bag without DDS, instead of replaying into the node.
+        speed: replay pace factor (1.0 = the recorded 30 Hz).
+        ros_args: extra node arguments.
+
+    Returns:
+        The figures and the text of the tables.
+    """
+    truth = read_truth(bag)
+    outputs = OutputTable(truth)
+    latency = None
+    if offline:
+        from kinhand_ros.evaluation.offline import correct_bag
+        corrected = out_dir / 'corrected_bag'
+        shutil.rmtree(corrected, ignore_errors=True)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        show = progress_bar('correcting')
+        result = correct_bag(bag, corrected, progress=lambda done: show(done, truth.n_frames))
+        outputs.record_skeletons(result.skeletons)
+        label = 'kinhand_ros'
+    else:
+        from kinhand_ros.evaluation.replay import replay_bag
+        result = replay_bag(bag, speed=speed, ros_args=ros_args,
+                            progress=progress_bar('replaying'))
+        if result.node_returncode != 0:
+            print(f'evaluation: the node exited with {result.node_returncode}:\n'
+                  f'{result.node_stderr}', file=sys.stderr)
+        outputs.record_skeletons(result.skeletons)
+        latency = np.asarray(result.latency_s, np.float64)
+        label = 'kinhand_ros'
+    return make_report(truth, outputs, out_dir, label, latency)
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """Command line."""
+    parser = argparse.ArgumentParser(prog='python -m kinhand_ros.evaluation',
+                                     description=__doc__.split('\n\n')[0])
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument('--scene', choices=sorted(SCENES), default='paper',
+                        help='a built-in scene (generated and cached on first use)')
+    source.add_argument('--bag', type=pathlib.Path, help='a scene bag written by kinhand_ros.sim')
+    parser.add_argument('--offline', action='store_true', help='run the core without DDS')
+    parser.add_argument('--speed', type=float, default=1.0,
+                        help='replay pace factor (1 = recorded rate)')
+    parser.add_argument('--out', type=pathlib.Path, help='report folder')
+    args = parser.parse_args(argv)
+    if args.bag is None:
+        print(f'evaluation: scene {args.scene!r} (generated on first use, then cached)',
+              file=sys.stderr)
+        bag = fixture_bag(args.scene)
+    else:
+        bag = args.bag
+    out_dir = args.out or DEFAULT_OUT / (args.scene if args.bag is None else bag.name)
+    figures, text = evaluate_bag(bag, out_dir, offline=args.offline, speed=args.speed)
+    print(text)
+    print(f'plot: {figures["files"]["plot"]}\njson: {figures["files"]["json"]}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,351 @@
+"""The ``corrector`` node: a thin rclpy shell over ``kinhand_ros.core.HandCorrector``.
+
+Wiring only. Inputs (sensor-data QoS): ``depth/image_raw``, ``depth/camera_info``,
+``skeleton`` and, optionally, ``body_index/image_raw``. Outputs (reliable): ``hand_left``,
+``hand_right``, ``wrist_left``, ``wrist_right`` (primary body), ``skeleton_corrected`` and
+``skeleton_corrected/status`` (every body), ``markers`` and ``/diagnostics``. Messages are
+converted by ``kinhand_ros.conversions``, paired by ``kinhand_ros.sync`` and counted by
+``kinhand_ros.diagnostics``; every setting is a parameter (``params/corrector.yaml``).
+
+Run: ``python -m kinhand_ros.node --ros-args --params-file params/corrector.yaml``.
+"""
+
+import collections
+import dataclasses
+import pathlib
+import sys
+from typing import Any, Optional
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image
+from visualization_msgs.msg import MarkerArray
+
+from kinhand_msgs.msg import CorrectionStatus, Skeleton
+from kinhand_ros import conversions
+from kinhand_ros.conversions import ConversionError, MarkerStyle
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.corrector import HandCorrector
+from kinhand_ros.diagnostics import CorrectorDiagnostics, WarningThrottle, build_diagnostic_array
+from kinhand_ros.node_config import NodeConfig, all_settings
+from kinhand_ros.sync import StampSynchronizer, SyncedFrame
+
+POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
+STATUS_TOPIC = 'skeleton_corrected/status'
+NANOSECONDS = 1_000_000_000
+# How often the synchronizer's bounded waits are checked.
+SYNC_POLL_PERIOD_S = 0.02
+
+
+class CorrectorNode(Node):
+    """Corrects the hands and wrists of every skeleton from the depth image."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Declare the parameters, build the core and connect every topic.
+
+        Raises:
+            ValueError: a parameter override is invalid (the message says which and why).
+        """
+        super().__init__('corrector', **kwargs)
+        self._core_names = {item.name for item in dataclasses.fields(CorrectorConfig)}
+        self._node_names = {item.name for item in dataclasses.fields(NodeConfig)}
+        for config_type, item in all_settings():
+            self.declare_parameter(item.name, item.default, conversions.parameter_descriptor(
+                item, bool(item.metadata.get('read_only'))))
+        self._core_config = self._read(CorrectorConfig, self._core_names)
+        self._settings = self._read(NodeConfig, self._node_names)
+
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._corrector = HandCorrector(self._core_config)
+        self._sync = StampSynchronizer()
+        self._diagnostics = CorrectorDiagnostics(self._settings.diagnostics_window_s)
+        self._throttle = WarningThrottle(self._settings.warn_throttle_s)
+        self._apply_node_settings()
+        self._intrinsics = self._settings.default_intrinsics()
+        self._have_camera_info = False
+        self._frame_id = ''
+        self._points_stamps: collections.deque[int] = collections.deque(maxlen=16)
+        self._load_state()
+
+        sensor_qos = QoSProfile(depth=self._settings.input_queue_depth,
+                                reliability=qos_profile_sensor_data.reliability,
+                                durability=qos_profile_sensor_data.durability,
+                                history=qos_profile_sensor_data.history)
+        self.create_subscription(Image, 'depth/image_raw', self._on_depth, sensor_qos)
+        self.create_subscription(CameraInfo, 'depth/camera_info', self._on_camera_info,
+                                 sensor_qos)
+        self.create_subscription(Skeleton, 'skeleton', self._on_skeleton, sensor_qos)
+        self._body_index_sub = self.create_subscription(
+            Image, 'body_index/image_raw', self._on_body_index, sensor_qos)
+
+        output_qos = QoSProfile(depth=self._settings.output_queue_depth,
+                                reliability=ReliabilityPolicy.RELIABLE)
+        self._point_pubs = {topic: self.create_publisher(PointStamped, topic, output_qos)
+                            for topic in POINT_TOPICS}
+        self._skeleton_pub = self.create_publisher(Skeleton, 'skeleton_corrected', output_qos)
+        self._status_pub = self.create_publisher(CorrectionStatus, STATUS_TOPIC, output_qos)
+        self._marker_pub = self.create_publisher(MarkerArray, 'markers', output_qos)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                      output_qos)
+
+        self.create_timer(SYNC_POLL_PERIOD_S, self._on_poll, clock=self._steady)
+        self.create_timer(self._settings.diagnostics_period_s, self._on_diagnostics,
+                          clock=self._steady)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.get_logger().info(
+            f'corrector ready: {len(self._core_names) + len(self._node_names)} parameters, '
+            f'primary body {self._settings.primary_body}, body index '
+            f'{self._settings.body_index_mode}')
+
+    # Parameters.
+
+    def _read(self, config_type: type, names: set[str]) -> Any:
+        values = {name: self.get_parameter(name).value for name in names}
+        config = config_type(**values)
+        reason = config.validate()
+        if reason:
+            raise ValueError(f'invalid parameter: {reason}')
+        return config
+
+    def _candidates(self, parameters: list[Parameter]) -> tuple[CorrectorConfig, NodeConfig]:
+        core = {p.name: p.value for p in parameters if p.name in self._core_names}
+        node = {p.name: p.value for p in parameters if p.name in self._node_names}
+        return self._core_config.replace(**core), self._settings.replace(**node)
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        # Names this node does not own (use_sim_time, qos overrides...) are accepted.
+        core, node = self._candidates(parameters)
+        reason = core.validate() or node.validate()
+        return SetParametersResult(successful=reason is None, reason=reason or '')
+
+    def _on_parameters_set(self, parameters: list[Parameter]) -> None:
+        core, node = self._candidates(parameters)
+        if core != self._core_config:
+            self._core_config = core
+            self._corrector.set_config(core)  # applies from the next frame
+        if node != self._settings:
+            self._settings = node
+            self._apply_node_settings()
+            self._intrinsics = (self._intrinsics if self._have_camera_info
+                                else node.default_intrinsics())
+        self.get_logger().info('parameters set: ' + ', '.join(
+            f'{p.name}={p.value!r}' for p in parameters))
+
+    def _apply_node_settings(self) -> None:
+        settings = self._settings
+        self._sync.configure(
+            tolerance_ns=int(round(settings.sync_tolerance_s * NANOSECONDS)),
+            max_wait_ns=int(round(settings.sync_max_wait_s * NANOSECONDS)),
+            max_pending=settings.sync_buffer_frames,
+            expect_body_index=self._sync.expect_body_index and settings.body_index_mode != 'off')
+        self._diagnostics.set_window(settings.diagnostics_window_s)
+        self._throttle.period_s = settings.warn_throttle_s
+        self._marker_style = MarkerStyle(settings.marker_lifetime_s, settings.marker_scale_m,
+                                         settings.marker_raw_colour,
+                                         settings.marker_corrected_colour, settings.marker_alpha)
+
+    # Inputs.
+
+    def _now_ns(self) -> int:
+        return self._steady.now().nanoseconds
+
+    def _on_depth(self, msg: Image) -> None:
+        now = self._now_ns()
+        self._diagnostics.count_input('depth', now / NANOSECONDS)
+        self._process(self._sync.add_depth(conversions.stamp_to_ns(msg.header.stamp), msg, now))
+
+    def _on_skeleton(self, msg: Skeleton) -> None:
+        now = self._now_ns()
+        self._diagnostics.count_input('skeleton', now / NANOSECONDS)
+        self._process(self._sync.add_skeleton(conversions.stamp_to_ns(msg.header.stamp),
+                                              int(msg.body_id), msg, now))
+
+    def _on_body_index(self, msg: Image) -> None:
+        now = self._now_ns()
+        self._diagnostics.count_input('body_index', now / NANOSECONDS)
+        if self._settings.body_index_mode == 'off':
+            return
+        self._process(self._sync.add_body_index(conversions.stamp_to_ns(msg.header.stamp),
+                                                msg, now))
+
+    def _on_camera_info(self, msg: CameraInfo) -> None:
+        self._diagnostics.count_input('camera_info', self._now_ns() / NANOSECONDS)
+        try:
+            intrinsics = conversions.camera_info_to_intrinsics(msg)
+        except ConversionError as error:
+            self._problem(error.code, f'CameraInfo ignored: {error}')
+            return
+        if intrinsics != self._intrinsics or not self._have_camera_info:
+            self.get_logger().info(f'intrinsics from CameraInfo: {intrinsics}')
+        self._intrinsics = intrinsics
+        self._have_camera_info = True
+
+    def _on_poll(self) -> None:
+        expect = (self._settings.body_index_mode == 'auto'
+                  and self._body_index_sub.get_publisher_count() > 0)
+        if expect != self._sync.expect_body_index:
+            self._sync.expect_body_index = expect
+            self.get_logger().info(f'body index {"paired" if expect else "not paired"}: '
+                                   f'{self._body_index_sub.topic_name} has '
+                                   f'{"a" if expect else "no"} publisher')
+        self._process(self._sync.poll(self._now_ns()))
+
+    # Processing and outputs.
+
+    def _process(self, frames: list[SyncedFrame]) -> None:
+        for synced in frames:
+            self._process_one(synced)
+
+    def _process_one(self, synced: SyncedFrame) -> None:
+        try:
+            decoded = conversions.frame_from_messages(
+                synced.stamp_ns, synced.depth, synced.skeletons, synced.body_index,
+                self._intrinsics, self._settings.check_frame_id)
+        except ConversionError as error:
+            source = 'CameraInfo' if self._have_camera_info else 'default intrinsics'
+            detail = f' ({source})' if error.code == 'camera_info_size_mismatch' else ''
+            self._drop(error.code, f'frame {synced.stamp_ns} skipped: {error}{detail}')
+            return
+        for code in decoded.problems:
+            self._problem(code, f'frame {synced.stamp_ns}: {code} (repaired, frame processed)')
+        try:
+            result = self._corrector.process(decoded.frame)
+        except Exception as error:  # noqa: BLE001 - a core bug must not stop the node
+            self._drop('core_error', f'frame {synced.stamp_ns}: the core failed: {error!r}')
+            return
+        now_s = self._now_ns() / NANOSECONDS
+        self._diagnostics.count_frame(now_s, result.core_time_s)
+        self._diagnostics.set_table_sizes({(body_id, side.value): size for (body_id, side), size
+                                           in self._corrector.table_sizes().items()})
+        self._frame_id = decoded.frame_id
+        header = conversions.make_header(synced.stamp_ns,
+                                         self._settings.output_frame_id or decoded.frame_id)
+        self._publish(header, synced, decoded, result)
+
+    def _publish(self, header, synced: SyncedFrame, decoded: conversions.FrameInput,
+                 result) -> None:
+        settings = self._settings
+        raws = decoded.raws
+        if settings.publish_points and synced.stamp_ns not in self._points_stamps:
+            bodies = [raws[body.body_id] for body in result.bodies]
+            primary = conversions.select_primary_body(bodies, settings.primary_body)
+            if primary is not None:
+                self._points_stamps.append(synced.stamp_ns)
+                for topic, point in conversions.point_messages(
+                        header, result.bodies[primary]).items():
+                    self._point_pubs[topic].publish(point)
+                    self._diagnostics.count_output(topic)
+        for body in result.bodies:
+            if settings.publish_skeleton:
+                self._skeleton_pub.publish(conversions.skeleton_message(
+                    header, body, raws[body.body_id]))
+                self._diagnostics.count_output('skeleton_corrected')
+            if settings.publish_status:
+                self._status_pub.publish(conversions.status_message(header, body))
+                self._diagnostics.count_output(STATUS_TOPIC)
+        if settings.publish_markers and self._marker_pub.get_subscription_count() > 0:
+            self._marker_pub.publish(conversions.marker_array(header, result, raws,
+                                                              self._marker_style))
+            self._diagnostics.count_output('markers')
+
+    def _on_diagnostics(self) -> None:
+        if not self._settings.publish_diagnostics:
+            return
+        now_s = self._now_ns() / NANOSECONDS
+        level, message = self._diagnostics.level(now_s, self._sync.drops)
+        values = self._diagnostics.values(now_s, self._sync.drops)
+        values['intrinsics'] = 'CameraInfo' if self._have_camera_info else 'defaults'
+        values['body index paired'] = str(self._sync.expect_body_index)
+        for name, count in self._sync.pending().items():
+            values[f'pending {name}'] = str(count)
+        self._diagnostics_pub.publish(build_diagnostic_array(
+            self.get_clock().now().to_msg(), f'{self.get_fully_qualified_name()}: hand correction',
+            self._frame_id, level, message, values))
+
+    def _drop(self, code: str, text: str) -> None:
+        self._diagnostics.count_drop(code)
+        if self._throttle.allow(code, self._now_ns() / NANOSECONDS):
+            self.get_logger().warning(text)
+
+    def _problem(self, code: str, text: str) -> None:
+        self._diagnostics.count_problem(code)
+        if self._throttle.allow(code, self._now_ns() / NANOSECONDS):
+            self.get_logger().warning(text)
+
+    # Swing-table persistence.
+
+    def _load_state(self) -> None:
+        path = self._settings.state_file
+        if not path:
+            return
+        try:
+            text = pathlib.Path(path).read_text()
+        except FileNotFoundError:
+            self.get_logger().info(f'no swing tables in {path} yet; they are saved there at '
+                                   'shutdown')
+            return
+        except OSError as error:
+            self.get_logger().warning(f'swing tables not loaded from {path}: {error}')
+            return
+        try:
+            state = conversions.state_from_json(text, self._corrector.save_state()['version'])
+            self._corrector.load_state(state)
+        except (ConversionError, ValueError, TypeError, KeyError, AttributeError) as error:
+            self.get_logger().warning(f'refused swing-table file {path}: {error}; starting '
+                                      'with empty tables')
+            self._corrector.reset()
+            return
+        self.get_logger().info(f'swing tables loaded from {path}: '
+                               f'{self._corrector.table_sizes()}')
+
+    def save_state(self) -> None:
+        """Write the swing tables to ``state_file`` (when set), atomically."""
+        path = self._settings.state_file
+        if not path:
+            return
+        # After SIGINT the context is shut down and /rosout is gone: log to the console only.
+        logger = (self.get_logger() if self.context.ok()
+                  else rclpy.logging.get_logger(f'{self.get_name()}.shutdown'))
+        target = pathlib.Path(path)
+        temporary = target.with_name(target.name + '.tmp')
+        try:
+            temporary.write_text(conversions.state_to_json(self._corrector.save_state()))
+            temporary.replace(target)
+        except OSError as error:
+            logger.error(f'swing tables not saved to {path}: {error}')
+            return
+        logger.info(f'swing tables saved to {path}')
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    """Run the corrector until SIGINT/SIGTERM; return the process exit code."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = CorrectorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as error:
+        rclpy.logging.get_logger('corrector').fatal(f'cannot start: {error}')
+        code = 2
+    finally:
+        if node is not None:
+            node.save_state()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

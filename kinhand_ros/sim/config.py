@@ -1,0 +1,147 @@
+"""The settings of a synthetic scene, and the named presets.
+
+A scene is one or more people walking toward a Kinect v2 that stands ``camera_height_m``
+above the floor, looking level along +Z at a back wall. Every random draw comes from
+``seed``, so the same config always renders byte-identical frames.
+"""
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Settings of a synthetic Kinect v2 scene (lengths in metres, angles in degrees).
+
+    Attributes:
+        seed: seed of every random draw (noise, holes, tracker, extra bodies' heights).
+        n_frames: number of depth frames.
+        fps: frame rate; the stamps are ``start_stamp_ns + k / fps``.
+        start_stamp_ns: stamp of the first frame.
+        camera_height_m: height of the sensor above the floor (the paper: 0.8 m).
+        wall_distance_m: depth of the back wall.
+        height_m: height of the first person (1.60-1.95 m).
+        start_distance_m: depth of the first person's pelvis at the start (the paper: 4 m).
+        min_distance_m: people stop walking (and keep swinging) at this depth.
+        walking_speed_mps: speed toward the camera.
+        swing_amplitude_deg: peak shoulder flexion of the arm swing.
+        swing_period_s: period of one full arm swing (one stride).
+        elbow_flex_deg: elbow flexion at the back of the swing.
+        elbow_flex_gain_deg: extra elbow flexion at the front of the swing.
+        out_of_plane_deg: yaw of the arms' swing plane toward the body's midline
+            (0 = the paper's Y-Z plane; larger = the hands swing across the body).
+        arm_abduction_deg: how far the hanging arms stand out from the body.
+        warmup_s: the first seconds, in which the tracker reports every joint TRACKED.
+        lateral_offsets_m: lateral (x) position of each person walking toward the camera;
+            the number of entries is the number of such people.
+        crossing: add a person who walks across the view, in front of the others.
+        crossing_distance_m: depth of the crossing person's path.
+        crossing_speed_mps: lateral speed of the crossing person.
+        crossing_start_s: when the crossing person is at the left edge of the view.
+        depth_noise: add Kinect v2 axial depth noise.
+        flying_pixels: add mixed (flying) pixels along depth edges.
+        holes: add holes (edges, dark hair, dropouts, grazing floor).
+        tracker_noise: add time-correlated noise to the tracker's joints.
+        tracker_pull: pull INFERRED hands and wrists toward the body, as the Kinect does.
+        hand_noise_m: per-axis sigma of the TRACKED hand joint's noise at 2 m.
+        joint_noise_m: per-axis sigma of the other joints' noise at 2 m.
+        noise_time_constant_s: time constant of the tracker noise's correlation.
+    """
+
+    seed: int = 0
+    n_frames: int = 300
+    fps: float = 30.0
+    start_stamp_ns: int = 1_700_000_000_000_000_000
+    camera_height_m: float = 0.8
+    wall_distance_m: float = 5.5
+    height_m: float = 1.75
+    start_distance_m: float = 4.0
+    min_distance_m: float = 1.6
+    walking_speed_mps: float = 0.2
+    swing_amplitude_deg: float = 30.0
+    swing_period_s: float = 1.2
+    elbow_flex_deg: float = 12.0
+    elbow_flex_gain_deg: float = 30.0
+    out_of_plane_deg: float = 0.0
+    arm_abduction_deg: float = 0.0
+    warmup_s: float = 1.5
+    lateral_offsets_m: tuple[float, ...] = (0.0,)
+    crossing: bool = False
+    crossing_distance_m: float = 2.2
+    crossing_speed_mps: float = 0.8
+    crossing_start_s: float = 2.0
+    depth_noise: bool = True
+    flying_pixels: bool = True
+    holes: bool = True
+    tracker_noise: bool = True
+    tracker_pull: bool = True
+    hand_noise_m: float = 0.0065
+    joint_noise_m: float = 0.008
+    noise_time_constant_s: float = 0.15
+
+    @property
+    def n_bodies(self) -> int:
+        """Return the number of people in the scene."""
+        return len(self.lateral_offsets_m) + int(self.crossing)
+
+    @property
+    def duration_s(self) -> float:
+        """Return the length of the scene in seconds."""
+        return self.n_frames / self.fps
+
+    def validate(self) -> None:
+        """Raise ValueError when a setting is outside its sensible range."""
+        checks = [
+            (self.n_frames >= 1, 'n_frames must be >= 1'),
+            (1.0 <= self.fps <= 120.0, 'fps must be within 1-120'),
+            (1.60 <= self.height_m <= 1.95, 'height_m must be within 1.60-1.95'),
+            (0.3 <= self.camera_height_m <= 2.0, 'camera_height_m must be within 0.3-2.0'),
+            (0.8 <= self.min_distance_m <= self.start_distance_m,
+             'min_distance_m must be within 0.8 and start_distance_m'),
+            (self.start_distance_m < self.wall_distance_m - 0.5,
+             'start_distance_m must be at least 0.5 m in front of the wall'),
+            (self.walking_speed_mps >= 0.0, 'walking_speed_mps must be >= 0'),
+            (0.0 <= self.swing_amplitude_deg <= 80.0, 'swing_amplitude_deg must be 0-80'),
+            (self.swing_period_s > 0.1, 'swing_period_s must be > 0.1'),
+            (0.0 <= self.out_of_plane_deg <= 60.0, 'out_of_plane_deg must be 0-60'),
+            (1 <= self.n_bodies <= 6, 'a Kinect tracks 1-6 bodies'),
+            (self.warmup_s >= 0.0, 'warmup_s must be >= 0'),
+        ]
+        for ok, reason in checks:
+            if not ok:
+                raise ValueError(reason)
+
+    def replace(self, **changes: Any) -> 'SceneConfig':
+        """Return a copy with ``changes`` applied."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the settings as JSON-ready values."""
+        values = dataclasses.asdict(self)
+        values['lateral_offsets_m'] = list(self.lateral_offsets_m)
+        return values
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> 'SceneConfig':
+        """Build a config from ``to_dict`` output (unknown keys are ignored)."""
+        known = {item.name for item in dataclasses.fields(cls)}
+        kept = {key: value for key, value in values.items() if key in known}
+        if 'lateral_offsets_m' in kept:
+            kept['lateral_offsets_m'] = tuple(float(x) for x in kept['lateral_offsets_m'])
+        return cls(**kept)
+
+
+SCENES: dict[str, SceneConfig] = {
+    # The paper's protocol: one person, 4 m away, walking toward a camera 0.8 m high,
+    # arms swinging in the Y-Z plane.
+    'paper': SceneConfig(seed=1),
+    # The paper's open problem: the hands swing across the body (elbow and wrist X differ).
+    'out_of_plane': SceneConfig(seed=2, height_m=1.68, out_of_plane_deg=30.0,
+                                swing_amplitude_deg=35.0, elbow_flex_gain_deg=40.0),
+    # Two people side by side.
+    'two_bodies': SceneConfig(seed=3, lateral_offsets_m=(-0.55, 0.6), start_distance_m=4.2,
+                              min_distance_m=2.0, height_m=1.85),
+    # One person walks toward the camera while another crosses in front of them.
+    'crossing': SceneConfig(seed=4, crossing=True, height_m=1.80, crossing_start_s=3.0),
+}

@@ -1,0 +1,171 @@
+"""A Kinect-like body tracker: what the Kinect v2 SDK would report for each person.
+
+- Every joint carries noise correlated in time (a first-order autoregressive process with
+  ``noise_time_constant_s``), growing with distance.
+- A TRACKED hand lies near the centre of the hand's visible surface, a little inside.
+- When the hand is in front of the body in the image (or hidden), the hand and wrist are
+  reported INFERRED and drift toward the body by an amount that builds up over a few
+  frames and differs from episode to episode, as in the paper's Table 1.
+- Joints off the image or hidden behind another person are INFERRED and noisier.
+- During the warm-up every joint is TRACKED (the paper's protocol).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Joint, Side, TrackingState
+from kinhand_ros.sim.config import SceneConfig
+
+# Hysteresis of the hand's INFERRED state, on the share of the hand in front of the body.
+ENTER_OVERLAP = 0.3
+LEAVE_OVERLAP = 0.15
+# Share of the hand's own pixels that must be visible for it to count as seen.
+ENTER_HIDDEN = 0.3
+LEAVE_HIDDEN = 0.5
+# Each INFERRED episode drifts by a share of the hand-to-spine distance: small with
+# probability SMALL_PULL_PROB, else large.
+SMALL_PULL_PROB = 0.45
+SMALL_PULL = (0.0, 0.06)
+LARGE_PULL = (0.2, 0.8)
+PULL_TIME_CONSTANT_S = 0.25
+WRIST_PULL_SHARE = 0.7
+SURFACE_INSET_M = 0.006
+INFERRED_NOISE_GAIN = 1.2
+
+
+@dataclass(frozen=True)
+class HandView:
+    """How one hand appears in the rendered image.
+
+    Attributes:
+        visible_centre: (3,) mean of the visible hand pixels' surface points.
+        visible_pixels: pixels where the hand is the nearest surface.
+        own_pixels: pixels the hand covers when nothing occludes it.
+        front_overlap: share of the hand's own pixels in front of its body's torso or legs.
+        in_image: the hand's centre projects inside the image.
+    """
+
+    visible_centre: np.ndarray
+    visible_pixels: int
+    own_pixels: int
+    front_overlap: float
+    in_image: bool
+
+
+@dataclass(frozen=True)
+class BodyView:
+    """What the tracker sees of one body in a frame."""
+
+    joints: np.ndarray
+    joint_visible: np.ndarray
+    hands: dict[Side, HandView]
+
+
+@dataclass
+class _BodyState:
+    noise: np.ndarray
+    inferred: dict[Side, bool] = field(default_factory=lambda: {s: False for s in Side})
+    pull_level: dict[Side, float] = field(default_factory=lambda: {s: 0.0 for s in Side})
+    pull_target: dict[Side, float] = field(default_factory=lambda: {s: 0.0 for s in Side})
+
+
+def _distance_gain(depth_m: np.ndarray) -> np.ndarray:
+    """Noise gain: 1 at 2 m, 1.5 at 4 m (Kinect hand accuracy falls beyond about 2 m)."""
+    return 0.5 + 0.25 * np.clip(depth_m, 0.5, 8.0)
+
+
+def _closest_on_segment(point: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    axis = end - start
+    share = np.clip((point - start) @ axis / max(axis @ axis, 1e-12), 0.0, 1.0)
+    return start + share * axis
+
+
+class KinectTracker:
+    """Turns true poses into Kinect-like skeletons; one instance per scene (it has state)."""
+
+    def __init__(self, cfg: SceneConfig, rng: np.random.Generator) -> None:
+        self._cfg = cfg
+        self._rng = rng
+        self._dt = 1.0 / cfg.fps
+        self._decay = float(np.exp(-self._dt / cfg.noise_time_constant_s))
+        self._pull_rate = 1.0 - float(np.exp(-self._dt / PULL_TIME_CONSTANT_S))
+        self._bodies: dict[int, _BodyState] = {}
+
+    def _state(self, body_id: int) -> _BodyState:
+        if body_id not in self._bodies:
+            self._bodies[body_id] = _BodyState(self._rng.standard_normal((JOINT_COUNT, 3)))
+        return self._bodies[body_id]
+
+    def _hand_inferred(self, state: _BodyState, side: Side, hand: HandView) -> bool:
+        seen = hand.visible_pixels / max(hand.own_pixels, 1)
+        if not hand.in_image or hand.own_pixels == 0:
+            return True
+        if state.inferred[side]:
+            return not (hand.front_overlap < LEAVE_OVERLAP and seen > LEAVE_HIDDEN)
+        return hand.front_overlap >= ENTER_OVERLAP or seen < ENTER_HIDDEN
+
+    def observe(self, body_id: int, view: BodyView, warmup: bool) -> tuple[np.ndarray,
+                                                                           np.ndarray]:
+        """Report one body in one frame.
+
+        Args:
+            body_id: the body's id (keeps its noise and INFERRED episodes apart).
+            view: the body's true joints and how its hands appear.
+            warmup: report every joint TRACKED, without drift.
+
+        Returns:
+            (25, 3) positions and (25,) uint8 tracking states.
+        """
+        cfg = self._cfg
+        state = self._state(body_id)
+        innovation = self._rng.standard_normal((JOINT_COUNT, 3))
+        draws = self._rng.random((len(Side), 2))
+        state.noise = (self._decay * state.noise
+                       + np.sqrt(1.0 - self._decay ** 2) * innovation)
+        positions = view.joints.copy()
+        states = np.where(view.joint_visible | warmup, TrackingState.TRACKED,
+                          TrackingState.INFERRED).astype(np.uint8)
+        sigma = np.full(JOINT_COUNT, cfg.joint_noise_m) * _distance_gain(view.joints[:, 2])
+        sigma = np.where(states == TrackingState.INFERRED, sigma * INFERRED_NOISE_GAIN, sigma)
+        spine = (view.joints[Joint.SPINE_BASE], view.joints[Joint.SPINE_MID])
+
+        for index, side in enumerate(Side):
+            arm = ARMS[side]
+            hand = view.hands[side]
+            inferred = (not warmup) and self._hand_inferred(state, side, hand)
+            if inferred and not state.inferred[side]:
+                low, high = SMALL_PULL if draws[index, 0] < SMALL_PULL_PROB else LARGE_PULL
+                state.pull_target[side] = low + (high - low) * draws[index, 1]
+                state.pull_level[side] = 0.0
+            state.inferred[side] = inferred
+            if inferred and cfg.tracker_pull:
+                state.pull_level[side] += self._pull_rate * (
+                    state.pull_target[side] - state.pull_level[side])
+            else:
+                state.pull_level[side] = 0.0
+            level = state.pull_level[side]
+
+            if hand.visible_pixels > 0:
+                ray = hand.visible_centre / np.linalg.norm(hand.visible_centre)
+                positions[arm.hand] = hand.visible_centre + SURFACE_INSET_M * ray
+            hand_sigma = cfg.hand_noise_m * _distance_gain(np.array(view.joints[arm.hand, 2]))
+            sigma[arm.hand] = hand_sigma
+            if inferred:
+                states[[arm.wrist, arm.hand, arm.hand_tip, arm.thumb]] = TrackingState.INFERRED
+                sigma[[arm.wrist, arm.hand, arm.hand_tip, arm.thumb]] *= INFERRED_NOISE_GAIN
+                hand_anchor = _closest_on_segment(positions[arm.hand], *spine)
+                wrist_anchor = _closest_on_segment(positions[arm.wrist], *spine)
+                drift = level * (hand_anchor - positions[arm.hand])
+                positions[arm.hand] += drift
+                positions[arm.hand_tip] += drift
+                positions[arm.thumb] += drift
+                positions[arm.wrist] += WRIST_PULL_SHARE * level * (
+                    wrist_anchor - positions[arm.wrist])
+        if cfg.tracker_noise:
+            positions = positions + state.noise * sigma[:, None]
+        return positions, states
+
+    def forget(self, body_id: int) -> None:
+        """Drop a body that left the view (a new episode starts if it returns)."""
+        self._bodies.pop(body_id, None)

@@ -1,0 +1,84 @@
+"""Tests of kinhand_ros.core.body_region: region of interest, body index, depth band, filter."""
+
+import numpy as np
+import pytest
+
+from kinhand_ros.core import body_region as br
+from kinhand_ros.core.joints import Joint
+from kinhand_ros.core.types import BodySkeleton, Intrinsics
+
+INTRINSICS = Intrinsics(fx=200.0, fy=200.0, cx=80.0, cy=60.0, width=160, height=120)
+
+
+def skeleton_at(z: float) -> BodySkeleton:
+    positions = np.zeros((25, 3))
+    positions[:, 2] = z
+    positions[Joint.SPINE_BASE] = (0.0, 0.25, z)
+    positions[Joint.SPINE_SHOULDER] = (0.0, -0.2, z)
+    positions[Joint.NECK] = (0.0, -0.25, z)
+    positions[Joint.SHOULDER_LEFT] = (0.15, -0.18, z)
+    positions[Joint.SHOULDER_RIGHT] = (-0.15, -0.18, z)
+    positions[Joint.HIP_LEFT] = (0.08, 0.25, z)
+    positions[Joint.HIP_RIGHT] = (-0.08, 0.25, z)
+    return BodySkeleton(5, positions, np.full(25, 2, dtype=np.uint8))
+
+
+def scene() -> tuple[np.ndarray, np.ndarray]:
+    """A torso at 2 m (pixels 20..99 x 55..104), a wall at 4 m, an object at 2 m aside."""
+    depth = np.full((120, 160), 4000, dtype=np.uint16)
+    index = np.full((120, 160), 255, dtype=np.uint8)
+    depth[20:100, 55:105] = 2000
+    index[20:100, 55:105] = 3
+    depth[30:60, 130:150] = 2000     # not the body: same depth, not connected
+    depth[50, 70] = 3500             # a flying pixel on the torso
+    return depth, index
+
+
+def test_roi_covers_the_joints_and_stays_in_the_image():
+    roi = br.body_roi(skeleton_at(2.0), INTRINSICS, margin_m=0.1, reach_m=0.5)
+    assert roi.top <= 25 and roi.left >= 0 and roi.bottom <= 120 and roi.right <= 160
+    assert roi.left <= 80 - 0.15 * 100 - 10 and roi.right >= 80 + 0.15 * 100 + 10
+    nothing = BodySkeleton(1, np.full((25, 3), np.nan), np.zeros(25, dtype=np.uint8))
+    assert br.body_roi(nothing, INTRINSICS, 0.1, 0.5) is None
+
+
+def test_body_index_region_is_the_index_mask_and_the_filter_removes_the_flying_pixel():
+    depth, index = scene()
+    roi = br.Roi(0, 0, 120, 160)
+    region = br.extract_body_region(depth, 0.001, skeleton_at(2.0), INTRINSICS, roi, 5, 0.4,
+                                    index, None)
+    assert region.source == 'body_index'
+    np.testing.assert_array_equal(region.mask, index == 3)
+    assert region.depth[50, 70] == pytest.approx(2.0)
+    assert region.raw_depth[50, 70] == pytest.approx(3.5)
+    # The filter keeps the edges: the torso's outer pixels keep their depth.
+    assert region.depth[20, 55] == pytest.approx(2.0)
+    assert np.all(region.depth[~region.mask] == 0)
+
+
+def test_depth_band_region_keeps_the_connected_torso_only():
+    depth, _ = scene()
+    roi = br.Roi(0, 0, 120, 160)
+    region = br.extract_body_region(depth, 0.001, skeleton_at(2.0), INTRINSICS, roi, 5, 0.4)
+    assert region.source == 'depth_band'
+    assert region.mask[20:100, 55:105].mean() > 0.99
+    assert not region.mask[30:60, 130:150].any()    # same depth, not connected
+    assert not region.mask[0:10, :].any()           # the wall
+
+
+def test_body_index_value_is_matched_from_the_skeleton():
+    _, index = scene()
+    seeds = br.joint_pixels(skeleton_at(2.0), br._SEED_JOINTS, INTRINSICS, br.Roi(0, 0, 120, 160))
+    assert br.match_body_index(index, seeds) == 3
+    assert br.match_body_index(np.full((120, 160), 255, np.uint8), seeds) is None
+
+
+def test_float_depth_with_nan_is_accepted():
+    depth, index = scene()
+    metres = depth.astype(np.float32) * 0.001
+    metres[25, 60] = np.nan
+    region = br.extract_body_region(metres, 1.0, skeleton_at(2.0), INTRINSICS,
+                                    br.Roi(0, 0, 120, 160), 7, 0.4, index, 3)
+    assert np.all(np.isfinite(region.depth))
+    assert not region.mask[25, 60]
+    assert region.depth[50, 70] == pytest.approx(2.0)

@@ -1,0 +1,123 @@
+"""Tests of kinhand_ros.core.kinematics: eq. 8-10, the 3D generalisation, forearm length."""
+
+import numpy as np
+import pytest
+
+from kinhand_ros.core import kinematics
+from kinhand_ros.core.joints import Joint
+
+
+def facing_skeleton(rotation: np.ndarray = np.eye(3), origin=(0.0, 0.0, 3.0)) -> np.ndarray:
+    """Joint positions of a person facing the camera (optionally turned by ``rotation``)."""
+    local = np.zeros((25, 3))
+    local[Joint.SPINE_BASE] = (0.0, 0.3, 0.0)
+    local[Joint.SPINE_MID] = (0.0, 0.0, 0.0)
+    local[Joint.SPINE_SHOULDER] = (0.0, -0.25, 0.0)
+    local[Joint.NECK] = (0.0, -0.32, 0.0)
+    local[Joint.SHOULDER_LEFT] = (0.18, -0.22, 0.0)
+    local[Joint.SHOULDER_RIGHT] = (-0.18, -0.22, 0.0)
+    return local @ rotation.T + np.asarray(origin)
+
+
+def rotation_y(degrees: float) -> np.ndarray:
+    angle = np.radians(degrees)
+    return np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0],
+                     [-np.sin(angle), 0, np.cos(angle)]])
+
+
+def test_paper_wrist_matches_hand_computed_values():
+    wrist = kinematics.paper_wrist(np.array([0.1, 0.2, 3.0]), np.radians(30), np.radians(50),
+                                   0.25)
+    # beta - alpha = 20 deg: y + 0.25 cos 20, z + 0.25 sin 20, x unchanged (eq. 10).
+    np.testing.assert_allclose(wrist, [0.1, 0.4349232, 3.0855050], atol=1e-6)
+
+
+def test_paper_angles_invert_eq_8_to_10():
+    shoulder = np.array([0.2, -0.3, 3.0])
+    alpha, beta = np.radians(25.0), np.radians(-40.0)
+    elbow = shoulder + 0.3 * np.array([0.0, np.cos(alpha), -np.sin(alpha)])
+    wrist = kinematics.paper_wrist(elbow, alpha, beta, 0.26)
+    assert kinematics.paper_upper_arm_angle(shoulder, elbow) == pytest.approx(alpha)
+    assert kinematics.paper_forearm_angle(shoulder, elbow, wrist) == pytest.approx(beta)
+    assert np.linalg.norm(wrist - elbow) == pytest.approx(0.26)
+
+
+def test_body_axes_of_a_person_facing_the_camera_are_the_optical_axes():
+    axes = kinematics.body_axes(facing_skeleton())
+    np.testing.assert_allclose(axes, [[1, 0, 0], [0, 1, 0], [0, 0, -1]], atol=1e-12)
+
+
+def test_generalised_kinematics_equal_the_paper_in_its_plane():
+    positions = facing_skeleton()
+    axes = kinematics.body_axes(positions)
+    shoulder = positions[Joint.SHOULDER_LEFT]
+    alpha, beta = np.radians(-20.0), np.radians(35.0)
+    elbow = shoulder + 0.3 * np.array([0.0, np.cos(alpha), -np.sin(alpha)])
+    assert kinematics.upper_arm_angle(shoulder, elbow, axes) == pytest.approx(alpha)
+    local = kinematics.beta_to_local(shoulder, elbow, beta, axes)
+    frame = kinematics.upper_arm_frame(shoulder, elbow, axes)
+    wrist = kinematics.wrist_from_local(elbow, frame, local, 0.25)
+    np.testing.assert_allclose(wrist, kinematics.paper_wrist(elbow, alpha, beta, 0.25),
+                               atol=1e-12)
+
+
+def test_out_of_plane_forearm_matches_hand_computed_values():
+    # Upper arm straight down, forearm pointing across the body (along lateral x).
+    axes = kinematics.body_axes(facing_skeleton())
+    shoulder, elbow = np.array([0.0, 0.0, 2.0]), np.array([0.0, 0.3, 2.0])
+    frame = kinematics.upper_arm_frame(shoulder, elbow, axes)
+    np.testing.assert_allclose(frame, [[0, 1, 0], [1, 0, 0], [0, 0, -1]], atol=1e-12)
+    wrist = kinematics.wrist_from_local(elbow, frame, np.array([0.6, 0.8, 0.0]), 0.25)
+    np.testing.assert_allclose(wrist, [0.2, 0.45, 2.0], atol=1e-12)
+    # The paper's eq. 10 would have kept x: the generalisation does not.
+    assert wrist[0] != pytest.approx(elbow[0])
+
+
+def test_local_direction_is_invariant_to_the_body_turning():
+    upright, turned = facing_skeleton(), facing_skeleton(rotation_y(40.0))
+    rotation = rotation_y(40.0)
+    origin = np.array([0.0, 0.0, 3.0])
+    shoulder = upright[Joint.SHOULDER_RIGHT]
+    elbow = shoulder + np.array([0.05, 0.28, -0.08])
+    wrist = elbow + np.array([-0.12, 0.15, -0.16])
+    local = kinematics.forearm_local(
+        kinematics.upper_arm_frame(shoulder, elbow, kinematics.body_axes(upright)), elbow, wrist)
+
+    def turn(point):
+        return (point - origin) @ rotation.T + origin
+
+    turned_frame = kinematics.upper_arm_frame(turn(shoulder), turn(elbow),
+                                              kinematics.body_axes(turned))
+    predicted = kinematics.wrist_from_local(turn(elbow), turned_frame, local,
+                                            float(np.linalg.norm(wrist - elbow)))
+    np.testing.assert_allclose(predicted, turn(wrist), atol=1e-9)
+
+
+def test_degenerate_upper_arm_has_no_frame():
+    axes = kinematics.body_axes(facing_skeleton())
+    point = np.array([0.1, 0.1, 2.0])
+    assert kinematics.upper_arm_frame(point, point.copy(), axes) is None
+    assert kinematics.unit(np.array([np.nan, 0.0, 0.0])) is None
+
+
+def test_body_axes_survive_missing_joints():
+    positions = np.full((25, 3), np.nan)
+    axes = kinematics.body_axes(positions)
+    assert np.all(np.isfinite(axes))
+    np.testing.assert_allclose(axes @ axes.T, np.eye(3), atol=1e-12)
+
+
+def test_forearm_length_is_robust_to_outliers():
+    estimator = kinematics.ForearmLengthEstimator(min_samples=5)
+    elbow = np.zeros(3)
+    for length in (0.25, 0.26, 0.24, 0.25):
+        estimator.add(elbow, np.array([0.0, length, 0.0]))
+    assert estimator.length() is None
+    assert not estimator.add(elbow, np.array([0.0, 0.9, 0.0]))  # implausible: rejected
+    estimator.add(elbow, np.array([0.0, 0.40, 0.0]))           # plausible but wrong
+    estimator.add(elbow, np.array([0.0, 0.25, 0.0]))
+    assert estimator.count == 6
+    assert estimator.length() == pytest.approx(0.25)
+    restored = kinematics.ForearmLengthEstimator(min_samples=5)
+    restored.load_dict(estimator.to_dict())
+    assert restored.length() == pytest.approx(0.25)

@@ -1,0 +1,102 @@
+"""Tests of kinhand_ros.core.swing_table: matching on alpha, halves, interpolation, bounds."""
+
+import numpy as np
+import pytest
+
+from kinhand_ros.core.swing_table import SwingHalf, SwingTable
+
+
+def local_at(angle_deg: float) -> np.ndarray:
+    angle = np.radians(angle_deg)
+    return np.array([np.cos(angle), 0.0, np.sin(angle)])
+
+
+def test_exact_match_returns_the_entry():
+    table = SwingTable(bins=90)
+    table.update(np.radians(10), SwingHalf.FORWARD, np.radians(30), local_at(30), 0.0)
+    entry = table.lookup(np.radians(10), SwingHalf.FORWARD, 0.1)
+    assert entry.beta == pytest.approx(np.radians(30))
+    np.testing.assert_allclose(entry.local, local_at(30), atol=1e-12)
+    assert entry.half == SwingHalf.FORWARD
+
+
+def test_interpolates_between_bracketing_entries():
+    table = SwingTable(bins=90)  # 4-degree bins
+    table.update(np.radians(0), SwingHalf.FORWARD, np.radians(10), local_at(10), 0.0)
+    table.update(np.radians(12), SwingHalf.FORWARD, np.radians(40), local_at(40), 0.0)
+    entry = table.lookup(np.radians(4), SwingHalf.FORWARD, 0.0)
+    assert entry.interpolated
+    assert entry.beta == pytest.approx(np.radians(20))
+    # The blended direction lies between the two and is a unit vector.
+    assert np.linalg.norm(entry.local) == pytest.approx(1.0)
+    angle = np.degrees(np.arctan2(entry.local[2], entry.local[0]))
+    assert 10 < angle < 40
+
+
+def test_forward_and_backward_halves_are_told_apart():
+    table = SwingTable(bins=90)
+    for alpha in (-10, 0, 10):
+        table.update(np.radians(alpha), SwingHalf.FORWARD, np.radians(20), local_at(20), 0.0)
+        table.update(np.radians(alpha), SwingHalf.BACKWARD, np.radians(60), local_at(60), 0.0)
+    forward = table.lookup(np.radians(5), SwingHalf.FORWARD, 0.0)
+    backward = table.lookup(np.radians(5), SwingHalf.BACKWARD, 0.0)
+    assert forward.beta == pytest.approx(np.radians(20))
+    assert backward.beta == pytest.approx(np.radians(60))
+
+
+def test_falls_back_to_the_other_half_and_says_so():
+    table = SwingTable(bins=90)
+    table.update(np.radians(0), SwingHalf.BACKWARD, np.radians(60), local_at(60), 0.0)
+    entry = table.lookup(np.radians(1), SwingHalf.FORWARD, 0.0)
+    assert entry.half == SwingHalf.BACKWARD
+
+
+def test_far_from_every_entry_gives_nothing():
+    table = SwingTable(bins=90, max_gap_deg=25, max_extrapolation_deg=8)
+    table.update(np.radians(0), SwingHalf.FORWARD, 0.1, local_at(0), 0.0)
+    table.update(np.radians(60), SwingHalf.FORWARD, 0.2, local_at(0), 0.0)
+    assert table.lookup(np.radians(30), SwingHalf.FORWARD, 0.0) is None  # gap too wide
+    assert table.lookup(np.radians(-20), SwingHalf.FORWARD, 0.0) is None
+    assert table.lookup(np.radians(-5), SwingHalf.FORWARD, 0.0) is not None
+    assert SwingTable().lookup(0.0, SwingHalf.FORWARD, 0.0) is None
+
+
+def test_table_is_bounded_and_follows_the_person():
+    table = SwingTable(bins=36, min_rate=0.2)
+    rng = np.random.default_rng(1)
+    for stamp in range(5000):
+        table.update(rng.uniform(-np.pi, np.pi), SwingHalf(stamp % 2), 0.5, local_at(0),
+                     stamp * 0.001)
+    assert table.size() <= 2 * 36
+    for stamp in range(30):
+        table.update(np.radians(2), SwingHalf.FORWARD, 1.0, local_at(0), 10.0 + stamp * 0.01)
+    assert table.lookup(np.radians(2), SwingHalf.FORWARD, 10.5).beta == pytest.approx(1.0,
+                                                                                    abs=1e-2)
+
+
+def test_old_entries_are_forgotten():
+    table = SwingTable(bins=90, max_age_s=5.0)
+    table.update(0.0, SwingHalf.FORWARD, 0.3, local_at(0), 0.0)
+    assert table.lookup(0.0, SwingHalf.FORWARD, 4.0) is not None
+    assert table.lookup(0.0, SwingHalf.FORWARD, 6.0) is None
+    assert table.size() == 0
+
+
+def test_save_and_load_round_trip():
+    table = SwingTable(bins=90)
+    table.update(np.radians(10), SwingHalf.BACKWARD, 0.7, local_at(45), 100.0)
+    restored = SwingTable(bins=90)
+    restored.load_dict(table.to_dict())
+    entry = restored.lookup(np.radians(10), SwingHalf.BACKWARD, 0.0)  # another clock
+    assert entry.beta == pytest.approx(0.7)
+    np.testing.assert_allclose(entry.local, local_at(45))
+    restored.load_dict({'entries': [{'half': 0, 'alpha': 'bad'}]})
+    assert restored.size() == 0
+
+
+def test_rejects_non_finite_samples():
+    table = SwingTable()
+    table.update(np.nan, SwingHalf.FORWARD, 0.1, local_at(0), 0.0)
+    table.update(0.1, SwingHalf.FORWARD, 0.1, np.array([np.nan, 0, 0]), 0.0)
+    assert table.size() == 0
+    assert table.lookup(np.nan, SwingHalf.FORWARD, 0.0) is None

@@ -1,0 +1,87 @@
+"""The accuracy targets of issue 3 on the simulator's scenes, run offline through the core.
+
+The paper's criterion: the hand output lies within 0.02 m of the visible hand centre on
+every axis; a frame without output is a miss. Samples are grouped by the tracker's state
+of the hand (TRACKED, INFERRED); the warm-up, in which the swing tables are built, is not
+scored. Run ``python test/test_accuracy.py`` to print the figures per scene and arm.
+"""
+
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from kinhand_ros.core.corrector import HandCorrector
+from kinhand_ros.core.joints import ARMS, Side, TrackingState
+from kinhand_ros.core.types import Method
+from kinhand_ros.evaluation.metrics import accuracy_percent, paper_correct
+from kinhand_ros.sim import SCENES, generate
+
+SCENE_FRAMES = 240
+TARGETS = {TrackingState.TRACKED: 97.0, TrackingState.INFERRED: 92.0}
+
+
+@lru_cache(maxsize=None)
+def scene_samples(name: str, n_frames: int = SCENE_FRAMES) -> dict:
+    """Raw, corrected and true hands of every scored sample, per side."""
+    corrector = HandCorrector()
+    samples = {side: {'raw': [], 'corrected': [], 'truth': [], 'state': []} for side in Side}
+    for sim in generate(SCENES[name].replace(n_frames=n_frames)):
+        result = corrector.process(sim.frame)
+        if sim.truth.warmup:
+            continue
+        bodies = {body.body_id: body for body in result.bodies}
+        for skeleton in sim.frame.skeletons:
+            truth = sim.truth.bodies[skeleton.body_id]
+            for side in Side:
+                hand = ARMS[side].hand
+                arm = bodies[skeleton.body_id].arms.get(side)
+                corrected = (arm.hand.position if arm is not None
+                             and arm.hand.method != Method.FAILED else np.full(3, np.nan))
+                record = samples[side]
+                record['raw'].append(skeleton.positions[hand])
+                record['corrected'].append(corrected)
+                record['truth'].append(truth.hands[side].visible_centre)
+                record['state'].append(int(skeleton.states[hand]))
+    return {side: {key: np.array(values) for key, values in record.items()}
+            for side, record in samples.items()}
+
+
+def accuracy(name: str, side: Side, state: TrackingState, which: str = 'corrected') -> float:
+    """Percent of the scene's samples in ``state`` that meet the paper's criterion."""
+    record = scene_samples(name)[side]
+    correct = paper_correct(record[which], record['truth'])
+    return accuracy_percent(correct, record['state'] == state)
+
+
+@pytest.mark.parametrize('name', ['paper', 'out_of_plane'])
+@pytest.mark.parametrize('side', list(Side))
+@pytest.mark.parametrize('state', [TrackingState.TRACKED, TrackingState.INFERRED])
+def test_hand_accuracy_meets_the_target(name, side, state):
+    record = scene_samples(name)[side]
+    assert np.count_nonzero(record['state'] == state) > 0, 'the scene has no such sample'
+    assert accuracy(name, side, state) >= TARGETS[state]
+
+
+@pytest.mark.parametrize('name', ['paper', 'out_of_plane'])
+def test_every_scored_sample_has_an_output(name):
+    for side in Side:
+        assert np.all(np.isfinite(scene_samples(name)[side]['corrected']))
+
+
+def main() -> None:
+    """Print the accuracy per scene, arm and state, raw tracker against corrected."""
+    print(f'{"scene":14s} {"arm":6s} {"state":9s} {"n":>4s} {"raw %":>7s} {"ours %":>7s}'
+          f' {"target":>7s}')
+    for name in ('paper', 'out_of_plane'):
+        for side in Side:
+            states = scene_samples(name)[side]['state']
+            for state in (TrackingState.TRACKED, TrackingState.INFERRED):
+                count = int(np.count_nonzero(states == state))
+                print(f'{name:14s} {side.value:6s} {state.name:9s} {count:4d} '
+                      f'{accuracy(name, side, state, "raw"):7.1f} '
+                      f'{accuracy(name, side, state):7.1f} {TARGETS[state]:7.1f}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,277 @@
+"""conversions: Image / CameraInfo / Skeleton in, PointStamped / Skeleton / status / markers out."""
+
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import CameraInfo, Image
+from visualization_msgs.msg import Marker
+
+from kinhand_msgs.msg import CorrectionStatus, Skeleton
+from kinhand_ros import conversions
+from kinhand_ros.bag_types import typestore
+from kinhand_ros.conversions import ConversionError, MarkerStyle
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Joint, Side, TrackingState
+from kinhand_ros.core.types import (ArmResult, BodyResult, BodySkeleton, FrameResult,
+                                    JointEstimate, Method)
+
+
+def image(array: np.ndarray, encoding: str, big_endian: bool = False, pad: int = 0) -> Image:
+    """Build an Image from an array, optionally big-endian and with row padding."""
+    height, width = array.shape
+    dtype = array.dtype.newbyteorder('>' if big_endian else '<')
+    rows = array.astype(dtype).view(np.uint8).reshape(height, -1)
+    rows = np.hstack([rows, np.full((height, pad), 0xAB, np.uint8)])
+    msg = Image(height=height, width=width, encoding=encoding, is_bigendian=int(big_endian),
+                step=rows.shape[1])
+    msg.data = rows.tobytes()
+    return msg
+
+
+def depth_mm(height=6, width=5):
+    return (np.arange(height * width, dtype=np.uint16).reshape(height, width) * 37 + 500)
+
+
+@pytest.mark.parametrize('big_endian', [False, True])
+@pytest.mark.parametrize('pad', [0, 6])
+def test_16uc1_honours_step_and_byte_order(big_endian, pad):
+    expected = depth_mm()
+    depth, unit = conversions.depth_to_array(image(expected, '16UC1', big_endian, pad))
+    assert unit == 0.001 and depth.dtype == np.uint16 and depth.dtype.isnative
+    np.testing.assert_array_equal(depth, expected)
+
+
+@pytest.mark.parametrize('big_endian', [False, True])
+def test_32fc1_non_finite_and_negative_become_no_reading(big_endian):
+    expected = depth_mm().astype(np.float32) / 1000.0
+    given = expected.copy()
+    given[0, 0], given[1, 1], given[2, 2], given[3, 3] = np.nan, np.inf, -np.inf, -1.0
+    depth, unit = conversions.depth_to_array(image(given, '32FC1', big_endian, pad=4))
+    assert unit == 1.0 and depth.dtype == np.float32
+    assert np.all(np.isfinite(depth))
+    expected[0, 0] = expected[1, 1] = expected[2, 2] = expected[3, 3] = 0.0
+    np.testing.assert_array_equal(depth, expected)
+
+
+def test_rosbags_decoded_images_convert_like_rclpy_ones():
+    store = typestore()
+    msg = image(depth_mm(), '16UC1', pad=2)
+    decoded = store.deserialize_cdr(bytes(serialize_message(msg)), 'sensor_msgs/msg/Image')
+    assert isinstance(decoded.data, np.ndarray)
+    np.testing.assert_array_equal(conversions.depth_to_array(decoded)[0], depth_mm())
+
+
+def test_body_index_mono8():
+    index = np.full((4, 3), 255, np.uint8)
+    index[1:3, 1] = 2
+    np.testing.assert_array_equal(conversions.body_index_to_array(image(index, 'mono8', pad=1)),
+                                  index)
+
+
+@pytest.mark.parametrize('mutate, code', [
+    (lambda m: setattr(m, 'encoding', 'rgb8'), 'bad_encoding'),
+    (lambda m: setattr(m, 'encoding', '8UC1'), 'bad_encoding'),
+    (lambda m: setattr(m, 'width', 0), 'zero_size'),
+    (lambda m: setattr(m, 'height', 0), 'zero_size'),
+    (lambda m: setattr(m, 'step', 4), 'bad_step'),
+    (lambda m: setattr(m, 'step', m.step + 2), 'size_mismatch'),
+    (lambda m: setattr(m, 'data', bytes(7)), 'size_mismatch'),
+    (lambda m: (setattr(m, 'height', 16000), setattr(m, 'width', 16000),
+                setattr(m, 'step', 32000)), 'size_mismatch'),
+    (lambda m: (setattr(m, 'height', 2**31), setattr(m, 'step', 10)), 'too_large'),
+])
+def test_malformed_images_are_refused_with_a_reason_code(mutate, code):
+    msg = image(depth_mm(), '16UC1')
+    mutate(msg)
+    with pytest.raises(ConversionError) as error:
+        conversions.depth_to_array(msg)
+    assert error.value.code == code
+    assert str(error.value)
+
+
+def camera_info(k, width=512, height=424):
+    return CameraInfo(width=width, height=height, k=[float(v) for v in k])
+
+
+def test_camera_info_to_intrinsics_reads_k():
+    intrinsics = conversions.camera_info_to_intrinsics(
+        camera_info([366.0, 0, 250.5, 0, 367.0, 204.25, 0, 0, 1]))
+    assert (intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy) == (
+        366.0, 367.0, 250.5, 204.25)
+    assert (intrinsics.width, intrinsics.height) == (512, 424)
+
+
+@pytest.mark.parametrize('k, width', [([0.0] * 9, 512), ([366, 0, 250, 0, np.nan, 204, 0, 0, 1],
+                                                        512), ([366, 0, 250, 0, 366, 204, 0, 0, 1],
+                                                               0)])
+def test_bad_camera_info_is_refused(k, width):
+    with pytest.raises(ConversionError) as error:
+        conversions.camera_info_to_intrinsics(camera_info(k, width=width))
+    assert error.value.code == 'bad_camera_info'
+
+
+def test_check_image_size_reports_both_sizes():
+    intrinsics = conversions.camera_info_to_intrinsics(
+        camera_info([366.0, 0, 250.5, 0, 367.0, 204.25, 0, 0, 1]))
+    conversions.check_image_size(intrinsics, np.zeros((424, 512)))
+    with pytest.raises(ConversionError, match='640x576.*512x424') as error:
+        conversions.check_image_size(intrinsics, np.zeros((576, 640)))
+    assert error.value.code == 'camera_info_size_mismatch'
+
+
+def skeleton_msg(body_id=3) -> Skeleton:
+    msg = Skeleton(body_id=body_id)
+    for index, joint in enumerate(msg.joints):
+        joint.position.x = 0.01 * index - 0.1
+        joint.position.y = -0.02 * index
+        joint.position.z = 1.5 + 0.001 * index
+        joint.tracking_state = TrackingState.TRACKED
+    return msg
+
+
+def test_skeleton_to_body_round_trips_positions_and_states():
+    msg = skeleton_msg(body_id=2**40 + 1)
+    msg.joints[Joint.HAND_LEFT].tracking_state = TrackingState.INFERRED
+    body, problems = conversions.skeleton_to_body(msg)
+    assert problems == [] and body.body_id == 2**40 + 1
+    assert body.positions.shape == (25, 3) and body.states.dtype == np.uint8
+    assert body.positions[Joint.HEAD, 2] == pytest.approx(1.503)
+    assert body.states[Joint.HAND_LEFT] == TrackingState.INFERRED
+
+
+def test_skeleton_to_body_sanitises_corrupt_joints():
+    msg = skeleton_msg()
+    msg.joints[Joint.HAND_LEFT].position.x = float('nan')
+    msg.joints[Joint.HAND_RIGHT].position.z = float('inf')
+    msg.joints[Joint.WRIST_RIGHT].position.y = 1e9
+    msg.joints[Joint.ELBOW_LEFT].position.z = -0.4
+    msg.joints[Joint.HEAD].tracking_state = 7
+    body, problems = conversions.skeleton_to_body(msg)
+    assert set(problems) == {'nonfinite_joint', 'joint_behind_camera', 'bad_tracking_state'}
+    assert np.all(np.isfinite(body.positions))
+    for joint in (Joint.HAND_LEFT, Joint.HAND_RIGHT, Joint.WRIST_RIGHT):
+        assert body.states[joint] == TrackingState.NOT_TRACKED
+        assert np.all(body.positions[joint] == 0.0)
+    assert body.states[Joint.ELBOW_LEFT] == TrackingState.NOT_TRACKED
+    assert body.states[Joint.HEAD] == TrackingState.NOT_TRACKED
+    assert body.states[Joint.SPINE_MID] == TrackingState.TRACKED
+
+
+def test_all_not_tracked_is_reported():
+    msg = skeleton_msg()
+    for joint in msg.joints:
+        joint.tracking_state = TrackingState.NOT_TRACKED
+    assert conversions.skeleton_to_body(msg)[1] == ['no_tracked_joint']
+
+
+def body_result(raw: BodySkeleton, hand_left=(0.3, 0.1, 1.2), wrist_method=Method.KINEMATICS,
+                hand_method=Method.DEPTH_CENTROID) -> BodyResult:
+    positions = raw.positions.copy()
+    methods = np.zeros(JOINT_COUNT, np.uint8)
+    positions[Joint.HAND_LEFT] = hand_left
+    positions[Joint.WRIST_LEFT] = (0.25, 0.05, 1.25)
+    methods[Joint.HAND_LEFT], methods[Joint.WRIST_LEFT] = hand_method, wrist_method
+    arms = {Side.LEFT: ArmResult(
+        Side.LEFT, JointEstimate(positions[Joint.WRIST_LEFT], wrist_method, 'wrist_note'),
+        JointEstimate(positions[Joint.HAND_LEFT], hand_method, ''), swing_table_size=12,
+        hand_pixel_count=340)}
+    return BodyResult(raw.body_id, positions, raw.states.copy(), methods, arms)
+
+
+def test_skeleton_message_replaces_corrected_joints_and_passes_the_rest():
+    raw, _ = conversions.skeleton_to_body(skeleton_msg())
+    result = body_result(raw)
+    header = conversions.make_header(1_700_000_000_123_456_789, 'depth_optical')
+    msg = conversions.skeleton_message(header, result, raw)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1_700_000_000, 123_456_789)
+    assert msg.header.frame_id == 'depth_optical' and msg.body_id == raw.body_id
+    hand = msg.joints[Joint.HAND_LEFT].position
+    assert (hand.x, hand.y, hand.z) == (0.3, 0.1, 1.2)
+    head = msg.joints[Joint.HEAD].position
+    assert (head.x, head.y, head.z) == tuple(raw.positions[Joint.HEAD])
+    assert [j.tracking_state for j in msg.joints] == list(raw.states)
+
+
+def test_skeleton_message_never_publishes_non_finite_values():
+    raw, _ = conversions.skeleton_to_body(skeleton_msg())
+    result = body_result(raw, hand_left=(np.nan, 0.0, 1.0))
+    msg = conversions.skeleton_message(conversions.make_header(0, 'f'), result, raw)
+    hand = msg.joints[Joint.HAND_LEFT].position
+    assert (hand.x, hand.y, hand.z) == tuple(raw.positions[Joint.HAND_LEFT])
+
+
+def test_status_message_carries_methods_reasons_and_sizes():
+    raw, _ = conversions.skeleton_to_body(skeleton_msg())
+    msg = conversions.status_message(conversions.make_header(5, 'f'), body_result(raw))
+    assert isinstance(msg, CorrectionStatus) and msg.body_id == raw.body_id
+    assert msg.methods[Joint.HAND_LEFT] == CorrectionStatus.DEPTH_CENTROID
+    assert msg.methods[Joint.WRIST_LEFT] == CorrectionStatus.KINEMATICS
+    assert msg.methods[Joint.HEAD] == CorrectionStatus.PASSED_THROUGH
+    assert msg.reasons[Joint.WRIST_LEFT] == 'wrist_note'
+    assert (msg.swing_table_size_left, msg.hand_pixels_left) == (12, 340)
+    assert (msg.swing_table_size_right, msg.hand_pixels_right) == (0, 0)
+
+
+def test_status_constants_equal_the_core_method_codes():
+    for method in Method:
+        assert getattr(CorrectionStatus, method.name) == method.value
+
+
+def test_point_messages_skip_failed_and_non_finite_estimates():
+    raw, _ = conversions.skeleton_to_body(skeleton_msg())
+    header = conversions.make_header(5, 'f')
+    points = conversions.point_messages(header, body_result(raw))
+    assert set(points) == {'hand_left', 'wrist_left'}
+    assert points['hand_left'].point.x == 0.3 and points['hand_left'].header.frame_id == 'f'
+    failed = body_result(raw, wrist_method=Method.FAILED, hand_left=(np.inf, 0, 1))
+    assert conversions.point_messages(header, failed) == {}
+
+
+def bodies_at(depths, ids):
+    bodies = []
+    for depth, body_id in zip(depths, ids):
+        msg = skeleton_msg(body_id)
+        for joint in msg.joints:
+            joint.position.z = depth
+        bodies.append(conversions.skeleton_to_body(msg)[0])
+    return bodies
+
+
+@pytest.mark.parametrize('policy, expected', [
+    ('closest', 1), ('first', 0), ('largest_id', 2), ('smallest_id', 1), ('most_tracked', 0)])
+def test_select_primary_body(policy, expected):
+    bodies = bodies_at([2.0, 1.2, 3.0], [5, 1, 9])
+    assert conversions.select_primary_body(bodies, policy) == expected
+    assert conversions.select_primary_body([], policy) is None
+
+
+def test_closest_ignores_untracked_spines():
+    bodies = bodies_at([2.0, 1.2], [5, 1])
+    bodies[1].states[:] = TrackingState.NOT_TRACKED
+    assert conversions.select_primary_body(bodies, 'closest') == 0
+
+
+def test_marker_array_has_stable_ids_namespaces_colours_and_lifetimes():
+    raw, _ = conversions.skeleton_to_body(skeleton_msg(body_id=4))
+    frame = FrameResult(7, (body_result(raw),))
+    style = MarkerStyle(lifetime_s=0.25, raw_colour='red', corrected_colour='green')
+    header = conversions.make_header(7, 'f')
+    first = conversions.marker_array(header, frame, {4: raw}, style)
+    second = conversions.marker_array(header, frame, {4: raw}, style)
+    ids = [(m.ns, m.id) for m in first.markers]
+    assert ids == [(m.ns, m.id) for m in second.markers]
+    assert len(set(ids)) == len(ids) == 5
+    assert {m.ns for m in first.markers} == {'body_4'}
+    spheres = [m for m in first.markers if m.type == Marker.SPHERE]
+    strips = [m for m in first.markers if m.type == Marker.LINE_STRIP]
+    assert len(spheres) == 4 and len(strips) == 1 and len(strips[0].points) == 3
+    assert {(m.color.r, m.color.g) for m in spheres} == {(0.9, 0.1), (0.1, 0.8)}
+    assert all(m.lifetime.sec == 0 and m.lifetime.nanosec == 250_000_000
+               for m in first.markers)
+    assert all(m.header.stamp.nanosec == 7 for m in first.markers)
+    corrected_hand = [m for m in spheres if m.id == conversions.CORRECTED_HAND][0]
+    assert corrected_hand.pose.position.x == 0.3
+
+
+def test_arm_chains_match_the_marker_slots():
+    assert ARMS[Side.LEFT].hand == Joint.HAND_LEFT
+    assert conversions.MARKER_SIDE_OFFSET[Side.RIGHT] > conversions.ARM_SEGMENT

@@ -1,0 +1,100 @@
+"""Diagnostics: rates, percentiles, counters, levels and the DiagnosticArray."""
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from kinhand_ros.diagnostics import (CorrectorDiagnostics, RateMeter, WarningThrottle,
+                                     WindowPercentiles,
+                                     build_diagnostic_array)
+
+
+def test_rate_meter_counts_events_within_the_window():
+    meter = RateMeter(window_s=2.0)
+    for index in range(60):
+        meter.record(index / 30.0)  # 30 Hz for 2 s
+    assert meter.rate(59 / 30.0) == 30.0
+    assert meter.rate(3.0) == 29 / 2.0  # the 29 events after t = 1 s
+    assert meter.rate(10.0) == 0.0
+
+
+def test_rate_meter_forgets_old_events_exactly_at_the_window_edge():
+    meter = RateMeter(window_s=1.0)
+    meter.record(0.0)
+    meter.record(0.5)
+    assert meter.rate(0.99) == 2.0
+    assert meter.rate(1.0) == 1.0
+    assert meter.rate(1.5) == 0.0
+
+
+def test_window_percentiles_match_numpy_and_expire():
+    stats = WindowPercentiles(window_s=10.0)
+    values = np.random.default_rng(3).exponential(0.01, size=500)
+    for index, value in enumerate(values):
+        stats.record(index * 0.01, float(value))
+    p50, p99 = stats.percentiles(4.99, (50, 99))
+    assert np.isclose(p50, np.percentile(values, 50))
+    assert np.isclose(p99, np.percentile(values, 99))
+    assert stats.percentiles(100.0, (50,)) is None
+
+
+def test_values_report_every_required_quantity():
+    diagnostics = CorrectorDiagnostics(window_s=1.0)
+    for index in range(30):
+        now = index / 30.0
+        diagnostics.count_input('depth', now)
+        diagnostics.count_input('skeleton', now)
+        diagnostics.count_frame(now, 0.004 + 0.001 * (index % 3))
+    diagnostics.count_drop('camera_info_size_mismatch', 2)
+    diagnostics.count_problem('nonfinite_joint')
+    diagnostics.count_output('hand_left', 30)
+    diagnostics.set_table_sizes({(7, 'left'): 12, (7, 'right'): 3})
+    values = diagnostics.values(29 / 30.0, {'no_depth': 4, 'duplicate_depth': 0})
+    assert values['rate depth (Hz)'] == '30.00'
+    assert values['rate body_index (Hz)'] == '0.00'
+    assert values['frames processed'] == '30'
+    assert values['frames dropped'] == '6'
+    assert values['dropped camera_info_size_mismatch'] == '2'
+    assert values['dropped sync.no_depth'] == '4'
+    assert 'dropped sync.duplicate_depth' not in values
+    assert values['problem nonfinite_joint'] == '1'
+    assert values['core time p50 (ms)'] == '5.00'
+    assert float(values['core time p99 (ms)']) > 5.0
+    assert values['swing table body 7 left'] == '12'
+    assert values['swing table body 7 right'] == '3'
+    assert values['published hand_left'] == '30'
+
+
+def test_level_warns_on_new_drops_and_on_inputs_without_frames():
+    diagnostics = CorrectorDiagnostics(window_s=1.0)
+    assert diagnostics.level(0.0)[0] == DiagnosticStatus.OK
+    diagnostics.count_input('depth', 1.0)
+    assert diagnostics.level(1.0)[0] == DiagnosticStatus.WARN
+    diagnostics.count_input('depth', 1.5)
+    diagnostics.count_frame(1.5, 0.01)
+    assert diagnostics.level(1.6)[0] == DiagnosticStatus.OK
+    diagnostics.count_input('depth', 1.7)
+    diagnostics.count_frame(1.7, 0.01)
+    level, message = diagnostics.level(1.8, {'no_depth': 3})
+    assert level == DiagnosticStatus.WARN and '3 dropped' in message
+    diagnostics.count_input('depth', 1.9)
+    diagnostics.count_frame(1.9, 0.01)
+    assert diagnostics.level(2.0, {'no_depth': 3})[0] == DiagnosticStatus.OK
+
+
+def test_build_diagnostic_array_keeps_order_and_fields():
+    array = build_diagnostic_array(Time(sec=5, nanosec=6), 'kinhand_ros: corrector', 'cam',
+                                   DiagnosticStatus.WARN, 'msg', {'b': '1', 'a': '2'})
+    assert (array.header.stamp.sec, array.header.stamp.nanosec) == (5, 6)
+    (status,) = array.status
+    assert status.level == DiagnosticStatus.WARN and status.hardware_id == 'cam'
+    assert [(kv.key, kv.value) for kv in status.values] == [('b', '1'), ('a', '2')]
+
+
+def test_warning_throttle_is_per_code():
+    throttle = WarningThrottle(period_s=5.0)
+    assert throttle.allow('bad_encoding', 0.0)
+    assert not throttle.allow('bad_encoding', 4.9)
+    assert throttle.allow('zero_size', 4.9)
+    assert throttle.allow('bad_encoding', 5.0)
+    assert throttle.suppressed['bad_encoding'] == 1
