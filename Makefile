@@ -2,9 +2,11 @@
 .PHONY: setup test run demo bench soak clean help
 
 SHELL := /bin/bash
-# A shell with the virtualenv (the ROS prefix) and both built packages; DDS stays on loopback.
+# A shell with the virtualenv (the ROS prefix) and both built packages. DDS stays on loopback,
+# with a shared-memory segment large enough for depth images (params/fastdds_kinect.xml).
 ENV := . .venv/bin/activate && . install/setup.bash && \
-	export ROS_AUTOMATIC_DISCOVERY_RANGE=$${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+	export ROS_AUTOMATIC_DISCOVERY_RANGE=$${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST} && \
+	export FASTRTPS_DEFAULT_PROFILES_FILE=$${FASTRTPS_DEFAULT_PROFILES_FILE:-$(CURDIR)/params/fastdds_kinect.xml}
 ROS_ARGS ?=
 PYTEST_ARGS ?=
 

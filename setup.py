@@ -13,7 +13,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
-        (f'share/{PACKAGE}/params', glob.glob('params/*.yaml')),
+        (f'share/{PACKAGE}/params', glob.glob('params/*.yaml') + glob.glob('params/*.xml')),
         (f'share/{PACKAGE}/launch', glob.glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],

@@ -16,7 +16,8 @@ import rclpy
 from geometry_msgs.msg import Point
 from kinhand_msgs.msg import Joint as JointMsg
 from kinhand_msgs.msg import Skeleton
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -25,7 +26,7 @@ from visualization_msgs.msg import MarkerArray
 
 from kinhand_ros.azure_kinect import (AzureBody, AzureKinectConfig, ConversionStats,
                                       bodies_from_markers, marker_frame_from_msg)
-from kinhand_ros.conversions import make_header
+from kinhand_ros.conversions import make_header, parameter_descriptor
 from kinhand_ros.core.joints import JOINT_COUNT
 
 INPUT_TOPIC = 'body_tracking_data'
@@ -33,6 +34,8 @@ OUTPUT_TOPIC = 'skeleton'
 OUTPUT_QUEUE_DEPTH = 10
 SUMMARY_PERIOD_S = 10.0
 WARN_THROTTLE_S = 5.0
+# The counters of ConversionStats that mean input was dropped (worth a warning).
+_DROPS = ('bad_id', 'unknown_joint', 'duplicate', 'non_finite', 'empty_body')
 
 
 # --- Skeleton message building (to merge into kinhand_ros/conversions.py) ------------------
@@ -51,35 +54,35 @@ def skeleton_msg(body: AzureBody) -> Skeleton:
 
 # -------------------------------------------------------------------------------------------
 
-def _descriptor(item: dataclasses.Field) -> ParameterDescriptor:
-    """Return the ParameterDescriptor of one ``AzureKinectConfig`` field."""
-    meta = item.metadata
-    description = meta['description']
-    if meta.get('choices'):
-        choices = ', '.join(meta['choices'])
-        description += f' One of: {choices}.'
-    descriptor = ParameterDescriptor(name=item.name, description=description)
-    if isinstance(item.default, float) and meta.get('low') is not None:
-        descriptor.floating_point_range = [FloatingPointRange(
-            from_value=float(meta['low']), to_value=float(meta['high']), step=0.0)]
-    return descriptor
+# The depth of the sensor-data input queue: topic-like, fixed when the node starts.
+QUEUE_DEPTH_DESCRIPTOR = ParameterDescriptor(
+    name='input_queue_depth', read_only=True,
+    description='History depth of the best-effort body_tracking_data subscription.',
+    integer_range=[IntegerRange(from_value=1, to_value=100, step=0)])
+DEFAULT_INPUT_QUEUE_DEPTH = 5
 
 
 class AzureKinectBridge(Node):
     """Converts the Azure Kinect driver's body markers into kinhand_msgs/Skeleton."""
 
     def __init__(self, **kwargs: Any) -> None:
+        """Declare the parameters and connect the topics.
+
+        Raises:
+            ValueError: a parameter override is invalid (the message says which and why).
+        """
         super().__init__('azure_kinect_bridge', **kwargs)
         defaults = AzureKinectConfig()
         values = {}
         for item in dataclasses.fields(AzureKinectConfig):
             values[item.name] = self.declare_parameter(
-                item.name, getattr(defaults, item.name), _descriptor(item)).value
+                item.name, getattr(defaults, item.name), parameter_descriptor(item)).value
+        queue_depth = self.declare_parameter('input_queue_depth', DEFAULT_INPUT_QUEUE_DEPTH,
+                                             QUEUE_DEPTH_DESCRIPTOR).value
         config = defaults.replace(**values)
         reason = config.validate()
         if reason:
-            self.get_logger().error(f'invalid parameter ({reason}); using the defaults')
-            config = defaults
+            raise ValueError(f'invalid parameter: {reason}')
         self._config = config
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -88,8 +91,12 @@ class AzureKinectBridge(Node):
         self._publisher = self.create_publisher(
             Skeleton, OUTPUT_TOPIC,
             QoSProfile(depth=OUTPUT_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
+        input_qos = QoSProfile(depth=max(1, min(int(queue_depth), 100)),
+                               reliability=qos_profile_sensor_data.reliability,
+                               durability=qos_profile_sensor_data.durability,
+                               history=qos_profile_sensor_data.history)
         self._subscription = self.create_subscription(
-            MarkerArray, INPUT_TOPIC, self._on_markers, qos_profile_sensor_data)
+            MarkerArray, INPUT_TOPIC, self._on_markers, input_qos)
         self._timer = self.create_timer(SUMMARY_PERIOD_S, self.report)
         self.get_logger().info(
             f'converting {self.resolve_topic_name(INPUT_TOPIC)} -> '
@@ -139,24 +146,25 @@ class AzureKinectBridge(Node):
             f'dropped')
 
 
-_DROPS = ('bad_id', 'unknown_joint', 'duplicate', 'non_finite', 'empty_body')
-
-
 def main(args: Optional[list[str]] = None) -> int:
-    """Run the node until Ctrl-C or shutdown; returns 0."""
+    """Run the node until Ctrl-C or shutdown; returns 0, or 2 for invalid parameters."""
     rclpy.init(args=args)
     node: Optional[AzureKinectBridge] = None
+    code = 0
     try:
         node = AzureKinectBridge()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as error:
+        rclpy.logging.get_logger('azure_kinect_bridge').fatal(f'cannot start: {error}')
+        code = 2
     finally:
         if node is not None:
             node.report(force=True)
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
 
 
 if __name__ == '__main__':

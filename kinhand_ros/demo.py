@@ -9,7 +9,7 @@ paper's Tables 2 and 3 beside ours, and the path of the plot.
 import sys
 import time
 
-from kinhand_ros.evaluation.__main__ import DEFAULT_OUT, evaluate_bag
+from kinhand_ros.evaluation.__main__ import DEFAULT_OUT, evaluate_bag, progress_bar
 from kinhand_ros.sim.bag import fixture_bag
 
 DEMO_SCENE = 'paper'
@@ -20,7 +20,7 @@ def main() -> int:
     started = time.monotonic()
     print(f'demo 1/3: the built-in scene {DEMO_SCENE!r} (rendered once, then cached; about '
           'half a minute the first time)', flush=True)
-    bag = fixture_bag(DEMO_SCENE)
+    bag = fixture_bag(DEMO_SCENE, progress=progress_bar('rendering'))
     print(f'          {bag}', flush=True)
     print('demo 2/3: starting the corrector node and replaying the scene into it at 30 Hz',
           flush=True)

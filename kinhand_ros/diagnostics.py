@@ -95,6 +95,7 @@ class CorrectorDiagnostics:
         self.table_sizes: dict[tuple[int, str], int] = {}
         self._dropped_at_last_report = 0
         self._processed_at_last_report = 0
+        self._sync_drops_seen: collections.Counter = collections.Counter()
 
     def set_window(self, window_s: float) -> None:
         """Change the window of rates and percentiles (keeps the counters)."""
@@ -128,6 +129,13 @@ class CorrectorDiagnostics:
     def set_table_sizes(self, sizes: Mapping[tuple[int, str], int]) -> None:
         """Replace the swing-table size per (body_id, side name)."""
         self.table_sizes = dict(sizes)
+
+    def new_sync_drops(self, sync_drops: Mapping[str, int]) -> dict[str, int]:
+        """Return how many of each synchronizer drop happened since the previous call."""
+        new = {reason: count - self._sync_drops_seen[reason]
+               for reason, count in sync_drops.items() if count > self._sync_drops_seen[reason]}
+        self._sync_drops_seen.update(new)
+        return new
 
     def merge_sync_drops(self, sync_drops: Mapping[str, int]) -> dict[str, int]:
         """Return the frame drops plus the synchronizer's drops (prefixed ``sync.``)."""

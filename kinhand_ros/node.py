@@ -13,7 +13,10 @@ Run: ``python -m kinhand_ros.node --ros-args --params-file params/corrector.yaml
 import collections
 import dataclasses
 import pathlib
+import signal
 import sys
+import threading
+import time
 from typing import Any, Optional
 
 import rclpy
@@ -22,11 +25,13 @@ from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from kinhand_msgs.msg import CorrectionStatus, Skeleton
@@ -34,13 +39,13 @@ from kinhand_ros import conversions
 from kinhand_ros.conversions import ConversionError, MarkerStyle
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.corrector import HandCorrector
+from kinhand_ros.core.types import FrameResult
 from kinhand_ros.diagnostics import CorrectorDiagnostics, WarningThrottle, build_diagnostic_array
 from kinhand_ros.node_config import NodeConfig, all_settings
-from kinhand_ros.sync import StampSynchronizer, SyncedFrame
+from kinhand_ros.sync import DROP_REASONS, StampSynchronizer, SyncedFrame
 
 POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
 STATUS_TOPIC = 'skeleton_corrected/status'
-NANOSECONDS = 1_000_000_000
 # How often the synchronizer's bounded waits are checked.
 SYNC_POLL_PERIOD_S = 0.02
 
@@ -57,7 +62,7 @@ class CorrectorNode(Node):
         super().__init__('corrector', **kwargs)
         self._core_names = {item.name for item in dataclasses.fields(CorrectorConfig)}
         self._node_names = {item.name for item in dataclasses.fields(NodeConfig)}
-        for config_type, item in all_settings():
+        for _, item in all_settings():
             self.declare_parameter(item.name, item.default, conversions.parameter_descriptor(
                 item, bool(item.metadata.get('read_only'))))
         self._core_config = self._read(CorrectorConfig, self._core_names)
@@ -143,8 +148,8 @@ class CorrectorNode(Node):
     def _apply_node_settings(self) -> None:
         settings = self._settings
         self._sync.configure(
-            tolerance_ns=int(round(settings.sync_tolerance_s * NANOSECONDS)),
-            max_wait_ns=int(round(settings.sync_max_wait_s * NANOSECONDS)),
+            tolerance_ns=settings.sync_tolerance_ns,
+            max_wait_ns=settings.sync_max_wait_ns,
             max_pending=settings.sync_buffer_frames,
             expect_body_index=self._sync.expect_body_index and settings.body_index_mode != 'off')
         self._diagnostics.set_window(settings.diagnostics_window_s)
@@ -155,30 +160,37 @@ class CorrectorNode(Node):
 
     # Inputs.
 
-    def _now_ns(self) -> int:
-        return self._steady.now().nanoseconds
+    # Waits and rates run on the monotonic clock, whatever the ROS clock (sim time) does.
+
+    @staticmethod
+    def _now_ns() -> int:
+        return time.monotonic_ns()
+
+    @staticmethod
+    def _now_s() -> float:
+        return time.monotonic()
 
     def _on_depth(self, msg: Image) -> None:
         now = self._now_ns()
-        self._diagnostics.count_input('depth', now / NANOSECONDS)
+        self._diagnostics.count_input('depth', self._now_s())
         self._process(self._sync.add_depth(conversions.stamp_to_ns(msg.header.stamp), msg, now))
 
     def _on_skeleton(self, msg: Skeleton) -> None:
         now = self._now_ns()
-        self._diagnostics.count_input('skeleton', now / NANOSECONDS)
+        self._diagnostics.count_input('skeleton', self._now_s())
         self._process(self._sync.add_skeleton(conversions.stamp_to_ns(msg.header.stamp),
                                               int(msg.body_id), msg, now))
 
     def _on_body_index(self, msg: Image) -> None:
         now = self._now_ns()
-        self._diagnostics.count_input('body_index', now / NANOSECONDS)
+        self._diagnostics.count_input('body_index', self._now_s())
         if self._settings.body_index_mode == 'off':
             return
         self._process(self._sync.add_body_index(conversions.stamp_to_ns(msg.header.stamp),
                                                 msg, now))
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
-        self._diagnostics.count_input('camera_info', self._now_ns() / NANOSECONDS)
+        self._diagnostics.count_input('camera_info', self._now_s())
         try:
             intrinsics = conversions.camera_info_to_intrinsics(msg)
         except ConversionError as error:
@@ -202,6 +214,9 @@ class CorrectorNode(Node):
     # Processing and outputs.
 
     def _process(self, frames: list[SyncedFrame]) -> None:
+        for reason, count in self._diagnostics.new_sync_drops(self._sync.drops).items():
+            if self._throttle.allow(f'sync.{reason}', self._now_s()):
+                self.get_logger().warning(f'{count} {DROP_REASONS[reason]} ({reason})')
         for synced in frames:
             self._process_one(synced)
 
@@ -222,17 +237,16 @@ class CorrectorNode(Node):
         except Exception as error:  # noqa: BLE001 - a core bug must not stop the node
             self._drop('core_error', f'frame {synced.stamp_ns}: the core failed: {error!r}')
             return
-        now_s = self._now_ns() / NANOSECONDS
-        self._diagnostics.count_frame(now_s, result.core_time_s)
-        self._diagnostics.set_table_sizes({(body_id, side.value): size for (body_id, side), size
-                                           in self._corrector.table_sizes().items()})
+        self._diagnostics.count_frame(self._now_s(), result.core_time_s)
         self._frame_id = decoded.frame_id
         header = conversions.make_header(synced.stamp_ns,
                                          self._settings.output_frame_id or decoded.frame_id)
         self._publish(header, synced, decoded, result)
 
-    def _publish(self, header, synced: SyncedFrame, decoded: conversions.FrameInput,
-                 result) -> None:
+    def _publish(self, header: Header, synced: SyncedFrame, decoded: conversions.FrameInput,
+                 result: FrameResult) -> None:
+        if not self.context.ok():
+            return  # shutting down (SIGINT/SIGTERM)
         settings = self._settings
         raws = decoded.raws
         if settings.publish_points and synced.stamp_ns not in self._points_stamps:
@@ -260,7 +274,9 @@ class CorrectorNode(Node):
     def _on_diagnostics(self) -> None:
         if not self._settings.publish_diagnostics:
             return
-        now_s = self._now_ns() / NANOSECONDS
+        now_s = self._now_s()
+        self._diagnostics.set_table_sizes({(body_id, side.value): size for (body_id, side), size
+                                           in self._corrector.table_sizes().items()})
         level, message = self._diagnostics.level(now_s, self._sync.drops)
         values = self._diagnostics.values(now_s, self._sync.drops)
         values['intrinsics'] = 'CameraInfo' if self._have_camera_info else 'defaults'
@@ -273,12 +289,12 @@ class CorrectorNode(Node):
 
     def _drop(self, code: str, text: str) -> None:
         self._diagnostics.count_drop(code)
-        if self._throttle.allow(code, self._now_ns() / NANOSECONDS):
+        if self._throttle.allow(code, self._now_s()):
             self.get_logger().warning(text)
 
     def _problem(self, code: str, text: str) -> None:
         self._diagnostics.count_problem(code)
-        if self._throttle.allow(code, self._now_ns() / NANOSECONDS):
+        if self._throttle.allow(code, self._now_s()):
             self.get_logger().warning(text)
 
     # Swing-table persistence.
@@ -312,7 +328,7 @@ class CorrectorNode(Node):
         path = self._settings.state_file
         if not path:
             return
-        # After SIGINT the context is shut down and /rosout is gone: log to the console only.
+        # Should the context be gone already, /rosout is too: log to the console only.
         logger = (self.get_logger() if self.context.ok()
                   else rclpy.logging.get_logger(f'{self.get_name()}.shutdown'))
         target = pathlib.Path(path)
@@ -327,16 +343,36 @@ class CorrectorNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> int:
-    """Run the corrector until SIGINT/SIGTERM; return the process exit code."""
-    rclpy.init(args=args)
+    """Run the corrector until SIGINT/SIGTERM; return the process exit code.
+
+    rclpy's own signal handlers shut the context down (or raise KeyboardInterrupt) in the
+    middle of whatever callback runs, so a publish or a take can fail with a traceback.
+    Instead, SIGINT and SIGTERM only ask the spin loop to stop after the current callback;
+    the swing tables are then saved and everything is shut down in order.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
     node = None
     code = 0
     try:
         node = CorrectorNode()
-        rclpy.spin(node)
+        wake = node.create_guard_condition(lambda: None)
+
+        def request_stop(signum: int, frame: Any) -> None:
+            stop.set()
+            wake.trigger()
+
+        signal.signal(signal.SIGINT, request_stop)
+        signal.signal(signal.SIGTERM, request_stop)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as error:
+        if node is not None:
+            raise
         rclpy.logging.get_logger('corrector').fatal(f'cannot start: {error}')
         code = 2
     finally:

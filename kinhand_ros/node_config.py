@@ -128,6 +128,16 @@ class NodeConfig:
         '', 'File the swing tables are loaded from at start and saved to at shutdown; empty '
         'disables it.', read_only=True)
 
+    @property
+    def sync_tolerance_ns(self) -> int:
+        """``sync_tolerance_s`` in nanoseconds."""
+        return int(round(self.sync_tolerance_s * 1e9))
+
+    @property
+    def sync_max_wait_ns(self) -> int:
+        """``sync_max_wait_s`` in nanoseconds."""
+        return int(round(self.sync_max_wait_s * 1e9))
+
     def default_intrinsics(self) -> Intrinsics:
         """Return the intrinsics to use until a CameraInfo arrives."""
         return Intrinsics(self.default_fx, self.default_fy, self.default_cx, self.default_cy,

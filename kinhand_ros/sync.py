@@ -80,12 +80,20 @@ class _Released:
     body_index_stamp_ns: Optional[int] = None
 
 
-# Every reason ``StampSynchronizer.drops`` counts. Skeleton reasons count skeletons, the
-# others count images. ``body_index_missing`` counts frames released without the expected
-# body index (they are still processed, from the depth band).
-DROP_REASONS = ('no_depth', 'duplicate_skeleton', 'late_skeleton', 'buffer_overflow',
-                'depth_without_skeleton', 'duplicate_depth', 'body_index_unmatched',
-                'duplicate_body_index', 'body_index_missing')
+# Every reason ``StampSynchronizer.drops`` counts, with what it means. Skeleton reasons
+# count skeletons, the others images; ``body_index_missing`` counts frames released without
+# the expected body index (they are still processed, from the depth band).
+DROP_REASONS = {
+    'no_depth': 'skeletons dropped: their depth image never arrived',
+    'duplicate_skeleton': 'skeletons ignored: same stamp and body_id already received',
+    'late_skeleton': 'skeletons dropped: new body for a frame released too long ago',
+    'buffer_overflow': 'skeletons dropped: too many stamps waiting for their depth',
+    'depth_without_skeleton': 'depth images dropped: no skeleton came for their stamp',
+    'duplicate_depth': 'depth images ignored: their stamp was already received',
+    'body_index_unmatched': 'body index images dropped: no frame came for their stamp',
+    'duplicate_body_index': 'body index images ignored: their stamp was already received',
+    'body_index_missing': 'frames processed without their body index (it never came)',
+}
 
 
 class StampSynchronizer:

@@ -28,7 +28,7 @@ corrector:
     # Hand pixels are kept within this distance of the forearm axis. (range [0.02, 0.4])
     hand_radius_m: 0.08
     # Fewer segmented hand pixels than this fall back to the kinematic hand. (range [1, 10000])
-    min_hand_pixels: 15
+    min_hand_pixels: 4
     # A corrected joint farther than this from the kinematic prediction is refused. (range [0.05,
     #   2.0])
     max_correction_m: 0.35
@@ -67,6 +67,9 @@ corrector:
     # A TRACKED hand within this distance (every axis) of the depth centroid is passed through
     #   unchanged. (range [0.0, 0.2])
     agree_tolerance_m: 0.015
+    # Final radius of the hand-shaped mean shift that finds the hand in 3D: hand pixels lie within
+    #   it of a line along the forearm through the hand centre. (range [0.005, 0.1])
+    hand_kernel_m: 0.02
     # --- node (kinhand_ros.node_config) ---
     # Largest stamp difference paired as one frame; 0 pairs exact stamps only. (range [0.0, 0.05])
     sync_tolerance_s: 0.0

@@ -384,3 +384,64 @@ def assert_points_match(client: Client, expected: Expected, stamps: Optional[set
             assert msg.header.frame_id == FRAME_ID
             point = np.array([msg.point.x, msg.point.y, msg.point.z])
             np.testing.assert_allclose(point, position, atol=tolerance_m, err_msg=topic)
+
+
+def benchmark(n_frames: int = 90, bodies: int = 2, rate_hz: float = 30.0,
+              gap_s: float = 0.0) -> None:
+    """Print the node's end-to-end latency at ``rate_hz`` (run: python test/node_harness.py).
+
+    ``gap_s`` spaces the large images of a frame (see ``replay``); 0 sends them back to
+    back, as a driver would.
+
+    Latency is from publishing a frame's last skeleton to receiving its last corrected
+    skeleton, over DDS between two processes, as a gesture node downstream would see it.
+    """
+    import tempfile
+    offsets = (0.0, 0.9, -0.9)[:bodies]
+    messages = sim_messages(n_frames, lateral_offsets_m=offsets, seed=21)
+    frames = frames_of(messages)
+    rclpy.init()
+    with tempfile.TemporaryDirectory() as folder:
+        node = NodeProcess(pathlib.Path(folder) / 'node.log', '-p', 'diagnostics_window_s:=600.0')
+        client = Client('benchmark_client', node, outputs=('skeleton_corrected', '/diagnostics'))
+        try:
+            assert client.wait_for_discovery(), node.output()
+            sent_at: dict[int, float] = {}
+            done_at: dict[int, float] = {}
+            client.node.create_subscription(
+                Skeleton, 'skeleton_corrected', lambda msg: done_at.__setitem__(
+                    stamp_ns(msg), time.monotonic()),
+                QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            client.spin_for(1.0)  # let the node see the body index publisher
+            start = time.monotonic()
+            for index, frame in enumerate(frames):
+                client.spin_until(lambda: time.monotonic() >= start + index / rate_hz, 1.0)
+                for message in frame:
+                    client.publish(message.topic, message.raw)
+                    if gap_s and len(message.raw) > LARGE_MESSAGE_BYTES:
+                        client.spin_for(gap_s)
+                sent_at[frame[0].stamp_ns] = time.monotonic()
+            client.spin_until(lambda: len(done_at) >= len(frames), 5.0)
+            client.spin_for(1.2)
+            latencies = np.array([done_at[s] - sent_at[s] for s in sent_at if s in done_at])
+            values = client.diagnostics()
+            print(f'{len(frames)} frames x {bodies} bodies at {rate_hz:.0f} Hz: '
+                  f'{len(latencies)} frames out, {len(frames) - len(latencies)} missing')
+            if latencies.size:
+                p50, p99 = np.percentile(latencies[1:] if latencies.size > 1 else latencies,
+                                         [50, 99]) * 1e3
+                print(f'end-to-end latency (after the first frame) p50 {p50:.1f} ms, '
+                      f'p99 {p99:.1f} ms')
+            print(f'node: frames processed {values.get("frames processed")}, core time p50 '
+                  f'{values.get("core time p50 (ms)")} ms, p99 {values.get("core time p99 (ms)")}'
+                  f' ms; dropped: ' + ', '.join(f'{key[8:]} {value}' for key, value
+                                               in values.items() if key.startswith('dropped ')))
+        finally:
+            client.destroy()
+            node.interrupt()
+            rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    benchmark(bodies=int(sys.argv[1]) if len(sys.argv) > 1 else 2,
+              gap_s=float(sys.argv[2]) if len(sys.argv) > 2 else 0.0)

@@ -22,11 +22,17 @@ TARGETS = {TrackingState.TRACKED: 97.0, TrackingState.INFERRED: 92.0}
 
 
 @lru_cache(maxsize=None)
-def scene_samples(name: str, n_frames: int = SCENE_FRAMES) -> dict:
-    """Raw, corrected and true hands of every scored sample, per side."""
+def scene_samples(name: str, n_frames: int = SCENE_FRAMES, noise_free: bool = False) -> dict:
+    """Raw, corrected and true hands of every scored sample, per side.
+
+    With ``noise_free`` the tracker's joints carry no noise (the sensor keeps its own).
+    """
     corrector = HandCorrector()
     samples = {side: {'raw': [], 'corrected': [], 'truth': [], 'state': []} for side in Side}
-    for sim in generate(SCENES[name].replace(n_frames=n_frames)):
+    scene = SCENES[name].replace(n_frames=n_frames)
+    if noise_free:
+        scene = scene.replace(tracker_noise=False)
+    for sim in generate(scene):
         result = corrector.process(sim.frame)
         if sim.truth.warmup:
             continue
@@ -69,11 +75,25 @@ def test_every_scored_sample_has_an_output(name):
         assert np.all(np.isfinite(scene_samples(name)[side]['corrected']))
 
 
+def test_a_noise_free_tracked_hand_is_not_made_worse():
+    record = scene_samples('paper', 150, noise_free=True)
+    for side in Side:
+        tracked = record[side]['state'] == TrackingState.TRACKED
+        assert np.count_nonzero(tracked) > 0
+        raw, ours = (paper_correct(record[side][which], record[side]['truth'])
+                     for which in ('raw', 'corrected'))
+        assert accuracy_percent(ours, tracked) >= accuracy_percent(raw, tracked)
+        raw_error, our_error = (np.linalg.norm(record[side][which] - record[side]['truth'],
+                                               axis=1)[tracked]
+                                for which in ('raw', 'corrected'))
+        assert np.mean(our_error) <= np.mean(raw_error)
+
+
 def main() -> None:
     """Print the accuracy per scene, arm and state, raw tracker against corrected."""
     print(f'{"scene":14s} {"arm":6s} {"state":9s} {"n":>4s} {"raw %":>7s} {"ours %":>7s}'
           f' {"target":>7s}')
-    for name in ('paper', 'out_of_plane'):
+    for name in ('paper', 'out_of_plane', 'two_bodies', 'crossing'):
         for side in Side:
             states = scene_samples(name)[side]['state']
             for state in (TrackingState.TRACKED, TrackingState.INFERRED):

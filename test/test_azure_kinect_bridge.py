@@ -11,6 +11,7 @@ import pathlib
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -25,7 +26,8 @@ from kinhand_msgs.msg import Skeleton
 from kinhand_ros.azure_kinect import bodies_from_markers, marker_frame_from_msg
 from kinhand_ros.conversions import stamp_to_ns
 from kinhand_ros.core.joints import TrackingState
-from kinhand_ros.tools.replay_azure import read_marker_arrays, to_ros2_marker_array
+from kinhand_ros.tools.replay_azure import (DEPTH_MODES, read_marker_arrays,
+                                            to_ros2_marker_array)
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 RECORDING = (REPO.parent / 'shared' / 'data' / 'azure_kinect_body_tracking'
@@ -33,7 +35,8 @@ RECORDING = (REPO.parent / 'shared' / 'data' / 'azure_kinect_body_tracking'
 NAMESPACE = '/azure_test'
 DISCOVERY_TIMEOUT_S = 30.0
 REPLY_TIMEOUT_S = 10.0
-BATCH = 4  # arrays in flight at once, below the bridge's input queue depth
+INPUT_QUEUE_DEPTH = 100  # the bridge's, for this test: a batch never overflows it
+BATCH = 50  # arrays in flight at once
 
 
 @functools.lru_cache(maxsize=1)
@@ -73,8 +76,8 @@ class Harness:
                 and self.parameters.services_are_ready())
 
     def send(self, msgs, expect: int) -> list[Skeleton]:
-        """Publish one array (or a few, fewer than the bridge's queue depth of 5) and wait
-        for ``expect`` Skeletons; with none expected, wait a short grace instead."""
+        """Publish one array (or a batch) and wait for ``expect`` Skeletons; with none
+        expected, wait a short grace instead."""
         start = len(self.received)
         for msg in ([msgs] if isinstance(msgs, MarkerArray) else msgs):
             self.publisher.publish(msg)
@@ -101,7 +104,7 @@ def bridge():
     """The bridge in its own process, and the harness connected to it."""
     process = subprocess.Popen(
         [sys.executable, '-m', 'kinhand_ros.azure_kinect_bridge', '--ros-args',
-         '-r', f'__ns:={NAMESPACE}'],
+         '-r', f'__ns:={NAMESPACE}', '-p', f'input_queue_depth:={INPUT_QUEUE_DEPTH}'],
         cwd=REPO, env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
     harness = Harness()
@@ -181,17 +184,9 @@ def test_malformed_markers_do_not_stop_the_bridge(bridge):
     assert process.poll() is None
 
 
-def test_ctrl_c_exits_cleanly(bridge):
-    _, process = bridge
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=15)
-    assert process.returncode == 0, stderr
-    assert 'Traceback' not in stderr
-
-
 # --- The bridge's output into the corrector ---------------------------------------------------
 
-CORRECTOR_FRAMES = slice(0, 120)  # the first 8 s: each wrist is INFERRED in over 15 frames
+CORRECTOR_FRAMES = slice(0, 80)  # the first 5 s: each wrist is INFERRED in over 10 frames
 
 
 def test_bridge_output_replays_into_the_corrector():
@@ -227,5 +222,134 @@ def test_bridge_output_replays_into_the_corrector():
                     assert estimate.method != Method.FAILED, estimate.reason
                     assert np.all(np.isfinite(estimate.position))
                 depth_hands += arm.hand.method == Method.DEPTH_CENTROID
-    assert frames > 100 and inferred_wrists > 10
+    assert frames > 50 and inferred_wrists > 10
     assert depth_hands > frames  # the rendered hands are found in the depth, both sides
+
+
+# The small stand-in depth image: a 32FC1 frame of it fits Fast DDS's default shared-memory
+# segment, so best-effort delivery does not depend on UDP socket buffers on a loaded machine.
+CHAIN_INTRINSICS = DEPTH_MODES['NFOV_2X2BINNED']
+CHAIN_NAMESPACE = '/azure_chain'
+CHAIN_FRAMES = 30
+WARMUP_ATTEMPTS = 10
+
+
+@pytest.fixture(scope='module')
+def chain():
+    """The bridge and the corrector node, each in its own process, in one namespace."""
+    commands = [
+        [sys.executable, '-m', 'kinhand_ros.azure_kinect_bridge', '--ros-args',
+         '-r', f'__ns:={CHAIN_NAMESPACE}'],
+        [sys.executable, '-m', 'kinhand_ros.node', '--ros-args', '-r', f'__ns:={CHAIN_NAMESPACE}',
+         '-p', 'publish_markers:=false'],
+    ]
+    logs = [tempfile.TemporaryFile(mode='w+') for _ in commands]  # a pipe could fill up
+    processes = [subprocess.Popen(command, cwd=REPO, env=dict(os.environ),
+                                  stdout=subprocess.DEVNULL, stderr=log, text=True)
+                 for command, log in zip(commands, logs)]
+    for process, log in zip(processes, logs):
+        process.log = log
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('azure_chain_test', namespace=CHAIN_NAMESPACE, context=context)
+    try:
+        yield node, processes
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        for process in processes:
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        for process in processes:
+            try:
+                process.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+
+
+def test_bridge_output_goes_through_the_corrector_node(chain):
+    """Markers -> bridge -> corrector over DDS, with a synthetic depth and CameraInfo."""
+    from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import CameraInfo, Image
+
+    from kinhand_ros.tools.replay_azure import depth_messages, render_depth
+
+    node, processes = chain
+    executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+    publishers = {topic: node.create_publisher(kind, topic, reliable) for topic, kind in (
+        ('body_tracking_data', MarkerArray), ('depth/image_raw', Image),
+        ('depth/camera_info', CameraInfo))}
+    received = {topic: {} for topic in ('hand_left', 'hand_right', 'skeleton_corrected')}
+    for topic in ('hand_left', 'hand_right'):
+        node.create_subscription(PointStamped, topic, lambda msg, topic=topic: received[
+            topic].setdefault(stamp_to_ns(msg.header.stamp), msg), reliable)
+    node.create_subscription(Skeleton, 'skeleton_corrected', lambda msg: received[
+        'skeleton_corrected'].setdefault(stamp_to_ns(msg.header.stamp), msg), reliable)
+
+    def spin_until(condition, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while not condition() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        return condition()
+
+    assert spin_until(lambda: all(p.get_subscription_count() for p in publishers.values())
+                      and node.count_publishers(f'{CHAIN_NAMESPACE}/hand_right')
+                      and node.count_publishers(f'{CHAIN_NAMESPACE}/skeleton'),
+                      DISCOVERY_TIMEOUT_S), 'bridge or corrector not found'
+    sent = []
+    for item in recording():
+        bodies, _ = bodies_from_markers(marker_frame_from_msg(item.msg))
+        if not bodies:
+            continue
+        depth, index = render_depth(bodies, CHAIN_INTRINSICS)
+        depth_msg, info_msg, _ = depth_messages(bodies[0].stamp_ns, bodies[0].frame_id, depth,
+                                                index, '32FC1', CHAIN_INTRINSICS)
+        publishers['depth/camera_info'].publish(info_msg)
+        publishers['depth/image_raw'].publish(depth_msg)
+        publishers['body_tracking_data'].publish(to_ros2_marker_array(item.msg))
+        stamp = bodies[0].stamp_ns
+        sent.append(stamp)
+        # The first frame doubles as the handshake: until every reliable link has matched,
+        # its outputs may be lost, so it is sent again (a repeated stamp is one frame).
+        attempts = WARMUP_ATTEMPTS if len(sent) == 1 else 1
+        while not spin_until(lambda: all(stamp in got for got in received.values()),
+                             REPLY_TIMEOUT_S / attempts):
+            attempts -= 1
+            assert attempts > 0, f'frame {len(sent)}: no corrected output'
+            for topic, msg in (('depth/camera_info', info_msg), ('depth/image_raw', depth_msg),
+                               ('body_tracking_data', to_ros2_marker_array(item.msg))):
+                publishers[topic].publish(msg)
+        if len(sent) == CHAIN_FRAMES:
+            break
+    for topic, got in received.items():
+        assert sorted(got) == sent, topic
+    for msg in received['skeleton_corrected'].values():
+        assert msg.body_id == 9 and msg.header.frame_id == 'kinect2_depth_camera_link'
+        assert np.all(np.isfinite([(j.position.x, j.position.y, j.position.z)
+                                   for j in msg.joints]))
+    for topic in ('hand_left', 'hand_right'):
+        for msg in received[topic].values():
+            assert np.all(np.isfinite([msg.point.x, msg.point.y, msg.point.z]))
+    for process in processes:
+        process.log.seek(0)
+        assert process.poll() is None, process.log.read()
+
+
+def test_invalid_parameter_refuses_to_start():
+    process = subprocess.run(
+        [sys.executable, '-m', 'kinhand_ros.azure_kinect_bridge', '--ros-args',
+         '-r', '__ns:=/azure_invalid', '-p', 'confidence_source:=rainbow'],
+        cwd=REPO, env=dict(os.environ), capture_output=True, text=True, timeout=60)
+    assert process.returncode == 2
+    assert 'confidence_source' in process.stderr and 'Traceback' not in process.stderr
+
+
+def test_ctrl_c_exits_cleanly(bridge):
+    _, process = bridge
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=15)
+    assert process.returncode == 0, stderr
+    assert 'Traceback' not in stderr

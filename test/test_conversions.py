@@ -1,4 +1,4 @@
-"""conversions: Image / CameraInfo / Skeleton in, PointStamped / Skeleton / status / markers out."""
+"""conversions: Image, CameraInfo, Skeleton in; PointStamped, Skeleton, status, markers out."""
 
 import numpy as np
 import pytest
@@ -275,3 +275,21 @@ def test_marker_array_has_stable_ids_namespaces_colours_and_lifetimes():
 def test_arm_chains_match_the_marker_slots():
     assert ARMS[Side.LEFT].hand == Joint.HAND_LEFT
     assert conversions.MARKER_SIDE_OFFSET[Side.RIGHT] > conversions.ARM_SEGMENT
+
+
+def test_state_json_round_trips():
+    state = {'version': 1, 'bodies': {'7': {'left': {'table': {'bins': 90, 'entries': []}}}}}
+    assert conversions.state_from_json(conversions.state_to_json(state), 1) == state
+
+
+@pytest.mark.parametrize('text, words', [
+    ('{ not json', 'not JSON'),
+    ('[1, 2]', 'not a kinhand_ros.swing_tables file'),
+    ('{"format": "someone.else", "state": {}}', 'not a kinhand_ros.swing_tables file'),
+    ('{"format": "kinhand_ros.swing_tables", "state": {"version": 999}}', 'state version 999'),
+    ('{"format": "kinhand_ros.swing_tables", "state": 5}', 'state version None'),
+])
+def test_corrupt_or_foreign_state_files_are_refused(text, words):
+    with pytest.raises(ConversionError, match=words) as error:
+        conversions.state_from_json(text, 1)
+    assert error.value.code == 'bad_state_file'

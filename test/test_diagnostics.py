@@ -98,3 +98,11 @@ def test_warning_throttle_is_per_code():
     assert throttle.allow('zero_size', 4.9)
     assert throttle.allow('bad_encoding', 5.0)
     assert throttle.suppressed['bad_encoding'] == 1
+
+
+def test_new_sync_drops_reports_only_what_is_new():
+    diagnostics = CorrectorDiagnostics()
+    assert diagnostics.new_sync_drops({'no_depth': 2}) == {'no_depth': 2}
+    assert diagnostics.new_sync_drops({'no_depth': 2}) == {}
+    assert diagnostics.new_sync_drops({'no_depth': 3, 'duplicate_depth': 1}) == {
+        'no_depth': 1, 'duplicate_depth': 1}

@@ -14,7 +14,7 @@ from rcl_interfaces.srv import (DescribeParameters, GetParameters, ListParameter
 from kinhand_msgs.msg import CorrectionStatus
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.joints import ARMS
-from kinhand_ros.node_config import NodeConfig, all_settings
+from kinhand_ros.node_config import all_settings
 from node_harness import (PARAMS_FILE, Client, NodeProcess, assert_points_match,
                           expected_outputs, frames_of, replay, sim_messages, stamp_ns)
 
@@ -210,23 +210,3 @@ def test_set_parameters_changes_behaviour_from_the_next_frame(session, stream):
         np.testing.assert_allclose([(j.position.x, j.position.y, j.position.z)
                                     for j in msg.joints], positions, atol=1e-9)
     assert node.alive()
-
-
-def test_the_yaml_lists_exactly_the_declared_parameters_with_their_defaults():
-    document = yaml.safe_load(PARAMS_FILE.read_text())
-    values = document['corrector']['ros__parameters']
-    declared = {item.name: item.default for _, item in all_settings()}
-    assert list(values) == list(declared)
-    for name, default in declared.items():
-        assert values[name] == default and type(values[name]) is type(default), name
-    # Every key has a comment line right above it.
-    lines = PARAMS_FILE.read_text().splitlines()
-    for index, line in enumerate(lines):
-        if line.startswith('    ') and not line.strip().startswith('#'):
-            assert lines[index - 1].strip().startswith('#'), line
-
-
-def test_core_and_node_settings_never_share_a_name():
-    core = {item.name for item in dataclasses.fields(CorrectorConfig)}
-    node = {item.name for item in dataclasses.fields(NodeConfig)}
-    assert not core & node

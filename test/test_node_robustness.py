@@ -1,5 +1,7 @@
 """After a burst of malformed messages the node keeps processing good frames correctly."""
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 import rclpy
@@ -9,6 +11,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from kinhand_msgs.msg import Skeleton
 from kinhand_ros import conversions
 from kinhand_ros.core.joints import Joint, TrackingState
+from kinhand_ros.core.types import Intrinsics
 from node_harness import (FRAME_ID, POINT_TOPICS, Client, NodeProcess, assert_points_match,
                           expected_outputs, frames_of, replay, sim_messages, stamp_ns)
 
@@ -31,82 +34,125 @@ def restamp(msg, stamp, frame_id=FRAME_ID):
     return msg
 
 
+@dataclass
+class Case:
+    """One malformed input: its messages, and how to tell that the node has seen it.
+
+    ``seen`` is ('log', text): the node logged ``text``; ('output', None): a corrected
+    skeleton of the case's stamp came out; ('diagnostics', key): the counter ``key`` is set.
+    """
+
+    name: str
+    stamp: int
+    messages: list
+    seen: tuple
+
+
+def index_image(base) -> Image:
+    return deserialize_message(serialize_message(base['body_index/image_raw']), Image)
+
+
 def burst_cases():
-    """(name, messages) per malformed case, each with its own stamp and body id."""
+    """The malformed inputs, each with its own stamp and (churning) body id."""
     base = template()
     depth_mm = conversions.depth_to_array(base['depth/image_raw'])[0]
+    header = conversions.make_header(0, FRAME_ID)
     cases = []
 
-    def frame(name, depth=None, skeleton=None, extra=(), frame_id=FRAME_ID):
-        index = len(cases)
-        stamp = BURST_START_NS + index * PERIOD_NS
+    def frame(name, depth=None, skeleton=None, extra=(), frame_id=FRAME_ID, seen=None,
+              stamp=None, body_id=None):
+        stamp = stamp or BURST_START_NS + len(cases) * PERIOD_NS
         messages = list(extra)
         if depth is not None:
             # With its body index, so the frame is complete as soon as it arrives.
-            messages.append(('body_index/image_raw', restamp(index_image(), stamp)))
+            messages.append(('body_index/image_raw', restamp(index_image(base), stamp)))
             messages.append(('depth/image_raw', restamp(depth, stamp)))
         if skeleton is not False:
-            body = skeleton if skeleton is not None else deserialize_like(base['skeleton'])
-            body.body_id = 900 + index  # body_id churn: every case is a new body
+            body = skeleton if skeleton is not None else copy_skeleton(base['skeleton'])
+            body.body_id = body_id or 900 + len(cases)  # body_id churn: a new body per case
             messages.append(('skeleton', restamp(body, stamp, frame_id)))
-        cases.append((name, stamp, messages))
+        cases.append(Case(name, stamp, messages, seen or ('log', f'frame {stamp}')))
 
-    header = conversions.make_header(0, FRAME_ID)
-
-    def index_image():
-        return deserialize_message(serialize_message(base['body_index/image_raw']), Image)
+    def depth16(array=depth_mm):
+        return conversions.array_to_image(array, '16UC1', header)
 
     rgb = Image(height=42, width=51, encoding='rgb8', step=51 * 3)  # small: it is refused
     rgb.data = bytes(42 * 51 * 3)
     frame('rgb8', rgb)
-    frame('8UC1', conversions.array_to_image(np.zeros((424, 512), np.uint8), 'mono8', header))
-    dict(cases[-1][2])['depth/image_raw'].encoding = '8UC1'
-    big = conversions.array_to_image(depth_mm, '16UC1', header)
+    mono = conversions.array_to_image(np.zeros((424, 512), np.uint8), 'mono8', header)
+    mono.encoding = '8UC1'
+    frame('8UC1', mono)
+    big = depth16()
     big.is_bigendian = 1
     big.data = depth_mm.astype('>u2').tobytes()
-    frame('big-endian 16UC1 (valid)', big)
+    frame('big-endian 16UC1 (valid)', big, seen=('output', None))
     metres = depth_mm.astype(np.float32) / 1000.0
     metres[::7, ::5] = np.nan
     metres[::11, ::3] = np.inf
-    frame('32FC1 with NaN and inf', conversions.array_to_image(metres, '32FC1', header))
-    bad_step = conversions.array_to_image(depth_mm, '16UC1', header)
+    frame('32FC1 with NaN and inf', conversions.array_to_image(metres, '32FC1', header),
+          seen=('output', None))
+    bad_step = depth16()
     bad_step.step += 2
     frame('step disagrees with data', bad_step)
     frame('zero size', Image(encoding='16UC1'))
     huge = Image(height=16000, width=16000, step=32000, encoding='16UC1')
     huge.data = bytes(64)
     frame('huge declared size over small data', huge)
-    frame('all-zero depth', conversions.array_to_image(np.zeros_like(depth_mm), '16UC1',
-                                                       header))
-    corrupt = deserialize_like(base['skeleton'])
+    frame('all-zero depth', depth16(np.zeros_like(depth_mm)), seen=('output', None))
+    corrupt = copy_skeleton(base['skeleton'])
     corrupt.joints[Joint.HAND_LEFT].position.x = float('nan')
     corrupt.joints[Joint.WRIST_RIGHT].position.z = float('inf')
     corrupt.joints[Joint.ELBOW_LEFT].position.z = -1.0
-    frame('NaN, inf and negative joints', conversions.array_to_image(depth_mm, '16UC1', header),
-          corrupt)
-    untracked = deserialize_like(base['skeleton'])
+    frame('NaN, inf and negative joints', depth16(), corrupt)
+    untracked = copy_skeleton(base['skeleton'])
     for joint in untracked.joints:
         joint.tracking_state = TrackingState.NOT_TRACKED
-    frame('every joint NOT_TRACKED', conversions.array_to_image(depth_mm, '16UC1', header),
-          untracked)
-    frame('skeleton without depth')
-    frame('depth without skeleton', conversions.array_to_image(depth_mm, '16UC1', header),
-          skeleton=False)
-    zero_k = CameraInfo(height=424, width=512, k=[0.0] * 9)
-    frame('CameraInfo with a zero K', conversions.array_to_image(depth_mm, '16UC1', header),
-          extra=[('depth/camera_info', restamp(zero_k, 0))])
-    frame('frame_id disagrees', conversions.array_to_image(depth_mm, '16UC1', header),
-          frame_id='some_other_frame')
+    frame('every joint NOT_TRACKED', depth16(), untracked)
+    frame('skeleton without depth', seen=('diagnostics', 'dropped sync.no_depth'))
+    frame('depth without skeleton', depth16(), skeleton=False,
+          seen=('diagnostics', 'dropped sync.depth_without_skeleton'))
+    zero_k = restamp(CameraInfo(height=424, width=512, k=[0.0] * 9), 0)
+    frame('CameraInfo with a zero K', depth16(), extra=[('depth/camera_info', zero_k)],
+          seen=('log', 'CameraInfo ignored'))
+    frame('frame_id disagrees', depth16(), frame_id='some_other_frame')
+    repeat = next(case for case in cases if case.name == 'all-zero depth')
+    cases.append(Case('a frame sent again', repeat.stamp, repeat.messages,
+                      ('diagnostics', 'dropped sync.duplicate_depth')))
+    late = BURST_START_NS + (len(cases) + 2) * PERIOD_NS
+    frame('newer stamp first', depth16(), stamp=late, seen=('output', None), body_id=980)
+    frame('older stamp after it', depth16(), stamp=late - PERIOD_NS, seen=('output', None),
+          body_id=981)
     return base, depth_mm, cases
 
 
-def deserialize_like(msg):
+def copy_skeleton(msg):
     copy = Skeleton(body_id=msg.body_id)
     for target, source in zip(copy.joints, msg.joints):
         target.position.x, target.position.y, target.position.z = (
             source.position.x, source.position.y, source.position.z)
         target.tracking_state = source.tracking_state
     return copy
+
+
+def seen(client: Client, node: NodeProcess, case: Case) -> bool:
+    kind, what = case.seen
+    if kind == 'log':
+        return what in node.output()
+    if kind == 'output':
+        return case.stamp in {stamp_ns(m) for m in client.received['skeleton_corrected']}
+    return int(client.diagnostics().get(what, 0)) > 0
+
+
+def deliver(client: Client, messages: list, observed, attempts: int = 6,
+            wait_s: float = 1.5) -> bool:
+    """Send messages (spaced) until ``observed()``; best effort may lose a large sample."""
+    for _ in range(attempts):
+        for topic, msg in messages:
+            client.publish(topic, msg)
+            client.spin_for(0.02)
+        if client.spin_until(observed, wait_s):
+            return True
+    return False
 
 
 @pytest.fixture(scope='module')
@@ -118,7 +164,8 @@ def good_stream():
 def session(tmp_path_factory, good_stream):
     folder = tmp_path_factory.mktemp('robust')
     rclpy.init()
-    node = NodeProcess(folder / 'node.log', '-p', 'warn_throttle_s:=0.0')
+    node = NodeProcess(folder / 'node.log', '-p', 'warn_throttle_s:=0.0', '-p',
+                       'diagnostics_period_s:=0.25')
     client = Client('robust_client', node)
     try:
         assert client.wait_for_discovery(), f'no discovery:\n{node.output()}'
@@ -126,57 +173,31 @@ def session(tmp_path_factory, good_stream):
         assert client.publish_until('depth/camera_info', base['depth/camera_info'], lambda: (
             client.diagnostics().get('intrinsics') == 'CameraInfo'
             and client.diagnostics().get('body index paired') == 'True')), node.output()
-        for _, _, messages in cases:
-            for topic, msg in messages:
-                client.publish(topic, msg)
-                client.spin_for(0.02)
-            client.spin_for(0.05)
-        # Duplicates and out-of-order stamps: the all-zero case again, then two new stamps
-        # sent newest first.
-        for _, _, messages in [case for case in cases if case[0] == 'all-zero depth']:
-            for topic, msg in messages:
-                client.publish(topic, msg)
-                client.spin_for(0.02)
-        late = BURST_START_NS + (len(cases) + 2) * PERIOD_NS
-        early = late - PERIOD_NS
-        for stamp, body_id in ((late, 980), (early, 981)):
-            client.publish('body_index/image_raw', restamp(deserialize_message(
-                serialize_message(base['body_index/image_raw']), Image), stamp))
-            client.spin_for(0.02)
-            client.publish('depth/image_raw', restamp(
-                conversions.array_to_image(depth_mm, '16UC1', conversions.make_header(0, '')),
-                stamp))
-            client.spin_for(0.02)
-            skeleton = deserialize_like(base['skeleton'])
-            skeleton.body_id = body_id
-            client.publish('skeleton', restamp(skeleton, stamp))
-            client.spin_for(0.05)
-        # A CameraInfo whose size disagrees with the images: the next frame is skipped.
+        for case in cases:
+            assert deliver(client, case.messages, lambda: seen(client, node, case)), (
+                case.name, node.output())
+        # A CameraInfo whose size disagrees with the images: the next frame is skipped...
         wrong = conversions.intrinsics_to_camera_info(
-            conversions.camera_info_to_intrinsics(base['depth/camera_info']).__class__(
-                365.0, 365.0, 320.0, 240.0, 640, 480), conversions.make_header(0, FRAME_ID))
-        client.publish('depth/camera_info', wrong)
-        client.spin_for(0.3)
-        stamp = late + PERIOD_NS
-        client.publish('body_index/image_raw', restamp(deserialize_message(
-            serialize_message(base['body_index/image_raw']), Image), stamp))
-        client.spin_for(0.02)
-        client.publish('depth/image_raw', restamp(
-            conversions.array_to_image(depth_mm, '16UC1', conversions.make_header(0, '')),
-            stamp))
-        client.spin_for(0.02)
-        skeleton = deserialize_like(base['skeleton'])
-        skeleton.body_id = 990
-        client.publish('skeleton', restamp(skeleton, stamp))
-        assert client.spin_until(lambda: int(client.diagnostics().get(
-            'dropped camera_info_size_mismatch', 0)) > 0, 10.0), client.diagnostics()
-        client.publish('depth/camera_info', base['depth/camera_info'])
-        client.spin_for(0.3)
-        burst_diagnostics = dict(client.diagnostics())
-        good_start = {len(client.received[topic]) for topic in POINT_TOPICS}
+            Intrinsics(365.0, 365.0, 320.0, 240.0, 640, 480), conversions.make_header(0, ''))
+        assert deliver(client, [('depth/camera_info', wrong)],
+                       lambda: 'CameraInfo says' in node.output() or '640, height=480'
+                       in node.output())
+        stamp = BURST_START_NS + 100 * PERIOD_NS
+        skipped = [('body_index/image_raw', restamp(index_image(base), stamp)),
+                   ('depth/image_raw', restamp(conversions.array_to_image(
+                       depth_mm, '16UC1', conversions.make_header(0, '')), stamp)),
+                   ('skeleton', restamp(copy_skeleton(base['skeleton']), stamp))]
+        assert deliver(client, skipped, lambda: f'frame {stamp} skipped: depth image is '
+                       '512x424, CameraInfo says 640x480' in node.output()), node.output()
+        # ...until a good one comes.
+        intrinsics_logged = node.output().count('intrinsics from CameraInfo')
+        assert deliver(client, [('depth/camera_info', base['depth/camera_info'])],
+                       lambda: node.output().count('intrinsics from CameraInfo')
+                       > intrinsics_logged)
         replay(client, good_stream)
+        client.spin_for(0.6)  # one more diagnostics report
         exit_code = node.interrupt()
-        yield client, node, cases, burst_diagnostics, good_start, exit_code
+        yield client, node, cases, exit_code
     finally:
         client.destroy()
         node.kill()
@@ -184,7 +205,7 @@ def session(tmp_path_factory, good_stream):
 
 
 def test_every_bad_input_is_counted_by_its_reason(session):
-    client, _, _, _, _, _ = session
+    client, _, _, _ = session
     values = client.diagnostics()
     for key in ('dropped bad_encoding', 'dropped size_mismatch', 'dropped zero_size',
                 'dropped frame_id_mismatch', 'dropped camera_info_size_mismatch',
@@ -199,21 +220,23 @@ def test_every_bad_input_is_counted_by_its_reason(session):
 
 
 def test_bad_inputs_are_logged_and_never_crash(session):
-    _, node, _, _, _, exit_code = session
+    _, node, _, exit_code = session
     output = node.output()
     for words in ("encoding 'rgb8'", "encoding '8UC1'", 'image size is 0x0', 'data has 64 bytes',
                   "frame_id 'some_other_frame'", 'CameraInfo ignored',
-                  'nonfinite_joint', 'depth image is 512x424, CameraInfo says 640x480'):
+                  'nonfinite_joint', 'depth image is 512x424, CameraInfo says 640x480',
+                  'skeletons dropped: their depth image never arrived (no_depth)',
+                  'depth images ignored: their stamp was already received'):
         assert words in output, words
     assert 'Traceback' not in output
     assert exit_code == 0, output
 
 
 def test_decodable_bad_frames_give_finite_outputs(session):
-    client, _, cases, _, _, _ = session
-    stamps = {stamp for _, stamp, _ in cases}
+    client, _, cases, _ = session
+    stamps = {case.stamp for case in cases}
     published = {stamp_ns(msg) for topic in POINT_TOPICS for msg in client.received[topic]}
-    by_name = {name: stamp for name, stamp, _ in cases}
+    by_name = {case.name: case.stamp for case in cases}
     for name in ('big-endian 16UC1 (valid)', '32FC1 with NaN and inf',
                  'NaN, inf and negative joints'):
         assert by_name[name] in published, name
@@ -229,7 +252,7 @@ def test_decodable_bad_frames_give_finite_outputs(session):
 
 
 def test_good_frames_after_the_burst_are_processed_correctly(session, good_stream):
-    client, _, _, _, _, _ = session
+    client, _, _, _ = session
     expected = expected_outputs(good_stream)
     for topic in POINT_TOPICS:
         assert len(expected.points[topic]) == GOOD_FRAMES, topic

@@ -179,8 +179,9 @@ class NodeHarness:
     def alive(self) -> None:
         """Raise RuntimeError when the node process has exited."""
         if self.process.poll() is not None:
-            raise RuntimeError(f'the corrector node exited with {self.process.returncode}: '
-                               f'{self.process.stderr.read()[-2000:] if self.process.stderr else ""}')
+            stderr = self.process.stderr.read()[-2000:] if self.process.stderr else ''
+            raise RuntimeError(
+                f'the corrector node exited with {self.process.returncode}: {stderr}')
 
 
 def paced_run(harness: NodeHarness, frames: Sequence[SerializedFrame], count: int,

@@ -30,7 +30,8 @@ def rows(figures: dict) -> list[tuple[str, str, str, str]]:
     core = figures.get('core')
     if core:
         table.append(('core per frame, 1 body, 512x424 (median / p99)',
-                      f'{_ms(core["core"]["median_ms"])} / {_ms(core["core"]["p99_ms"])}', '', ''))
+                      f'{_ms(core["core"]["median_ms"])} / {_ms(core["core"]["p99_ms"])}',
+                      '', ''))
         table.append(('5x5 medianBlur of the same frame (median)',
                       _ms(core['median_blur']['median_ms']), '', ''))
         table.append(('core / medianBlur', f'{core["ratio"]:.1f}x',
@@ -52,9 +53,10 @@ def rows(figures: dict) -> list[tuple[str, str, str, str]]:
     pixels = figures.get('pixels') or {}
     for size, item in pixels.items():
         ok = item['linearity'] <= LINEARITY_TOLERANCE if item['pixel_ratio'] > 1 else None
+        blur = _ms(item['median_blur']['median_ms'])
         table.append((f'{size} depth, median (medianBlur)',
-                      f'{_ms(item["core"]["median_ms"])} ({_ms(item["median_blur"]["median_ms"])}),'
-                      f' {item["time_ratio"]:.2f}x time for {item["pixel_ratio"]:.2f}x pixels',
+                      f'{_ms(item["core"]["median_ms"])} ({blur}), {item["time_ratio"]:.2f}x '
+                      f'time for {item["pixel_ratio"]:.2f}x pixels',
                       f'<= {LINEARITY_TOLERANCE:.2f} x pixel ratio' if ok is not None else '',
                       _verdict(ok)))
     for transport, item in (figures.get('node') or {}).items():
@@ -100,7 +102,8 @@ def rows(figures: dict) -> list[tuple[str, str, str, str]]:
                           f'{offline["fps"]:.0f} frames/s ({offline["frames"]} frames; core '
                           f'{offline["core_ms_per_frame"]:.2f} ms + other '
                           f'{offline["other_ms_per_frame"]:.2f} ms per frame)',
-                          f'>= {OFFLINE_FPS:.0f} frames/s', _verdict(offline['fps'] >= OFFLINE_FPS)))
+                          f'>= {OFFLINE_FPS:.0f} frames/s',
+                          _verdict(offline['fps'] >= OFFLINE_FPS)))
             table.append(('offline bag correction (no output bag)',
                           f'{offline["fps_no_write"]:.0f} frames/s', '', ''))
     return table
@@ -119,7 +122,7 @@ def markdown(figures: dict) -> str:
 def write_json(figures: dict, path: Path) -> None:
     """Write the figures as JSON (NaN written as null)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_clean(figures), indent=2, sort_keys=True) + '\n')
+    path.write_text(json.dumps(_clean(figures), indent=2) + '\n')
 
 
 def _clean(value):

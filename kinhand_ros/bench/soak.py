@@ -45,7 +45,6 @@ from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.sim import SceneConfig, generate
 
 REPO = Path(__file__).resolve().parents[2]
-PARAMS_FILE = REPO / 'params' / 'corrector.yaml'
 # People side by side, standing 2.4-2.8 m from the camera (so they stay in view for ever).
 LATERAL_OFFSETS_M = (-0.55, 0.6, 0.0, -1.2)
 # The clip is two swing periods long (the default period is 1.2 s), so it loops seamlessly.
@@ -117,13 +116,15 @@ def render_clip(bodies: int) -> list[SerializedFrame]:
     return clip
 
 
-def start_node(log_path: Path, env: dict[str, str], ros_args: Sequence[str] = (),
-               params_file: Optional[Path] = PARAMS_FILE) -> subprocess.Popen:
-    """Start the corrector in its own process, its stdout and stderr into ``log_path``."""
-    command = [sys.executable, '-m', 'kinhand_ros.node', '--ros-args']
-    if params_file is not None and Path(params_file).is_file():
-        command += ['--params-file', str(params_file)]
-    command += list(ros_args)
+def start_node(log_path: Path, env: dict[str, str], namespace: str,
+               ros_args: Sequence[str] = ()) -> subprocess.Popen:
+    """Start the corrector in ``namespace`` in its own process, its output into ``log_path``.
+
+    The node runs with its declared defaults (those of ``params/corrector.yaml``); a
+    namespace of its own keeps it apart from any other corrector on the DDS domain.
+    """
+    command = [sys.executable, '-m', 'kinhand_ros.node', '--ros-args', '-r',
+               f'__ns:={namespace}', *ros_args]
     log = open(log_path, 'w')
     try:
         return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, cwd=REPO,
@@ -146,7 +147,7 @@ def stop_node(process: subprocess.Popen, timeout_s: float = 20.0) -> int:
 class SoakDriver:
     """Publishes the clip on the input topics and records what the node sends back."""
 
-    def __init__(self, bodies: int, connect_timeout_s: float = 40.0) -> None:
+    def __init__(self, bodies: int, namespace: str, connect_timeout_s: float = 40.0) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
@@ -156,9 +157,11 @@ class SoakDriver:
 
         self.bodies = bodies
         self.connect_timeout_s = connect_timeout_s
+        self.status_name = f'{namespace}/corrector: hand correction'
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node('kinhand_soak', context=self.context)
+        self.node = rclpy.create_node('kinhand_soak', namespace=namespace,
+                                      context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -189,6 +192,8 @@ class SoakDriver:
 
     def _on_diagnostics(self, message) -> None:
         for status in message.status:
+            if status.name != self.status_name:
+                continue  # another corrector on this domain
             values = {item.key: item.value for item in status.values}
             self.diagnostics = values
             self.diagnostics_count += 1
@@ -287,10 +292,11 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
     result = SoakResult(duration_s, rate_hz, bodies, 'large_shm' if large_shm else 'default')
     clip = render_clip(bodies)
     log_path = out_dir / 'node.log'
-    process = start_node(log_path, env, ros_args)
+    namespace = f'/kinhand_soak_{os.getpid()}'
+    process = start_node(log_path, env, namespace, ros_args)
     driver = None
     try:
-        driver = SoakDriver(bodies)
+        driver = SoakDriver(bodies, namespace)
         driver.connect(process)
         period = 1.0 / rate_hz
         total = int(round(duration_s * rate_hz))

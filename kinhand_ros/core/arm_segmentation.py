@@ -45,15 +45,24 @@ class ArmSplit:
 
 
 def _block_stats(depth: np.ndarray, mask: np.ndarray, size: int):
+    """Pixel count, depth sum, min and max of the body pixels of every size x size block."""
     rows, cols = depth.shape[0] // size, depth.shape[1] // size
-    shaped = (rows, size, cols, size)
-    valid = mask.reshape(shaped)
-    values = depth.reshape(shaped)
-    count = valid.sum(axis=(1, 3))
-    total = np.where(valid, values, 0).sum(axis=(1, 3), dtype=np.float64)
-    low = np.where(valid, values, np.inf).min(axis=(1, 3))
-    high = np.where(valid, values, -np.inf).max(axis=(1, 3))
-    return count, total, low, high
+    area = float(size * size)
+    valid = mask.astype(np.float32)
+    masked = np.where(mask, depth, np.float32(0)).astype(np.float32)
+    # INTER_AREA on an exact multiple averages each block (one pass, vectorised in OpenCV).
+    count = np.rint(cv2.resize(valid, (cols, rows), interpolation=cv2.INTER_AREA) * area)
+    total = cv2.resize(masked, (cols, rows), interpolation=cv2.INTER_AREA).astype(
+        np.float64) * area
+    kernel = np.ones((size, size), np.uint8)
+    far = np.float32(1e6)
+    low = cv2.erode(np.where(mask, masked, far), kernel, anchor=(0, 0),
+                    borderType=cv2.BORDER_REPLICATE)[::size, ::size][:rows, :cols]
+    high = cv2.dilate(np.where(mask, masked, -far), kernel, anchor=(0, 0),
+                      borderType=cv2.BORDER_REPLICATE)[::size, ::size][:rows, :cols]
+    low = np.where(count > 0, low, np.inf)
+    high = np.where(count > 0, high, -np.inf)
+    return count.astype(np.int64), total, low, high
 
 
 def _merge_2x2(count, total, low, high):

@@ -66,7 +66,7 @@ class CorrectorConfig:
     hand_radius_m: float = setting(
         0.08, 'Hand pixels are kept within this distance of the forearm axis.', 0.02, 0.4)
     min_hand_pixels: int = setting(
-        15, 'Fewer segmented hand pixels than this fall back to the kinematic hand.', 1, 10000)
+        4, 'Fewer segmented hand pixels than this fall back to the kinematic hand.', 1, 10000)
     max_correction_m: float = setting(
         0.35, 'A corrected joint farther than this from the kinematic prediction is refused.',
         0.05, 2.0)
@@ -117,6 +117,12 @@ class CorrectorConfig:
     agree_tolerance_m: float = setting(
         0.015, 'A TRACKED hand within this distance (every axis) of the depth centroid is '
         'passed through unchanged.', 0.0, 0.2)
+
+    # Added by the core (issue 3, second round). Step 4 in 3D.
+    hand_kernel_m: float = setting(
+        0.02, 'Final radius of the hand-shaped mean shift that finds the hand in 3D: hand '
+        'pixels lie within it of a line along the forearm through the hand centre.',
+        0.005, 0.1)
 
     def validate(self) -> Optional[str]:
         """Check every field against its range.

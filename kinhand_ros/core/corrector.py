@@ -17,7 +17,7 @@ from kinhand_ros.core.arm_segmentation import ArmSplit, arm_region, split_arm_de
 from kinhand_ros.core.body_region import (BodyRegion, Roi, body_roi, extract_body_region,
                                           usable_joints)
 from kinhand_ros.core.config import CorrectorConfig
-from kinhand_ros.core.hand_centroid import segment_hand
+from kinhand_ros.core.hand_centroid import HandSearch, find_hand
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Side, TrackingState
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import (ArmResult, BodyResult, BodySkeleton, Frame, FrameResult,
@@ -29,6 +29,8 @@ _ALPHA_RATE_SMOOTHING = 0.5
 _ALPHA_RATE_DEADBAND = np.radians(0.3)
 _HAND_OFFSET_RANGE_M = (0.0, 0.25)
 _SEED_FRACTIONS = np.linspace(0.35, 1.0, 8)
+# Margin of the hand's crop around the capsule and the guesses, in final kernel radii.
+_KERNEL_REACH = 3.5
 
 
 @dataclass
@@ -303,8 +305,13 @@ class HandCorrector:
         if (states[chain.hand] == TrackingState.TRACKED and usable[chain.hand]
                 and np.linalg.norm(tracked_hand - kinematic_hand) <= config.max_correction_m):
             expected = tracked_hand
+        # A TRACKED hand is only moved onto the depth evidence around it; otherwise every
+        # guess is tried.
+        starts = [expected]
+        if expected is kinematic_hand and usable[chain.hand]:
+            starts.append(tracked_hand)
         segment, seg_reason = self._segment(region, split, intrinsics, elbow, wrist, axis,
-                                            kinematic_hand, expected)
+                                            kinematic_hand, starts)
         count = segment.count if segment is not None else 0
         if segment is not None and not seg_reason:
             found = segment.position
@@ -359,7 +366,7 @@ class HandCorrector:
 
     def _segment(self, region: BodyRegion, split: ArmSplit, intrinsics: Intrinsics,
                  elbow: np.ndarray, wrist: np.ndarray, axis: np.ndarray,
-                 kinematic_hand: np.ndarray, expected: np.ndarray):
+                 kinematic_hand: np.ndarray, starts: list[np.ndarray]):
         """Steps 2 (per arm) and 4: the arm's region, cut at the wrist, and the hand in it.
 
         Returns:
@@ -369,8 +376,11 @@ class HandCorrector:
         hand_pixel = intrinsics.project(kinematic_hand)
         if not (0 <= hand_pixel[0] < intrinsics.width and 0 <= hand_pixel[1] < intrinsics.height):
             return None, 'hand_outside_image'
-        crop = _arm_crop(region.roi, intrinsics, elbow, kinematic_hand,
-                         config.hand_length_m + 0.05)
+        # The hand's crop: the capsule beyond the wrist and every guess, with the mean
+        # shift's reach around them.
+        reach = np.vstack([wrist, wrist + config.hand_length_m * axis] + starts)
+        crop = _arm_crop(region.roi, intrinsics, reach,
+                         float(config.hand_kernel_m * _KERNEL_REACH))
         if crop is None:
             return None, 'hand_outside_image'
         rows, cols = crop.slices
@@ -378,17 +388,13 @@ class HandCorrector:
         depth = region.depth[rows, cols]
         raw = region.raw_depth[rows, cols]
         offset = (region.roi.top + crop.top, region.roi.left + crop.left)
-        arguments = (config.hand_length_m, config.hand_radius_m, config.hand_depth_m,
-                     config.hand_refine_radius_m)
-        segment = None
+        search = HandSearch(wrist, axis, config.hand_length_m, config.hand_radius_m,
+                            config.hand_kernel_m)
+        front = None
         if split.threshold_m is not None:
             seeds = _segment_seeds(intrinsics, elbow, kinematic_hand, offset, mask.shape)
-            region_b = arm_region(mask & (depth < split.threshold_m), seeds)
-            segment = segment_hand(raw, region_b, offset, intrinsics, wrist, axis, None,
-                                   *arguments)
-        if segment is None or segment.count < config.min_hand_pixels:
-            segment = segment_hand(raw, mask, offset, intrinsics, wrist, axis, expected,
-                                   *arguments)
+            front = arm_region(mask & (depth < split.threshold_m), seeds)
+        segment = find_hand(raw, mask, offset, intrinsics, search, starts, front)
         if segment.count < config.min_hand_pixels:
             return segment, 'hand_too_few_pixels'
         if not np.all(np.isfinite(segment.position)):
@@ -423,10 +429,9 @@ def _frame_problem(frame: Frame) -> str:
     return ''
 
 
-def _arm_crop(body: Roi, intrinsics: Intrinsics, elbow: np.ndarray, hand: np.ndarray,
+def _arm_crop(body: Roi, intrinsics: Intrinsics, points: np.ndarray,
               radius_m: float) -> Optional[Roi]:
-    """The arm's crop inside the body crop: around the forearm and hand, in crop coordinates."""
-    points = np.stack([elbow, hand])
+    """The hand's crop inside the body crop, around ``points``, in body-crop coordinates."""
     if np.any(points[:, 2] <= 0.1):
         return None
     pixels = intrinsics.project(points)

@@ -1,8 +1,10 @@
 """Step 4 of the paper: the hand's pixels beyond the wrist, their centroid, back-projected.
 
-The arm's region is cut at the wrist: the pixels kept lie beyond the wrist along the
-forearm, within a cylinder around its axis, and within a depth window around the expected
-hand (so the body behind a hand, or a leg in front of it, is not taken for the hand). The
+The arm is cut at the wrist in 3D: the body's pixels are back-projected and those kept lie
+beyond the wrist along the forearm (up to the hand's length) and within a narrow cylinder
+parallel to the forearm through the hand's centre, found by a mean shift from guesses (the
+tracker's hand, the kinematic hand, the paper's region B in front of the body). A thigh or
+torso a few centimetres beside or behind the hand, and flying pixels, lie outside it. The
 binary image of those pixels gives the centroid (eq. 11-12); its depth is the mean depth of
 the hand's pixels near their median (robust to flying pixels); the intrinsics back-project
 it to a 3D point. Pixels are measured on the unfiltered depth: a hand at 4 m is a few
@@ -15,6 +17,11 @@ from typing import Optional
 import numpy as np
 
 from kinhand_ros.core.types import Intrinsics
+
+
+# The mean shift's radius at each step, as multiples of the final radius: wide enough at
+# first to reach the hand from a guess a few centimetres off, then narrowing onto it.
+_KERNEL_STEPS = np.array([2.5, 1.75, 1.25, 1.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -97,63 +104,6 @@ def centroid_position(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray,
     return intrinsics.back_project(u0, v0, z)
 
 
-def segment_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int],
-                 intrinsics: Intrinsics, wrist: np.ndarray, axis: np.ndarray,
-                 expected: Optional[np.ndarray], hand_length_m: float, hand_radius_m: float,
-                 hand_depth_m: float,
-                 refine_radius_m: float) -> HandSegment:
-    """Cut the arm at the wrist, keep the hand, take its centroid.
-
-    Args:
-        depth: (h, w) crop depth, metres (0 = none).
-        candidates: (h, w) bool, the arm's region in the crop.
-        offset: (top, left) of the crop in the image.
-        intrinsics: the depth image's intrinsics.
-        wrist: (3,) the wrist, where the arm is cut.
-        axis: (3,) unit forearm direction (elbow toward wrist).
-        expected: (3,) where the hand is expected, or None when nothing can lie in front
-            of the hand (the arm's region B): then the hand's front surface is kept.
-        hand_length_m: pixels are kept up to this far beyond the wrist along the axis.
-        hand_radius_m: and within this distance of the axis.
-        hand_depth_m: and at most this far in depth from the expected hand (or behind
-            the front surface).
-        refine_radius_m: the centroid is refined on the pixels within this 3D distance.
-
-    Returns:
-        The hand segment (empty when no pixel is left).
-    """
-    rows, cols = np.nonzero(candidates)
-    z = depth[rows, cols].astype(np.float64)
-    points = intrinsics.back_project(cols + offset[1], rows + offset[0], z)
-    relative = points - wrist
-    along = relative @ axis
-    radial = np.linalg.norm(relative - along[:, None] * axis, axis=1)
-    beyond_wrist = (along > 0) & (along <= hand_length_m)
-    cylinder = beyond_wrist & (radial <= hand_radius_m)
-    if expected is not None:
-        # A depth window around the expected hand: a leg or the torso in front of or behind
-        # the hand, even when touching it in the image, lies outside it.
-        in_window = np.abs(z - expected[2]) <= hand_depth_m
-    elif cylinder.any():
-        # Nothing in front of the hand (region B): keep its front surface.
-        in_window = z <= np.percentile(z[cylinder], 10) + hand_depth_m
-    else:
-        in_window = cylinder
-    beyond_wrist &= in_window
-    keep = cylinder & in_window
-    for _ in range(2):
-        if not keep.any():
-            break
-        position = centroid_position(rows[keep], cols[keep], z[keep], offset, intrinsics)
-        if position is None:
-            break
-        near = beyond_wrist & (np.linalg.norm(points - position, axis=1) <= refine_radius_m)
-        if not near.any() or np.array_equal(near, keep):
-            break
-        keep = near
-    return _segment(rows[keep], cols[keep], z[keep], offset, intrinsics)
-
-
 def _segment(rows: np.ndarray, cols: np.ndarray, z: np.ndarray, offset: tuple[int, int],
              intrinsics: Intrinsics) -> HandSegment:
     position = centroid_position(rows, cols, z, offset, intrinsics)
@@ -161,3 +111,79 @@ def _segment(rows: np.ndarray, cols: np.ndarray, z: np.ndarray, offset: tuple[in
         return HandSegment(rows, cols, z, (np.nan, np.nan), np.full(3, np.nan))
     centroid = (float(cols.mean()) + offset[1], float(rows.mean()) + offset[0])
     return HandSegment(rows, cols, z, centroid, position)
+
+
+@dataclass(frozen=True)
+class HandSearch:
+    """Where the hand is looked for: a 3D capsule beyond the wrist along the forearm.
+
+    Attributes:
+        wrist: (3,) where the arm is cut.
+        axis: (3,) unit direction of the forearm (elbow toward wrist).
+        length_m: the capsule reaches this far beyond the wrist.
+        radius_m: and this far from its axis (where the guess from region B is taken).
+        kernel_m: the final radius of the mean shift around the hand's own axis.
+    """
+
+    wrist: np.ndarray
+    axis: np.ndarray
+    length_m: float
+    radius_m: float
+    kernel_m: float
+
+
+def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int],
+              intrinsics: Intrinsics, search: HandSearch, starts: list[np.ndarray],
+              front: Optional[np.ndarray] = None) -> HandSegment:
+    """Segment the hand in 3D and take its centroid.
+
+    The crop's body pixels are back-projected. The pixels kept lie beyond the wrist (up to
+    the hand's length along the forearm) and near a line parallel to the forearm through
+    the hand's current centre; the centre starts at a guess and moves to the centroid of
+    the pixels kept, with a narrowing radius (a mean shift with a hand-shaped kernel). A
+    thigh or torso beside or behind the hand, and flying pixels, lie outside the final
+    cylinder. Of several guesses, the one whose cylinder ends with the most pixels wins.
+
+    Args:
+        depth: (h, w) float32 crop depth, metres (0 = none), unfiltered.
+        candidates: (h, w) bool, the body's pixels in the crop.
+        offset: (top, left) of the crop in the image.
+        intrinsics: the depth image's intrinsics.
+        search: the cut and the first capsule.
+        starts: (3,) guesses of the hand's centre.
+        front: optional (h, w) bool, the arm's region in front of the body (the paper's
+            region B); the centroid of its pixels inside the capsule is one more guess.
+
+    Returns:
+        The hand segment (empty when no pixel is left).
+    """
+    valid = candidates & (depth > 0)
+    rows, cols = np.nonzero(valid)
+    z = depth[rows, cols].astype(np.float64)
+    points = intrinsics.back_project(cols + offset[1], rows + offset[0], z)
+    axis = search.axis
+    relative = points - search.wrist
+    along = relative @ axis
+    beyond = (along > 0) & (along <= search.length_m)
+    starts = list(starts)
+    if front is not None:
+        radial_sq = np.einsum('ij,ij->i', relative, relative) - along ** 2
+        in_front = beyond & front[rows, cols] & (radial_sq <= search.radius_m ** 2)
+        if in_front.any():
+            starts.append(points[in_front].mean(axis=0))
+    rows, cols, z, points = rows[beyond], cols[beyond], z[beyond], points[beyond]
+    best = np.zeros(rows.size, dtype=bool)
+    for start in starts:
+        keep = np.zeros(rows.size, dtype=bool)
+        centre = np.asarray(start, dtype=np.float64)
+        for radius in search.kernel_m * _KERNEL_STEPS:
+            offsets = points - centre
+            radial_sq = np.einsum('ij,ij->i', offsets, offsets) - (offsets @ axis) ** 2
+            inside = radial_sq <= radius ** 2
+            if not inside.any():
+                break
+            keep = inside
+            centre = points[keep].mean(axis=0)
+        if np.count_nonzero(keep) > np.count_nonzero(best):
+            best = keep
+    return _segment(rows[best], cols[best], z[best], offset, intrinsics)

@@ -86,6 +86,12 @@ def evaluate_bag(bag: pathlib.Path, out_dir: pathlib.Path, offline: bool = False
         outputs.record_skeletons(result.skeletons)
         latency = np.asarray(result.latency_s, np.float64)
         label = 'kinhand_ros'
+        figures, text = make_report(truth, outputs, out_dir, label, latency)
+        node_lines = [f'{key}: {value}' for key, value in result.diagnostics.items()
+                      if key.startswith(('frames', 'dropped', 'core time'))]
+        if node_lines:
+            text += '\nThe node\'s last /diagnostics:\n  ' + '\n  '.join(node_lines)
+        return figures, text
     return make_report(truth, outputs, out_dir, label, latency)
 
 
@@ -105,7 +111,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     if args.bag is None:
         print(f'evaluation: scene {args.scene!r} (generated on first use, then cached)',
               file=sys.stderr)
-        bag = fixture_bag(args.scene)
+        bag = fixture_bag(args.scene, progress=progress_bar('rendering'))
     else:
         bag = args.bag
     out_dir = args.out or DEFAULT_OUT / (args.scene if args.bag is None else bag.name)

@@ -43,6 +43,7 @@ class ReplayResult:
         frames_published: input frames (distinct skeleton stamps) published.
         node_returncode: the node's exit code after SIGINT.
         node_stderr: the tail of what the node wrote to stderr.
+        diagnostics: the key/values of the node's last ``/diagnostics`` status.
     """
 
     points: dict[str, dict[int, np.ndarray]] = field(default_factory=lambda: defaultdict(dict))
@@ -53,6 +54,7 @@ class ReplayResult:
     frames_published: int = 0
     node_returncode: Optional[int] = None
     node_stderr: str = ''
+    diagnostics: dict[str, str] = field(default_factory=dict)
 
 
 def message_class(msgtype: str) -> type:
@@ -117,6 +119,9 @@ class _Collector:
             for topic in POINT_TOPICS]
         self.subscriptions.append(node.create_subscription(
             skeleton_class, 'skeleton_corrected', self._on_skeleton, reliable))
+        # Not required for connection: diagnostics may be switched off.
+        node.create_subscription(message_class('diagnostic_msgs/msg/DiagnosticArray'),
+                                 '/diagnostics', self._on_diagnostics, reliable)
 
     def _point_callback(self, topic: str):
         def on_point(message) -> None:
@@ -137,6 +142,11 @@ class _Collector:
             positions, states)
         self.result.frame_ids.add(message.header.frame_id)
         self.last_output = time.monotonic()
+
+    def _on_diagnostics(self, message) -> None:
+        for status in message.status:
+            if 'corrector' in status.name:
+                self.result.diagnostics = {item.key: item.value for item in status.values}
 
     def connected(self) -> bool:
         inputs = all(self.publishers[topic].get_subscription_count() > 0
@@ -214,6 +224,9 @@ def replay_bag(bag_path: Path, speed: float = 1.0, ros_args: Sequence[str] = (),
         collector.last_output = time.monotonic()
         spin_until(executor, time.monotonic() + 60.0,
                    lambda: time.monotonic() - collector.last_output > drain_timeout_s)
+        # One more diagnostics period, so the last status counts every frame.
+        seen = dict(result.diagnostics)
+        spin_until(executor, time.monotonic() + 2.5, lambda: result.diagnostics != seen)
         executor.remove_node(node)
         node.destroy_node()
     finally:

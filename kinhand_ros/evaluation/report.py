@@ -138,9 +138,22 @@ def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]))
 
 
+def _shade(ax: Any, truth: TruthArrays, body: int, state: np.ndarray) -> None:
+    """Shade the warm-up, the INFERRED frames and the frames without the body."""
+    shading = ((truth.warmup, 'tab:green', 0.12),
+               (truth.reported[:, body] & (state == TrackingState.INFERRED), 'tab:orange', 0.25),
+               (~truth.reported[:, body] | (state == TrackingState.NOT_TRACKED), 'grey', 0.3))
+    for mask, colour, alpha in shading:
+        for start, end in _spans(mask):
+            ax.axvspan(start - 0.5, end - 0.5, color=colour, alpha=alpha, lw=0)
+
+
 def plot(truth: TruthArrays, outputs: OutputTable, path: pathlib.Path,
          bodies: Optional[list[int]] = None, label: str = 'kinhand_ros') -> pathlib.Path:
     """Save a PNG: per frame, Z and Y of raw, corrected and true hand, states shaded.
+
+    Each hand gets three panels: Z, Y, and the paper's error (the largest per-axis error
+    against the visible hand centre) with the 0.02 m threshold.
 
     Args:
         truth: the scene's truth.
@@ -155,49 +168,52 @@ def plot(truth: TruthArrays, outputs: OutputTable, path: pathlib.Path,
     import matplotlib
     matplotlib.use('Agg')
     from matplotlib import pyplot
+    from matplotlib.patches import Patch
 
     if bodies is None:
         bodies = [int(np.argmax(truth.reported.sum(axis=0)))]
-    rows = [(b, s) for b in bodies for s in range(len(SIDES))]
-    figure, axes = pyplot.subplots(2 * len(rows), 1, figsize=(11, 2.4 * 2 * len(rows)),
+    hands = [(b, s) for b in bodies for s in range(len(SIDES))]
+    figure, axes = pyplot.subplots(3 * len(hands), 1, figsize=(11, 2.1 * 3 * len(hands)),
                                    sharex=True, squeeze=False)
     frames = np.arange(truth.n_frames)
-    for row, (body, s) in enumerate(rows):
+    for row, (body, s) in enumerate(hands):
         side = SIDES[s]
         hand_joint = ARMS[side].hand
         state = np.where(truth.reported[:, body], truth.raw_states[:, body, hand_joint], 0)
+        raw = np.where(truth.reported[:, body, None], truth.raw_positions[:, body, hand_joint],
+                       np.nan)
+        series = ((truth.hand_centre[:, body, s], 'black', 1.6, 'truth (visible hand centre)'),
+                  (raw, 'tab:red', 1.0, 'raw tracker'),
+                  (outputs.hand[:, body, s], 'tab:blue', 1.0, label))
         for offset, (axis, name) in enumerate(((2, 'Z'), (1, 'Y'))):
-            ax = axes[2 * row + offset, 0]
-            for start, end in _spans(truth.warmup):
-                ax.axvspan(start - 0.5, end - 0.5, color='tab:green', alpha=0.12, lw=0)
-            for start, end in _spans(truth.reported[:, body]
-                                     & (state == TrackingState.INFERRED)):
-                ax.axvspan(start - 0.5, end - 0.5, color='tab:orange', alpha=0.25, lw=0)
-            for start, end in _spans(~truth.reported[:, body]
-                                     | (state == TrackingState.NOT_TRACKED)):
-                ax.axvspan(start - 0.5, end - 0.5, color='grey', alpha=0.3, lw=0)
-            ax.plot(frames, truth.hand_centre[:, body, s, axis], color='black', lw=1.6,
-                    label='truth (visible hand centre)')
-            raw = np.where(truth.reported[:, body], truth.raw_positions[:, body, hand_joint,
-                                                                        axis], np.nan)
-            ax.plot(frames, raw, color='tab:red', lw=1.0, label='raw tracker')
-            ax.plot(frames, outputs.hand[:, body, s, axis], color='tab:blue', lw=1.0,
-                    label=label)
+            ax = axes[3 * row + offset, 0]
+            _shade(ax, truth, body, state)
+            for values, colour, width, name_ in series:
+                ax.plot(frames, values[:, axis], color=colour, lw=width, label=name_)
             ax.set_ylabel(f'{side.value} hand {name} (m)')
             if name == 'Y':
                 ax.invert_yaxis()
             if row == 0 and offset == 0:
-                from matplotlib.patches import Patch
                 handles, _ = ax.get_legend_handles_labels()
                 handles += [Patch(color='tab:orange', alpha=0.25, label='INFERRED'),
                             Patch(color='tab:green', alpha=0.12, label='warm-up (TRACKED)'),
                             Patch(color='grey', alpha=0.3, label='not reported')]
                 ax.legend(handles=handles, loc='upper right', fontsize=7, ncol=3)
+        ax = axes[3 * row + 2, 0]
+        _shade(ax, truth, body, state)
+        with np.errstate(invalid='ignore'):
+            for values, colour, width, name_ in series[1:]:
+                error = np.abs(values - truth.hand_centre[:, body, s]).max(axis=1)
+                ax.plot(frames, np.minimum(error, 0.15), color=colour, lw=width)
+        ax.axhline(metrics.TOLERANCE_M, color='black', ls='--', lw=0.8)
+        ax.set_ylim(0.0, 0.15)
+        ax.set_ylabel(f'{side.value} max axis\nerror (m)')
     axes[-1, 0].set_xlabel(f'frame ({truth.config.fps:g} Hz)')
     body_ids = ', '.join(str(int(truth.body_ids[b])) for b in bodies)
-    figure.suptitle(f'Hand position per frame (body {body_ids}); optical frame, y down')
+    figure.suptitle(f'Hand position per frame (body {body_ids}); optical frame, y down; '
+                    'dashed: the paper\'s 0.02 m')
     figure.tight_layout()
-    figure.savefig(path, dpi=90)
+    figure.savefig(path, dpi=80)
     pyplot.close(figure)
     return pathlib.Path(path)
 
@@ -218,42 +234,3 @@ def make_report(truth: TruthArrays, outputs: OutputTable, out_dir: pathlib.Path,
     plot(truth, outputs, out_dir / PLOT_FILE, label=label)
     return figures, format_tables(figures, label)
 
-
-def main(argv: Optional[list[str]] = None) -> int:
-    """Score a scene bag without DDS: the raw tracker, or the core run frame by frame."""
-    import argparse
-    import time
-
-    from kinhand_ros.evaluation.outputs import raw_outputs
-    from kinhand_ros.sim.bag import read_frames, read_truth
-
-    parser = argparse.ArgumentParser(
-        prog='python -m kinhand_ros.evaluation.report',
-        description='Print Tables 2 and 3 for a scene bag written by kinhand_ros.sim, and '
-                    'write report.json and report.png.')
-    parser.add_argument('bag', type=pathlib.Path, help='scene bag (with truth.npz inside)')
-    parser.add_argument('--out', type=pathlib.Path, help='report folder (default: BAG/report)')
-    parser.add_argument('--core', action='store_true',
-                        help='run the correction core on the bag (default: score the raw '
-                             'tracker as a pass-through)')
-    args = parser.parse_args(argv)
-    truth = read_truth(args.bag)
-    if args.core:
-        from kinhand_ros.core.corrector import HandCorrector
-        corrector = HandCorrector()
-        outputs = OutputTable(truth)
-        for frame in read_frames(args.bag):
-            start = time.perf_counter()
-            result = corrector.process(frame)
-            outputs.record_result(result, time.perf_counter() - start)
-        label = 'kinhand_ros (core)'
-    else:
-        outputs, label = raw_outputs(truth), 'pass-through'
-    figures, text = make_report(truth, outputs, args.out or args.bag / 'report', label)
-    print(text)
-    print(f'plot: {figures["files"]["plot"]}\njson: {figures["files"]["json"]}')
-    return 0
-
-
-if __name__ == '__main__':
-    raise SystemExit(main())

@@ -235,11 +235,17 @@ def config_digest(config: SceneConfig) -> str:
     return digest.hexdigest()[:12]
 
 
-def cached_scene(config: SceneConfig, name: str = 'scene') -> pathlib.Path:
+def cached_scene(config: SceneConfig, name: str = 'scene',
+                 progress: Optional[Callable[[int, int], None]] = None) -> pathlib.Path:
     """Return the bag of ``config``, generating it into the cache on first use.
 
     The bag is written to a temporary folder and renamed into place, so an interrupted or
     concurrent run never leaves a half-written bag in the cache.
+
+    Args:
+        config: the scene.
+        name: the cache entry's name (its folder is ``<name>-<digest>``).
+        progress: called with (frames done, frames total) while generating.
     """
     target = cache_dir() / f'{name}-{config_digest(config)}'
     if (target / TRUTH_FILE).is_file():
@@ -247,7 +253,7 @@ def cached_scene(config: SceneConfig, name: str = 'scene') -> pathlib.Path:
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = pathlib.Path(tempfile.mkdtemp(prefix=f'.{name}-', dir=target.parent))
     try:
-        write_scene(config, staging / 'bag')
+        write_scene(config, staging / 'bag', progress)
         try:
             os.rename(staging / 'bag', target)
         except OSError:
@@ -255,20 +261,26 @@ def cached_scene(config: SceneConfig, name: str = 'scene') -> pathlib.Path:
                 raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+    # Versions of this fixture from an older simulator or config are never used again.
+    for stale in target.parent.glob(f'{name}-*'):
+        if stale != target and len(stale.name) == len(target.name):
+            shutil.rmtree(stale, ignore_errors=True)
     return target
 
 
-def fixture_bag(name: str) -> pathlib.Path:
-    """Return the path of a cached test fixture bag (see ``FIXTURES``), generating it once.
+def fixture_bag(name: str, progress: Optional[Callable[[int, int], None]] = None
+                ) -> pathlib.Path:
+    """Return the path of a cached scene bag, generating it once.
 
     Args:
-        name: a key of ``FIXTURES`` or of ``SCENES`` (full-length scene).
+        name: a key of ``FIXTURES`` (short test scenes) or of ``SCENES`` (full length).
+        progress: called with (frames done, frames total) while generating.
 
     Raises:
         KeyError: for an unknown name.
     """
     if name in FIXTURES:
-        return cached_scene(FIXTURES[name], name)
+        return cached_scene(FIXTURES[name], name, progress)
     if name in SCENES:
-        return cached_scene(SCENES[name], name)
+        return cached_scene(SCENES[name], name, progress)
     raise KeyError(f'unknown fixture {name!r}; known: {", ".join([*FIXTURES, *SCENES])}')

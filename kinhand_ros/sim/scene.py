@@ -108,7 +108,7 @@ def body_plans(cfg: SceneConfig, rng: np.random.Generator) -> list[BodyPlan]:
     plans = []
     for index, offset in enumerate(cfg.lateral_offsets_m):
         height = cfg.height_m if index == 0 else float(rng.uniform(1.60, 1.95))
-        start_z = cfg.start_distance_m + (0.25 * index if index else 0.0)
+        start_z = cfg.start_distance_m + 0.25 * index  # the others a step behind
         speed = cfg.walking_speed_mps * (1.0 if index == 0 else float(rng.uniform(0.8, 1.1)))
         phase = 0.0 if index == 0 else float(rng.uniform(0.0, 2.0 * np.pi))
         plans.append(BodyPlan(int(ids[index]), index, height, float(offset), start_z,

@@ -23,10 +23,10 @@ LEAVE_OVERLAP = 0.15
 # Share of the hand's own pixels that must be visible for it to count as seen.
 ENTER_HIDDEN = 0.3
 LEAVE_HIDDEN = 0.5
-# Each INFERRED episode drifts by a share of the hand-to-spine distance: small with
-# probability SMALL_PULL_PROB, else large.
-SMALL_PULL_PROB = 0.45
-SMALL_PULL = (0.0, 0.06)
+# Each INFERRED episode drifts toward the spine: with probability SMALL_PULL_PROB by a few
+# millimetres (SMALL_PULL_M), else by a share (LARGE_PULL) of the hand-to-spine distance.
+SMALL_PULL_PROB = 0.5
+SMALL_PULL_M = (0.0, 0.012)
 LARGE_PULL = (0.2, 0.8)
 PULL_TIME_CONSTANT_S = 0.25
 WRIST_PULL_SHARE = 0.7
@@ -66,6 +66,7 @@ class BodyView:
 class _BodyState:
     noise: np.ndarray
     inferred: dict[Side, bool] = field(default_factory=lambda: {s: False for s in Side})
+    # The drift toward the spine (metres) of the current INFERRED episode, and its goal.
     pull_level: dict[Side, float] = field(default_factory=lambda: {s: 0.0 for s in Side})
     pull_target: dict[Side, float] = field(default_factory=lambda: {s: 0.0 for s in Side})
 
@@ -79,6 +80,15 @@ def _closest_on_segment(point: np.ndarray, start: np.ndarray, end: np.ndarray) -
     axis = end - start
     share = np.clip((point - start) @ axis / max(axis @ axis, 1e-12), 0.0, 1.0)
     return start + share * axis
+
+
+def _toward(point: np.ndarray, anchor: np.ndarray, length_m: float) -> np.ndarray:
+    """Return the step of ``length_m`` from ``point`` toward ``anchor`` (never past it)."""
+    offset = anchor - point
+    distance = float(np.linalg.norm(offset))
+    if distance < 1e-9:
+        return np.zeros(3)
+    return offset * min(length_m / distance, 1.0)
 
 
 class KinectTracker:
@@ -135,7 +145,12 @@ class KinectTracker:
             hand = view.hands[side]
             inferred = (not warmup) and self._hand_inferred(state, side, hand)
             if inferred and not state.inferred[side]:
-                low, high = SMALL_PULL if draws[index, 0] < SMALL_PULL_PROB else LARGE_PULL
+                if draws[index, 0] < SMALL_PULL_PROB:
+                    low, high = SMALL_PULL_M
+                else:
+                    anchor = _closest_on_segment(view.joints[arm.hand], *spine)
+                    reach = float(np.linalg.norm(anchor - view.joints[arm.hand]))
+                    low, high = LARGE_PULL[0] * reach, LARGE_PULL[1] * reach
                 state.pull_target[side] = low + (high - low) * draws[index, 1]
                 state.pull_level[side] = 0.0
             state.inferred[side] = inferred
@@ -154,14 +169,13 @@ class KinectTracker:
             if inferred:
                 states[[arm.wrist, arm.hand, arm.hand_tip, arm.thumb]] = TrackingState.INFERRED
                 sigma[[arm.wrist, arm.hand, arm.hand_tip, arm.thumb]] *= INFERRED_NOISE_GAIN
-                hand_anchor = _closest_on_segment(positions[arm.hand], *spine)
-                wrist_anchor = _closest_on_segment(positions[arm.wrist], *spine)
-                drift = level * (hand_anchor - positions[arm.hand])
+                drift = _toward(positions[arm.hand], _closest_on_segment(
+                    positions[arm.hand], *spine), level)
                 positions[arm.hand] += drift
                 positions[arm.hand_tip] += drift
                 positions[arm.thumb] += drift
-                positions[arm.wrist] += WRIST_PULL_SHARE * level * (
-                    wrist_anchor - positions[arm.wrist])
+                positions[arm.wrist] += _toward(positions[arm.wrist], _closest_on_segment(
+                    positions[arm.wrist], *spine), WRIST_PULL_SHARE * level)
         if cfg.tracker_noise:
             positions = positions + state.noise * sigma[:, None]
         return positions, states

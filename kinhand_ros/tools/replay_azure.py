@@ -3,12 +3,12 @@
 Publishes the recording's ``visualization_msgs/MarkerArray`` messages on
 ``body_tracking_data`` (remappable) at the recorded pace times ``--rate``. The recording in
 ``shared/data/azure_kinect_body_tracking`` has no depth image, so ``--synthetic-depth`` adds
-what the driver would send beside the markers, rendered from the skeletons: a 512x512
-``depth/image_raw`` (``32FC1`` metres or ``16UC1`` millimetres), its ``depth/camera_info``,
-and with ``--body-index`` a ``body_index_map/image_raw`` (mono8, ``body_id % 255``, 255 =
-background), all with the markers' stamp and frame id. The rendered depth is a stand-in
-(capsules along the bones in front of a wall), good for trying the pipeline, not for
-measuring accuracy.
+what the driver would send beside the markers, rendered from the skeletons: a
+``depth/image_raw`` (512x512, or 320x288 with ``--depth-mode NFOV_2X2BINNED``; ``32FC1``
+metres or ``16UC1`` millimetres), its ``depth/camera_info``, and with ``--body-index`` a
+``body_index_map/image_raw`` (mono8, ``body_id % 255``, 255 = background), all with the
+markers' stamp and frame id. The rendered depth is a stand-in (capsules along the bones in
+front of a wall), good for trying the pipeline, not for measuring accuracy.
 
 Usage: ``python -m kinhand_ros.tools.replay_azure BAG [--rate 1.0] [--synthetic-depth]``
 """
@@ -29,9 +29,15 @@ from kinhand_ros.core.types import Intrinsics
 
 MARKER_ARRAY_TYPE = 'visualization_msgs/msg/MarkerArray'
 
-# A stand-in for the driver's WFOV 2x2-binned depth mode (512x512, about 120 degrees); the
-# recording comes without calibration, so these are typical values, not the device's.
-SYNTHETIC_INTRINSICS = Intrinsics(252.0, 252.0, 255.5, 255.5, 512, 512)
+# Stand-ins for the driver's 2x2-binned depth modes (WFOV 512x512, about 120 degrees; NFOV
+# 320x288, about 75 degrees). The recording has no calibration, so these are typical
+# values, not the device's. A 320x288 32FC1 image (369 KB) fits Fast DDS's default 512 KB
+# shared-memory segment; a 512x512 one (1 MB) does not.
+DEPTH_MODES = {
+    'WFOV_2X2BINNED': Intrinsics(252.0, 252.0, 255.5, 255.5, 512, 512),
+    'NFOV_2X2BINNED': Intrinsics(210.0, 210.0, 159.5, 143.5, 320, 288),
+}
+SYNTHETIC_INTRINSICS = DEPTH_MODES['WFOV_2X2BINNED']
 WALL_DEPTH_M = 2.5
 NEAR_CLIP_M = 0.05
 
@@ -79,7 +85,7 @@ def marker_topics(path: pathlib.Path) -> list[str]:
 
 def read_marker_arrays(path: pathlib.Path, topic: Optional[str] = None
                        ) -> list[RecordedArray]:
-    """Read every MarkerArray of a ROS 1 (or ROS 2) bag, in recorded order.
+    """Read every MarkerArray of a ROS 1 bag, in recorded order.
 
     Args:
         path: the bag.
@@ -208,7 +214,7 @@ def depth_messages(stamp_ns: int, frame_id: str, depth_m: np.ndarray, body_index
 def _parse(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='python -m kinhand_ros.tools.replay_azure',
                                      description=__doc__.split('\n')[0])
-    parser.add_argument('bag', type=pathlib.Path, help='the ROS 1 (or ROS 2) bag')
+    parser.add_argument('bag', type=pathlib.Path, help='the ROS 1 bag')
     parser.add_argument('--topic', default=None,
                         help='MarkerArray topic in the bag (default: the only one)')
     parser.add_argument('--rate', type=float, default=1.0, help='pace factor (2 = twice)')
@@ -218,6 +224,8 @@ def _parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument('--body-index', action='store_true',
                         help='also publish body_index_map/image_raw (needs --synthetic-depth)')
     parser.add_argument('--depth-unit', choices=('32FC1', '16UC1'), default='32FC1')
+    parser.add_argument('--depth-mode', choices=sorted(DEPTH_MODES), default='WFOV_2X2BINNED',
+                        help='size and intrinsics of the synthetic depth image')
     parser.add_argument('--wait-s', type=float, default=10.0,
                         help='wait up to this long for a subscriber before starting')
     return parser.parse_args(argv)
@@ -271,9 +279,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 bodies, _ = bodies_from_markers(marker_frame_from_msg(item.msg))
                 stamp_ns = bodies[0].stamp_ns if bodies else item.bag_time_ns
                 frame_id = bodies[0].frame_id if bodies else ''
-                depth, index = render_depth(bodies)
-                depth_msg, info_msg, index_msg = depth_messages(stamp_ns, frame_id, depth,
-                                                                index, args.depth_unit)
+                intrinsics = DEPTH_MODES[args.depth_mode]
+                depth, index = render_depth(bodies, intrinsics)
+                depth_msg, info_msg, index_msg = depth_messages(
+                    stamp_ns, frame_id, depth, index, args.depth_unit, intrinsics)
                 depth_pub.publish(depth_msg)
                 info_pub.publish(info_msg)
                 if index_pub is not None:

@@ -46,49 +46,59 @@ def render_plane_bar(depth_m: float, x_from: float, x_to: float, half_height: fl
     return np.where(mask, depth_m, 0.0).astype(np.float32), mask
 
 
-def test_segment_hand_keeps_only_pixels_beyond_the_wrist():
-    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.03)
-    wrist = np.array([0.0, 0.0, 1.0])
-    segment = hc.segment_hand(depth, mask, (0, 0), INTRINSICS, wrist, np.array([1.0, 0, 0]),
-                              expected=None, hand_length_m=0.2, hand_radius_m=0.1,
-                              hand_depth_m=0.05,
-                              refine_radius_m=0.3)
-    expected_mask = mask & ((np.arange(INTRINSICS.width) - INTRINSICS.cx) / INTRINSICS.fx > 0)
+AXIS = np.array([1.0, 0.0, 0.0])
+WRIST = np.array([0.0, 0.0, 1.0])
+
+
+def search(kernel_m: float = 0.02) -> hc.HandSearch:
+    return hc.HandSearch(WRIST, AXIS, 0.2, 0.1, kernel_m)
+
+
+def test_find_hand_keeps_only_pixels_beyond_the_wrist():
+    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.015)
+    segment = hc.find_hand(depth, mask, (0, 0), INTRINSICS, search(),
+                           [np.array([0.05, 0.01, 1.0])])
+    x = (np.arange(INTRINSICS.width) - INTRINSICS.cx) / INTRINSICS.fx
+    expected_mask = mask & (x > 0)
     x0, y0, count = hc.binary_centroid(expected_mask)
     assert segment.count == count
     assert segment.centroid == pytest.approx((x0, y0))
     np.testing.assert_allclose(segment.position, INTRINSICS.back_project(x0, y0, 1.0))
+
+
+def test_find_hand_leaves_out_a_thigh_beside_the_hand_and_the_body_behind_it():
+    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.015)
+    # A thigh on one side only, 3 cm beside the hand's edge, at nearly the same depth.
+    thigh, thigh_mask = render_plane_bar(1.01, -0.2, 0.2, 0.09)
+    thigh_mask &= (np.arange(INTRINSICS.height)[:, None] - INTRINSICS.cy) / INTRINSICS.fy > 0.045
+    body = np.full_like(depth, 1.3)
+    depth = np.where(mask, depth, np.where(thigh_mask, thigh, body))
+    segment = hc.find_hand(depth, depth > 0, (0, 0), INTRINSICS, search(),
+                           [np.array([0.05, 0.01, 1.0])])
+    assert segment.count > 0
+    assert np.all(segment.depth == pytest.approx(1.0))
+    assert segment.position[1] == pytest.approx(0.0, abs=0.003)
     assert segment.position[0] == pytest.approx(0.06, abs=0.003)
 
 
-def test_segment_hand_drops_the_body_behind_the_hand():
-    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.03)
-    body = np.zeros_like(depth)
-    body[:, :] = 1.25
-    depth = np.where(mask, depth, body)
-    segment = hc.segment_hand(depth, depth > 0, (0, 0), INTRINSICS, np.array([0.0, 0, 1.0]),
-                              np.array([1.0, 0, 0]), None, 0.2, 0.3, 0.06, 0.3)
-    assert np.all(segment.depth == pytest.approx(1.0))
-    assert segment.position[2] == pytest.approx(1.0)
+def test_find_hand_takes_the_guess_that_ends_on_the_most_pixels():
+    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.015)
+    stray = (np.abs(np.arange(INTRINSICS.height) - 110)[:, None] < 2) & (
+        np.abs(np.arange(INTRINSICS.width) - 120)[None, :] < 2)
+    depth = np.where(stray, np.float32(1.0), depth)
+    far_guess = INTRINSICS.back_project(120, 110, 1.0)
+    segment = hc.find_hand(depth, depth > 0, (0, 0), INTRINSICS, search(),
+                           [far_guess, np.array([0.05, 0.0, 1.0])])
+    assert segment.position[1] == pytest.approx(0.0, abs=0.003)
+    # Region B alone leads there too.
+    front = render_plane_bar(1.0, 0.0, 0.12, 0.015)[1]
+    alone = hc.find_hand(depth, depth > 0, (0, 0), INTRINSICS, search(), [far_guess], front)
+    np.testing.assert_allclose(alone.position, segment.position)
 
 
-def test_segment_hand_around_the_expected_hand_drops_a_leg_in_front():
-    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.03)
-    leg, leg_mask = render_plane_bar(0.85, 0.03, 0.2, 0.01)
-    depth = np.where(leg_mask, leg, depth)   # a nearer surface across the hand's middle
-    segment = hc.segment_hand(depth, depth > 0, (0, 0), INTRINSICS, np.array([0.0, 0, 1.0]),
-                              np.array([1.0, 0, 0]), np.array([0.06, 0.0, 1.0]), 0.2, 0.3,
-                              0.06, 0.3)
-    assert segment.count > 0
-    assert np.all(segment.depth == pytest.approx(1.0))
-    front = hc.segment_hand(depth, depth > 0, (0, 0), INTRINSICS, np.array([0.0, 0, 1.0]),
-                            np.array([1.0, 0, 0]), None, 0.2, 0.3, 0.06, 0.3)
-    assert np.any(front.depth == pytest.approx(0.85))
-
-
-def test_segment_hand_with_nothing_beyond_the_wrist_is_empty():
+def test_find_hand_with_nothing_beyond_the_wrist_is_empty():
     depth, mask = render_plane_bar(1.0, -0.2, -0.05, 0.03)
-    segment = hc.segment_hand(depth, mask, (0, 0), INTRINSICS, np.array([0.0, 0, 1.0]),
-                              np.array([1.0, 0, 0]), None, 0.2, 0.1, 0.05, 0.1)
+    segment = hc.find_hand(depth, mask, (0, 0), INTRINSICS, search(),
+                           [np.array([0.05, 0.0, 1.0])])
     assert segment.count == 0
     assert np.all(np.isnan(segment.position))
