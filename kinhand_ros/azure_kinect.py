@@ -25,9 +25,8 @@ MEDIUM and HIGH -> TRACKED. Where no confidence is encoded, every reported joint
 TRACKED: the driver publishes only bodies K4ABT tracks, and nothing marks one joint weaker
 than another. The corrector then leans on the depth image alone for those joints.
 
-The one section that reads message objects, :func:`marker_frame_from_msg`, is duck-typed
-(it imports no message package), so it reads rclpy and rosbags messages alike; it belongs
-in ``kinhand_ros/conversions.py`` once that module is merged.
+Reading a MarkerArray message into a ``MarkerFrame`` is
+``kinhand_ros.conversions.marker_frame_from_msg``; this module never sees a message.
 """
 
 import dataclasses
@@ -504,32 +503,3 @@ def body_index_ids(body_ids: Iterable[int]) -> dict[int, int]:
     for body_id in body_ids:
         owners.setdefault(int(body_id) % BODY_INDEX_BACKGROUND, set()).add(int(body_id))
     return {value: ids.pop() for value, ids in owners.items() if len(ids) == 1}
-
-
-# --- Message reading (duck-typed; to merge into kinhand_ros/conversions.py) -----------------
-
-def marker_frame_from_msg(msg: Any) -> MarkerFrame:
-    """Read a ``visualization_msgs/MarkerArray`` (rclpy or rosbags object) into arrays.
-
-    Args:
-        msg: an object with ``markers``, each with ``id``, ``action``, ``type``,
-            ``header.stamp.sec/nanosec``, ``header.frame_id``, ``pose.position`` and
-            ``color``.
-
-    Returns:
-        The markers as a :class:`MarkerFrame`.
-    """
-    markers = list(msg.markers)
-    if not markers:
-        return MarkerFrame.empty()
-    return MarkerFrame(
-        ids=np.array([m.id for m in markers], np.int64),
-        positions=np.array([(m.pose.position.x, m.pose.position.y, m.pose.position.z)
-                            for m in markers], np.float64),
-        colours=np.array([(m.color.r, m.color.g, m.color.b, m.color.a) for m in markers],
-                         np.float64),
-        stamps_ns=np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-                            for m in markers], np.int64),
-        frame_ids=tuple(m.header.frame_id for m in markers),
-        actions=np.array([m.action for m in markers], np.int64),
-        types=np.array([m.type for m in markers], np.int64))

@@ -13,8 +13,6 @@ import sys
 from typing import Any, Optional, Sequence
 
 import rclpy
-from geometry_msgs.msg import Point
-from kinhand_msgs.msg import Joint as JointMsg
 from kinhand_msgs.msg import Skeleton
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -25,9 +23,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
 from kinhand_ros.azure_kinect import (AzureBody, AzureKinectConfig, ConversionStats,
-                                      bodies_from_markers, marker_frame_from_msg)
-from kinhand_ros.conversions import make_header, parameter_descriptor
-from kinhand_ros.core.joints import JOINT_COUNT
+                                      bodies_from_markers)
+from kinhand_ros.conversions import (body_to_skeleton_message, make_header,
+                                     marker_frame_from_msg, parameter_descriptor)
 
 INPUT_TOPIC = 'body_tracking_data'
 OUTPUT_TOPIC = 'skeleton'
@@ -38,21 +36,10 @@ WARN_THROTTLE_S = 5.0
 _DROPS = ('bad_id', 'unknown_joint', 'duplicate', 'non_finite', 'empty_body')
 
 
-# --- Skeleton message building (to merge into kinhand_ros/conversions.py) ------------------
-
 def skeleton_msg(body: AzureBody) -> Skeleton:
-    """Build the ``kinhand_msgs/Skeleton`` of one converted body (the tracker's joints)."""
-    msg = Skeleton(header=make_header(body.stamp_ns, body.frame_id),
-                   body_id=int(body.skeleton.body_id))
-    positions = body.skeleton.positions.tolist()
-    states = body.skeleton.states.tolist()
-    msg.joints = [JointMsg(position=Point(x=positions[i][0], y=positions[i][1],
-                                          z=positions[i][2]),
-                           tracking_state=states[i]) for i in range(JOINT_COUNT)]
-    return msg
+    """Return the ``kinhand_msgs/Skeleton`` of one converted body, with the markers' stamp."""
+    return body_to_skeleton_message(body.skeleton, make_header(body.stamp_ns, body.frame_id))
 
-
-# -------------------------------------------------------------------------------------------
 
 # The depth of the sensor-data input queue: topic-like, fixed when the node starts.
 QUEUE_DEPTH_DESCRIPTOR = ParameterDescriptor(

@@ -20,6 +20,7 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from kinhand_msgs.msg import CorrectionStatus, Skeleton
+from kinhand_ros.azure_kinect import MarkerFrame
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, SPINE_JOINTS, Side, TrackingState
 from kinhand_ros.core.types import (BodyResult, BodySkeleton, Frame, FrameResult, Intrinsics,
                                     JointEstimate, Method)
@@ -141,10 +142,27 @@ def depth_to_array(msg: Any) -> tuple[np.ndarray, float]:
     Raises:
         ConversionError: see ``image_to_array``.
     """
-    depth, unit = image_to_array(msg, DEPTH_ENCODINGS)
-    if depth.dtype == np.float32:
-        depth[~np.isfinite(depth) | (depth < 0)] = 0.0
+    depth, unit, _ = depth_with_problems(msg)
     return depth, unit
+
+
+def depth_with_problems(msg: Any) -> tuple[np.ndarray, float, list[str]]:
+    """``depth_to_array``, plus the repaired problems: ``depth_nonfinite`` (32FC1 NaN, inf
+    or negative values, now 0) and ``depth_all_zero`` (no reading at all).
+
+    Raises:
+        ConversionError: see ``image_to_array``.
+    """
+    depth, unit = image_to_array(msg, DEPTH_ENCODINGS)
+    problems = []
+    if depth.dtype == np.float32:
+        invalid = ~np.isfinite(depth) | (depth < 0)
+        if invalid.any():
+            problems.append('depth_nonfinite')
+            depth[invalid] = 0.0
+    if not depth.any():
+        problems.append('depth_all_zero')
+    return depth, unit, problems
 
 
 def body_index_to_array(msg: Any) -> np.ndarray:
@@ -427,10 +445,9 @@ def frame_from_messages(stamp_ns: int, depth_msg: Any, skeleton_msgs: Sequence[A
         ConversionError: the depth image cannot be decoded, its size disagrees with the
             intrinsics, a frame_id disagrees, or no skeleton is usable.
     """
-    depth, unit = depth_to_array(depth_msg)
+    depth, unit, problems = depth_with_problems(depth_msg)
     check_image_size(intrinsics, depth)
     depth_frame_id = str(depth_msg.header.frame_id)
-    problems: list[str] = []
     bodies = []
     for msg in skeleton_msgs:
         skeleton_frame_id = str(msg.header.frame_id)
@@ -558,3 +575,32 @@ def state_from_json(text: str, expected_version: Any) -> dict:
         raise ConversionError('bad_state_file', f'state version {version!r}, expected '
                               f'{expected_version!r}')
     return state
+
+
+# Azure Kinect body tracking markers in (duck-typed: rclpy or rosbags MarkerArray).
+
+def marker_frame_from_msg(msg: Any) -> MarkerFrame:
+    """Read a ``visualization_msgs/MarkerArray`` (rclpy or rosbags object) into arrays.
+
+    Args:
+        msg: an object with ``markers``, each with ``id``, ``action``, ``type``,
+            ``header.stamp.sec/nanosec``, ``header.frame_id``, ``pose.position`` and
+            ``color``.
+
+    Returns:
+        The markers as a :class:`MarkerFrame`.
+    """
+    markers = list(msg.markers)
+    if not markers:
+        return MarkerFrame.empty()
+    return MarkerFrame(
+        ids=np.array([m.id for m in markers], np.int64),
+        positions=np.array([(m.pose.position.x, m.pose.position.y, m.pose.position.z)
+                            for m in markers], np.float64),
+        colours=np.array([(m.color.r, m.color.g, m.color.b, m.color.a) for m in markers],
+                         np.float64),
+        stamps_ns=np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                            for m in markers], np.int64),
+        frame_ids=tuple(m.header.frame_id for m in markers),
+        actions=np.array([m.action for m in markers], np.int64),
+        types=np.array([m.type for m in markers], np.int64))

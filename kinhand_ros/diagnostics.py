@@ -76,6 +76,37 @@ class WarningThrottle:
         return True
 
 
+class ChurnDetector:
+    """Notices body ids appearing faster than people can come and go.
+
+    A tracker that loses and re-finds people keeps handing out new body ids, which resets
+    their swing tables each time. More than ``max_new_ids`` first-seen ids within
+    ``window_s`` is churn.
+    """
+
+    def __init__(self, window_s: float = 2.0, max_new_ids: int = 6) -> None:
+        self.window_s = window_s
+        self.max_new_ids = max_new_ids
+        self._last_seen: dict[int, float] = {}
+        self._new_at: collections.deque[float] = collections.deque()
+
+    def observe(self, body_ids: Iterable[int], now_s: float) -> int:
+        """Note the bodies of a frame; return how many of them are new beyond the limit."""
+        new = 0
+        for body_id in body_ids:
+            if body_id not in self._last_seen:
+                self._new_at.append(now_s)
+                new += 1
+            self._last_seen[body_id] = now_s
+        while self._new_at and self._new_at[0] <= now_s - self.window_s:
+            self._new_at.popleft()
+        # Ids unseen for a while are forgotten, which also bounds the memory.
+        for body_id in [b for b, seen in self._last_seen.items()
+                        if seen <= now_s - 10 * self.window_s]:
+            del self._last_seen[body_id]
+        return min(new, max(0, len(self._new_at) - self.max_new_ids))
+
+
 class CorrectorDiagnostics:
     """The node's counters, and the key/values and level reported on ``/diagnostics``."""
 

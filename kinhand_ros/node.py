@@ -40,7 +40,8 @@ from kinhand_ros.conversions import ConversionError, MarkerStyle
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.corrector import HandCorrector
 from kinhand_ros.core.types import FrameResult
-from kinhand_ros.diagnostics import CorrectorDiagnostics, WarningThrottle, build_diagnostic_array
+from kinhand_ros.diagnostics import (ChurnDetector, CorrectorDiagnostics, WarningThrottle,
+                                     build_diagnostic_array)
 from kinhand_ros.node_config import NodeConfig, all_settings
 from kinhand_ros.sync import DROP_REASONS, StampSynchronizer, SyncedFrame
 
@@ -73,6 +74,8 @@ class CorrectorNode(Node):
         self._sync = StampSynchronizer()
         self._diagnostics = CorrectorDiagnostics(self._settings.diagnostics_window_s)
         self._throttle = WarningThrottle(self._settings.warn_throttle_s)
+        self._churn = ChurnDetector(self._settings.churn_window_s,
+                                    self._settings.churn_max_new_ids)
         self._apply_node_settings()
         self._intrinsics = self._settings.default_intrinsics()
         self._have_camera_info = False
@@ -154,6 +157,8 @@ class CorrectorNode(Node):
             expect_body_index=self._sync.expect_body_index and settings.body_index_mode != 'off')
         self._diagnostics.set_window(settings.diagnostics_window_s)
         self._throttle.period_s = settings.warn_throttle_s
+        self._churn.window_s = settings.churn_window_s
+        self._churn.max_new_ids = settings.churn_max_new_ids
         self._marker_style = MarkerStyle(settings.marker_lifetime_s, settings.marker_scale_m,
                                          settings.marker_raw_colour,
                                          settings.marker_corrected_colour, settings.marker_alpha)
@@ -232,6 +237,14 @@ class CorrectorNode(Node):
             return
         for code in decoded.problems:
             self._problem(code, f'frame {synced.stamp_ns}: {code} (repaired, frame processed)')
+        if synced.out_of_order:
+            self._problem('out_of_order', f'frame {synced.stamp_ns}: out_of_order (older than '
+                          'a frame already processed; processed anyway)')
+        churned = self._churn.observe(synced.body_ids, self._now_s())
+        for _ in range(churned):
+            self._problem('body_id_churn', f'frame {synced.stamp_ns}: body_id_churn (more '
+                          f'than {self._churn.max_new_ids} new body ids within '
+                          f'{self._churn.window_s} s; each new id starts empty swing tables)')
         try:
             result = self._corrector.process(decoded.frame)
         except Exception as error:  # noqa: BLE001 - a core bug must not stop the node

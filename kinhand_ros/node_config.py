@@ -64,6 +64,12 @@ class NodeConfig:
     output_frame_id: str = node_setting(
         '', 'frame_id written on every output; empty keeps the input frame_id.')
 
+    churn_window_s: float = node_setting(
+        2.0, 'Window of the body_id churn check.', 0.1, 60.0)
+    churn_max_new_ids: int = node_setting(
+        6, 'More new body ids than this within churn_window_s is reported as body_id_churn.',
+        1, 1000)
+
     # Which outputs are published.
     primary_body: str = node_setting(
         'closest', 'Which body the hand_*/wrist_* points follow: closest (smallest spine '

@@ -45,7 +45,7 @@ class SyncedFrame:
         body_ids: the body id of each skeleton payload.
         body_index: the body index payload, or None.
         supplement: True when these bodies arrived after their stamp was released.
-        out_of_order: True when a later stamp had already been released.
+        out_of_order: True when its stamp is older than the frame released before it.
         timed_out: True when released by the bounded wait.
     """
 
@@ -128,7 +128,7 @@ class StampSynchronizer:
         self._payload_memory = payload_memory
         self._released_memory = released_memory
         self._expected_bodies: Optional[int] = None
-        self._newest_released_ns: Optional[int] = None
+        self._last_released_ns: Optional[int] = None
 
     def configure(self, tolerance_ns: int, max_wait_ns: int, max_pending: int,
                   expect_body_index: bool) -> None:
@@ -150,7 +150,7 @@ class StampSynchronizer:
         self._body_indexes.clear()
         self._released.clear()
         self._expected_bodies = None
-        self._newest_released_ns = None
+        self._last_released_ns = None
 
     # Inputs.
 
@@ -196,7 +196,8 @@ class StampSynchronizer:
             if len(self._groups) > self.max_pending:
                 oldest = min(self._groups)
                 self.drops['buffer_overflow'] += len(self._groups.pop(oldest).skeletons)
-                if oldest == stamp_ns:
+                if oldest == stamp_ns:  # older than everything waiting: this one goes
+                    self.drops['buffer_overflow'] += 1
                     return []
         if body_id in group.skeletons:
             self.drops['duplicate_skeleton'] += 1
@@ -260,9 +261,10 @@ class StampSynchronizer:
             body_index, _ = self._body_indexes.pop(index_stamp)
         elif self.expect_body_index:
             self.drops['body_index_missing'] += 1
-        out_of_order = (self._newest_released_ns is not None
-                        and stamp_ns < self._newest_released_ns)
-        self._newest_released_ns = max(stamp_ns, self._newest_released_ns or stamp_ns)
+        # Against the frame released just before, so a recording that restarts (time going
+        # back for good) flags the one frame at the jump, not every frame after it.
+        out_of_order = self._last_released_ns is not None and stamp_ns < self._last_released_ns
+        self._last_released_ns = stamp_ns
         self._expected_bodies = len(group.skeletons)
         self._released[stamp_ns] = _Released(depth_stamp, depth, body_index,
                                              set(group.skeletons), index_stamp)

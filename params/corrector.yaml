@@ -70,6 +70,12 @@ corrector:
     # Final radius of the hand-shaped mean shift that finds the hand in 3D: hand pixels lie within
     #   it of a line along the forearm through the hand centre. (range [0.005, 0.1])
     hand_kernel_m: 0.02
+    # Pixels within this distance of a thigh (hip to knee) are never taken as hand (0 = off).
+    #   (range [0.0, 0.2])
+    thigh_radius_m: 0.075
+    # The arm is cut this far beyond the wrist: the forearm's rounded end, which reaches past the
+    #   wrist joint, is not hand. (range [0.0, 0.1])
+    wrist_cut_m: 0.0
     # --- node (kinhand_ros.node_config) ---
     # Largest stamp difference paired as one frame; 0 pairs exact stamps only. (range [0.0, 0.05])
     sync_tolerance_s: 0.0
@@ -86,6 +92,11 @@ corrector:
     check_frame_id: true
     # frame_id written on every output; empty keeps the input frame_id.
     output_frame_id: ''
+    # Window of the body_id churn check. (range [0.1, 60.0])
+    churn_window_s: 2.0
+    # More new body ids than this within churn_window_s is reported as body_id_churn. (range [1,
+    #   1000])
+    churn_max_new_ids: 6
     # Which body the hand_*/wrist_* points follow: closest (smallest spine depth), first (first in
     #   the frame), largest_id, smallest_id, most_tracked. (one of closest, first, largest_id,
     #   smallest_id, most_tracked)

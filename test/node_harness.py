@@ -276,17 +276,16 @@ def replay(client: Client, messages: list[BagMessage], retry_s: float = 0.4,
 
     The inputs are best effort, so a sample can be lost: Fast DDS's shared-memory segment
     (512 KB by default) holds about one depth image, so images are spaced by
-    ``large_gap_s``, and a busy machine can still lose one. After frame k
-    is sent, frame k-1's corrected skeletons are awaited; when they are late, frames k-1
-    and k are sent again (the node counts and ignores what it already had). The first
-    frame needs the second's skeletons to be known complete, hence one frame ahead.
+    ``large_gap_s``, and a busy machine can still lose one. After frame k is sent, frame
+    k-1's corrected skeletons (one per body, by stamp) are awaited; when they are late,
+    frames k-1 and k are sent again (the node counts and ignores what it already had).
+    The first frame needs the second's skeletons to be known complete, hence one ahead.
 
     Returns:
         How many frames had to be sent again.
     """
     frames = frames_of(messages)
     bodies = [sum(message.topic == 'skeleton' for message in frame) for frame in frames]
-    base = len(client.received['skeleton_corrected'])
     resent = 0
 
     def send(index: int) -> None:
@@ -295,12 +294,15 @@ def replay(client: Client, messages: list[BagMessage], retry_s: float = 0.4,
             if len(message.raw) > LARGE_MESSAGE_BYTES:
                 client.spin_for(large_gap_s)
 
+    def complete(index: int) -> bool:
+        stamp = frames[index][0].stamp_ns
+        return sum(stamp_ns(msg) == stamp
+                   for msg in client.received['skeleton_corrected']) >= bodies[index]
+
     def settle(index: int, resend: tuple[int, ...]) -> None:
         nonlocal resent
-        target = base + sum(bodies[:index + 1])
         deadline = time.monotonic() + frame_timeout_s
-        while not client.spin_until(
-                lambda: len(client.received['skeleton_corrected']) >= target, retry_s):
+        while not client.spin_until(lambda: complete(index), retry_s):
             if time.monotonic() > deadline:
                 return
             resent += 1

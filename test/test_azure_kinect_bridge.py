@@ -1,8 +1,9 @@
 """The azure_kinect_bridge node over real DDS: the recording's markers in, Skeletons out.
 
 The node runs in its own process, as a user runs it. The recording's MarkerArrays, copied
-into ROS 2 messages, are published in lockstep (each frame with a body waits for its
-Skeleton), so the check is exact without depending on the machine's load.
+into ROS 2 messages (serialised, byte for byte what rclpy would send), are published in
+lockstep (each batch waits for its Skeletons), so the check is exact without depending on
+the machine's load.
 """
 
 import functools
@@ -23,10 +24,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from kinhand_msgs.msg import Skeleton
-from kinhand_ros.azure_kinect import bodies_from_markers, marker_frame_from_msg
-from kinhand_ros.conversions import stamp_to_ns
+from kinhand_ros.azure_kinect import bodies_from_markers
+from kinhand_ros.conversions import marker_frame_from_msg, stamp_to_ns
 from kinhand_ros.core.joints import TrackingState
-from kinhand_ros.tools.replay_azure import (DEPTH_MODES, read_marker_arrays,
+from kinhand_ros.tools.replay_azure import (DEPTH_MODES, read_marker_arrays, to_ros2_cdr,
                                             to_ros2_marker_array)
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -79,7 +80,7 @@ class Harness:
         """Publish one array (or a batch) and wait for ``expect`` Skeletons; with none
         expected, wait a short grace instead."""
         start = len(self.received)
-        for msg in ([msgs] if isinstance(msgs, MarkerArray) else msgs):
+        for msg in ([msgs] if isinstance(msgs, (MarkerArray, bytes)) else msgs):
             self.publisher.publish(msg)
         if expect:
             assert self.spin_until(lambda: len(self.received) >= start + expect,
@@ -130,8 +131,7 @@ def test_recording_through_the_bridge(bridge):
         batch = items[first:first + BATCH]
         expected = [body for item in batch
                     for body in bodies_from_markers(marker_frame_from_msg(item.msg))[0]]
-        replies = harness.send([to_ros2_marker_array(item.msg) for item in batch],
-                               len(expected))
+        replies = harness.send([to_ros2_cdr(item.msg) for item in batch], len(expected))
         expected_count += len(expected)
         assert len(replies) == len(expected)
         for want, got in zip(expected, replies):
@@ -309,7 +309,7 @@ def test_bridge_output_goes_through_the_corrector_node(chain):
                                                 index, '32FC1', CHAIN_INTRINSICS)
         publishers['depth/camera_info'].publish(info_msg)
         publishers['depth/image_raw'].publish(depth_msg)
-        publishers['body_tracking_data'].publish(to_ros2_marker_array(item.msg))
+        publishers['body_tracking_data'].publish(to_ros2_cdr(item.msg))
         stamp = bodies[0].stamp_ns
         sent.append(stamp)
         # The first frame doubles as the handshake: until every reliable link has matched,
@@ -320,7 +320,7 @@ def test_bridge_output_goes_through_the_corrector_node(chain):
             attempts -= 1
             assert attempts > 0, f'frame {len(sent)}: no corrected output'
             for topic, msg in (('depth/camera_info', info_msg), ('depth/image_raw', depth_msg),
-                               ('body_tracking_data', to_ros2_marker_array(item.msg))):
+                               ('body_tracking_data', to_ros2_cdr(item.msg))):
                 publishers[topic].publish(msg)
         if len(sent) == CHAIN_FRAMES:
             break

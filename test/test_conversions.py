@@ -293,3 +293,12 @@ def test_corrupt_or_foreign_state_files_are_refused(text, words):
     with pytest.raises(ConversionError, match=words) as error:
         conversions.state_from_json(text, 1)
     assert error.value.code == 'bad_state_file'
+
+
+def test_repaired_depth_problems_are_reported():
+    metres = depth_mm().astype(np.float32) / 1000.0
+    metres[0, 0] = np.nan
+    assert conversions.depth_with_problems(image(metres, '32FC1'))[2] == ['depth_nonfinite']
+    zeros = np.zeros((6, 5), np.uint16)
+    assert conversions.depth_with_problems(image(zeros, '16UC1'))[2] == ['depth_all_zero']
+    assert conversions.depth_with_problems(image(depth_mm(), '16UC1'))[2] == []

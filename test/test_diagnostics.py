@@ -4,8 +4,8 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from kinhand_ros.diagnostics import (CorrectorDiagnostics, RateMeter, WarningThrottle,
-                                     WindowPercentiles,
+from kinhand_ros.diagnostics import (ChurnDetector, CorrectorDiagnostics, RateMeter,
+                                     WarningThrottle, WindowPercentiles,
                                      build_diagnostic_array)
 
 
@@ -106,3 +106,12 @@ def test_new_sync_drops_reports_only_what_is_new():
     assert diagnostics.new_sync_drops({'no_depth': 2}) == {}
     assert diagnostics.new_sync_drops({'no_depth': 3, 'duplicate_depth': 1}) == {
         'no_depth': 1, 'duplicate_depth': 1}
+
+
+def test_churn_is_new_ids_beyond_the_limit_within_the_window():
+    detector = ChurnDetector(window_s=2.0, max_new_ids=3)
+    assert detector.observe([1, 2], 0.0) == 0
+    assert detector.observe([1, 2], 0.1) == 0, 'the same bodies are not new'
+    assert detector.observe([3], 0.2) == 0
+    assert detector.observe([4, 5], 0.3) == 2
+    assert detector.observe([6], 3.0) == 0, 'the earlier new ids left the window'

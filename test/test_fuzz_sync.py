@@ -221,3 +221,32 @@ def test_an_old_skeleton_on_a_full_buffer_is_counted_as_a_drop():
     for event in [('skeleton', 10, 1), ('skeleton', 20, 1), ('skeleton', 5, 1)]:
         harness.feed(event)
     harness.check_accounting()
+
+
+def test_a_recording_that_restarts_is_out_of_order_only_at_the_jump():
+    """Time going back for good (a bag played again) flags one frame, not every later one."""
+    sync = StampSynchronizer()
+    first = [10 ** 12 + k * PERIOD_NS for k in range(4)]
+    again = [10 ** 11 + k * PERIOD_NS for k in range(5)]
+    flags = {}
+    for stamp in first + again:
+        sync.add_depth(stamp, 'depth', 0)
+        for frame in sync.add_skeleton(stamp, 1, 'skeleton', 0):
+            flags[frame.stamp_ns] = frame.out_of_order
+    for frame in sync.poll(10 ** 12):
+        flags[frame.stamp_ns] = frame.out_of_order
+    assert [flags[stamp] for stamp in first + again] == [False] * 4 + [True] + [False] * 4
+
+
+def test_a_single_late_frame_is_the_only_one_out_of_order():
+    sync = StampSynchronizer()
+    flags = {}
+    order = [0, 1, 3, 2, 4, 5]
+    for k in order:
+        stamp = 10 ** 12 + k * PERIOD_NS
+        sync.add_depth(stamp, 'depth', 0)
+        for frame in sync.add_skeleton(stamp, 1, 'skeleton', 0):
+            flags[(frame.stamp_ns - 10 ** 12) // PERIOD_NS] = frame.out_of_order
+    for frame in sync.poll(10 ** 12):
+        flags[(frame.stamp_ns - 10 ** 12) // PERIOD_NS] = frame.out_of_order
+    assert flags == {0: False, 1: False, 3: False, 2: True, 4: False, 5: False}, flags

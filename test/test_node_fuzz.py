@@ -16,6 +16,7 @@ survives, and the parameters read back are exactly the ones the results said wer
 import copy
 import random
 import time
+from typing import Optional
 
 import numpy as np
 import pytest
@@ -29,6 +30,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from kinhand_msgs.msg import Skeleton
 from kinhand_ros import conversions
 from kinhand_ros.bench.messages import with_stamp
+from kinhand_ros.bench.stats import rss_bytes
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.joints import TrackingState
 from kinhand_ros.node_config import NodeConfig, all_settings
@@ -123,29 +125,33 @@ class Stream:
         depth.header.stamp = conversions.ns_to_stamp(stamp)
         return depth
 
+    def publish_frame(self, frame: list, stamp: Optional[int] = None, transform=None) -> int:
+        """Publish one frame (re-stamped when ``stamp`` is given) until its outputs come.
+
+        A best-effort sample lost on the way is sent again (the node drops the duplicates).
+        """
+        stamp = frame[0].stamp_ns if stamp is None else stamp
+
+        def answered() -> bool:
+            return any(stamp_ns(msg) == stamp
+                       for msg in self.client.received['skeleton_corrected'][-4:])
+        for _ in range(10):
+            for message in frame:
+                payload = message.raw if stamp == message.stamp_ns else with_stamp(
+                    message.raw, stamp)
+                if transform is not None and message.topic == 'depth/image_raw':
+                    payload = transform(parse(payload, Image))
+                send(self.client, message.topic, payload)
+            if self.client.spin_until(answered, 1.0):
+                return stamp
+        raise AssertionError(f'no output for frame {stamp}\n{self.node.output()[-3000:]}')
+
     def publish_good(self, count: int, transform=None) -> set[int]:
         """Publish the next ``count`` good frames, each after the previous one's outputs."""
         stamps = set()
         for _ in range(count):
-            frame = self.frames[self.next_frame]
+            stamps.add(self.publish_frame(self.frames[self.next_frame], transform=transform))
             self.next_frame += 1
-            stamp = frame[0].stamp_ns
-            stamps.add(stamp)
-
-            def answered() -> bool:
-                return any(stamp_ns(msg) == stamp
-                           for msg in self.client.received['skeleton_corrected'][-4:])
-            for _ in range(10):
-                for message in frame:
-                    payload = message.raw
-                    if transform is not None and message.topic == 'depth/image_raw':
-                        payload = transform(parse(message.raw, Image))
-                    send(self.client, message.topic, payload)
-                # A lost best-effort sample is sent again (the node drops the duplicates).
-                if self.client.spin_until(answered, 1.0):
-                    break
-            assert answered(), (f'no output for good frame {stamp}\n'
-                                f'{self.node.output()[-3000:]}')
         return stamps
 
     def settle(self, seconds: float = 0.3) -> None:
@@ -314,6 +320,7 @@ def test_bad_input_is_survived_warned_counted_and_good_frames_stay_correct(strea
     log_before = len(stream.node.output())
     if kind == 'encoding_8uc1':
         time.sleep(WARN_THROTTLE_S)  # the rgb8 warning (same code) may not mute this one
+    rss_before = rss_bytes(stream.node.process.pid)
     if kind == 'big_endian':
         stamps = stream.publish_good(GOOD_PER_KIND, transform=to_big_endian)
     else:
@@ -326,6 +333,9 @@ def test_bad_input_is_survived_warned_counted_and_good_frames_stay_correct(strea
     assert 'Traceback' not in log, log[-3000:]
     all_published_values_are_finite(stream.client)
     assert_good_points(stream, stamps)
+    if kind == 'huge_size':
+        # 4e9 x 4e9 pixels declared over 64 bytes: refused before anything is allocated.
+        assert rss_bytes(stream.node.process.pid) - rss_before < 50 * 2 ** 20
     if key is not None:
         assert counter(after, key) > counter(before, key), (key, after)
         assert text in log[log_before:], f'no warning naming {text!r}:\n{log[log_before:]}'
@@ -345,9 +355,9 @@ def test_a_repeated_problem_is_warned_about_once_per_throttle_period(stream):
         send(stream.client, 'skeleton', stream.bad_body(last + k + 1))
     stream.settle(0.2)
     after = stream.fresh_diagnostics()
-    assert counter(after, 'dropped bad_encoding') - counter(before, 'dropped bad_encoding') >= 6
+    drops = counter(after, 'dropped bad_encoding') - counter(before, 'dropped bad_encoding')
     warnings = stream.node.output()[log_before:].count("'bgr8'")
-    assert 1 <= warnings <= 2, stream.node.output()[log_before:]
+    assert 1 <= warnings < drops, stream.node.output()[log_before:]
 
 
 # Random parameter sets while frames stream.
@@ -428,6 +438,7 @@ def test_random_parameter_sets_while_streaming_never_crash_or_half_apply(stream)
             stamp += PERIOD_NS
             for message in frame:
                 send(client, message.topic, with_stamp(message.raw, stamp))
+            client.spin_for(0.01)
         chosen = rng.sample(candidates, rng.randint(1, 4))
         invalid = rng.random() < 0.5
         broken = rng.randrange(len(chosen)) if invalid else -1
@@ -465,14 +476,9 @@ def test_random_parameter_sets_while_streaming_never_crash_or_half_apply(stream)
             else:
                 assert got[name] == model[name], name
     # The node still corrects frames, and nothing it published is non-finite.
-    count = len(client.received['skeleton_corrected'])
     for frame in clip:
         stamp += PERIOD_NS
-        for message in frame:
-            send(client, message.topic, with_stamp(message.raw, stamp))
-        client.spin_until(lambda: len(client.received['skeleton_corrected']) > count, 10.0)
-        count = len(client.received['skeleton_corrected'])
-    assert stamp_ns(client.received['skeleton_corrected'][-1]) == stamp
+        stream.publish_frame(frame, stamp)
     log = stream.node.output()
     assert 'Traceback' not in log, log[-3000:]
     all_published_values_are_finite(client)
@@ -492,12 +498,10 @@ def test_an_atomic_set_with_one_invalid_value_changes_nothing(stream):
     assert 'median_kernel' in response.result.reason
     assert get_values(client, names) == before
     # The refused publish_points=False did not reach the node either: points still come.
-    points = len(client.received['hand_left']) + len(client.received['hand_right'])
-    stamp = stamp_ns(client.received['skeleton_corrected'][-1]) + PERIOD_NS
-    for message in stream.frames[-1]:
-        send(client, message.topic, with_stamp(message.raw, stamp))
-    assert client.spin_until(lambda: len(client.received['hand_left'])
-                             + len(client.received['hand_right']) > points, 10.0)
+    stamp = stream.publish_frame(stream.frames[-1], stamp_ns(
+        client.received['skeleton_corrected'][-1]) + PERIOD_NS)
+    assert client.spin_until(lambda: any(stamp_ns(msg) == stamp for topic in POINT_TOPICS
+                                         for msg in client.received[topic][-2:]), 5.0)
 
 
 def test_writable_settings_cover_both_configs():

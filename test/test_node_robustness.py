@@ -213,7 +213,9 @@ def test_every_bad_input_is_counted_by_its_reason(session):
                 'dropped sync.duplicate_depth', 'dropped sync.duplicate_skeleton',
                 'dropped sync.duplicate_body_index',
                 'problem bad_camera_info', 'problem nonfinite_joint',
-                'problem joint_behind_camera', 'problem no_tracked_joint'):
+                'problem joint_behind_camera', 'problem no_tracked_joint',
+                'problem depth_nonfinite', 'problem depth_all_zero', 'problem out_of_order',
+                'problem body_id_churn'):
         assert int(values.get(key, 0)) >= 1, (key, values)
     assert int(values['dropped bad_encoding']) == 2  # rgb8 and 8UC1
     assert int(values['dropped size_mismatch']) == 2  # bad step and huge declared size

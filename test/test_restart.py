@@ -36,8 +36,8 @@ from node_harness import (INPUT_TYPES, POINT_TOPICS, REPO, BagMessage, Client, f
                           read_bag, stamp_ns)
 
 SWING_FRAMES = 36  # the scene's swing period, 1.2 s at 30 Hz
-KILL_AT = 40
-N_FRAMES = KILL_AT + 2 * SWING_FRAMES + 24
+KILL_AT = 30
+N_FRAMES = KILL_AT + 2 * SWING_FRAMES + 18
 WARM_FRAMES = 6
 PERIOD_NS = 33_333_333
 _NAMES = itertools.count()

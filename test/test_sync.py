@@ -191,6 +191,15 @@ def test_buffers_are_bounded_and_overflow_is_counted():
     assert sync.drops['body_index_unmatched'] == 45
 
 
+def test_an_old_skeleton_on_a_full_buffer_is_counted():
+    sync = StampSynchronizer(max_pending=2, max_wait_ns=10**12)
+    for index in (5, 6):
+        sync.add_skeleton(index * FRAME_NS, 1, skeleton(index * FRAME_NS, 1), 0)
+    assert sync.add_skeleton(FRAME_NS, 1, skeleton(FRAME_NS, 1), 0) == []
+    assert sync.drops['buffer_overflow'] == 1
+    assert sync.pending()['skeleton'] == 2
+
+
 def test_tolerance_pairs_nearest_depth_and_keeps_the_skeleton_stamp():
     exact = StampSynchronizer(max_wait_ns=100 * MS)
     exact.add_depth(FRAME_NS + 2 * MS, depth(1), 0)

@@ -9,7 +9,8 @@ input topics, and listens to ``skeleton_corrected`` and ``/diagnostics``. It rep
 
 - frames lost: published frames for which some body got no ``skeleton_corrected`` (the
   contract: nothing is skipped while the node keeps up), and whether the node kept up
-  (its core time p99 within the frame period, and this publisher on schedule);
+  (this publisher on schedule, the node's median core time within the frame period, and
+  no answered frame as late as the input queue lasts, 5 frames);
 - the node's RSS over time (flat: the growth after the warm-up, and its slope);
 - the swing-table sizes the node reports (bounded: at most 2 x ``swing_table_bins`` per
   arm, and no more tables than bodies x 2);
@@ -37,11 +38,17 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from kinhand_ros.bench.messages import SerializedFrame, serialize_frame, stamp_of
+from kinhand_ros.bench.messages import TOPIC_TYPES, SerializedFrame, serialize_frame, stamp_of
 from kinhand_ros.bench.stats import cpu_seconds, rss_bytes
 from kinhand_ros.bench.transport import PROFILE_ENV, write_profile
 from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.evaluation.replay import message_class
+from kinhand_ros.node_config import NodeConfig
 from kinhand_ros.sim import SceneConfig, generate
 
 REPO = Path(__file__).resolve().parents[2]
@@ -71,6 +78,7 @@ class SoakResult:
     latency_p50_ms: float = float('nan')
     latency_p99_ms: float = float('nan')
     latency_max_ms: float = float('nan')
+    core_time_p50_ms_max: float = float('nan')
     core_time_p99_ms_max: float = float('nan')
     node_cpu: float = float('nan')
     kept_up: bool = False
@@ -148,13 +156,6 @@ class SoakDriver:
     """Publishes the clip on the input topics and records what the node sends back."""
 
     def __init__(self, bodies: int, namespace: str, connect_timeout_s: float = 40.0) -> None:
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from kinhand_ros.bench.messages import TOPIC_TYPES
-        from kinhand_ros.evaluation.replay import message_class
-
         self.bodies = bodies
         self.connect_timeout_s = connect_timeout_s
         self.status_name = f'{namespace}/corrector: hand correction'
@@ -179,7 +180,7 @@ class SoakDriver:
         self.diagnostics: dict[str, str] = {}
         self.diagnostics_count = 0
         self.table_sizes_max: dict[str, int] = {}
-        self.core_p99_ms_max = float('nan')
+        self.core_ms_max = {'p50': float('nan'), 'p99': float('nan')}
         self.last_output = time.monotonic()
 
     def _on_output(self, raw: bytes) -> None:
@@ -201,13 +202,13 @@ class SoakDriver:
                 if key.startswith('swing table') and value.isdigit():
                     self.table_sizes_max[key] = max(self.table_sizes_max.get(key, 0),
                                                     int(value))
-            try:
-                p99 = float(values.get('core time p99 (ms)', 'nan'))
-            except ValueError:
-                p99 = float('nan')
-            if np.isfinite(p99):
-                self.core_p99_ms_max = (p99 if not np.isfinite(self.core_p99_ms_max)
-                                        else max(self.core_p99_ms_max, p99))
+            for name in self.core_ms_max:
+                try:
+                    value = float(values.get(f'core time {name} (ms)', 'nan'))
+                except ValueError:
+                    continue
+                if np.isfinite(value):
+                    self.core_ms_max[name] = np.nanmax([self.core_ms_max[name], value])
 
     def spin_until(self, deadline: float, condition=lambda: False) -> bool:
         """Handle callbacks until ``condition()`` holds or the monotonic ``deadline``."""
@@ -239,15 +240,14 @@ class SoakDriver:
             self.publishers[topic].publish(raw)
 
     def close(self) -> None:
-        import rclpy
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
 
 
 def _rss_figures(samples: list[tuple[float, float]], warmup_s: float) -> tuple[float, ...]:
-    """Baseline (median over the minute after warm-up), final (median of the last fifth),
-    growth, and slope (MiB/min, least squares after warm-up)."""
+    """RSS figures of the samples after the warm-up: baseline (median of their first fifth),
+    final (median of their last fifth), growth, and slope (MiB/min, least squares)."""
     after = [(t, mib) for t, mib in samples if t >= warmup_s] or samples
     if not after:
         return (float('nan'),) * 4
@@ -351,7 +351,8 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
             result.latency_p50_ms = float(np.median(latency))
             result.latency_p99_ms = float(np.percentile(latency, 99))
             result.latency_max_ms = float(latency.max())
-        result.core_time_p99_ms_max = driver.core_p99_ms_max
+        result.core_time_p50_ms_max = float(driver.core_ms_max['p50'])
+        result.core_time_p99_ms_max = float(driver.core_ms_max['p99'])
         result.table_sizes_max = dict(sorted(driver.table_sizes_max.items()))
         result.node_dropped = {key[len('dropped '):]: int(value)
                                for key, value in driver.diagnostics.items()
@@ -371,9 +372,14 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
     result.table_entry_bound = 2 * bins
     result.tables_bounded = (len(result.table_sizes_max) <= 2 * bodies and all(
         size <= result.table_entry_bound for size in result.table_sizes_max.values()))
-    result.kept_up = bool(result.publisher_max_lateness_ms < 1e3 / rate_hz
-                          and np.isfinite(result.core_time_p99_ms_max)
-                          and result.core_time_p99_ms_max < 1e3 / rate_hz)
+    # Kept up: this publisher stayed on schedule, the node's typical frame fits the period,
+    # and no answered frame waited as long as the input queue lasts (5 frames by default):
+    # a stall that long pushes frames out of the best-effort queue before the node sees them.
+    period_ms = 1e3 / rate_hz
+    queue_ms = NodeConfig().input_queue_depth * period_ms
+    result.kept_up = bool(result.publisher_max_lateness_ms < period_ms
+                          and result.core_time_p50_ms_max < period_ms
+                          and result.latency_max_ms < queue_ms)
     result.passed = bool(result.frames_lost == 0 and result.node_alive
                          and not result.node_traceback and result.tables_bounded
                          and result.rss_growth_mib <= RSS_GROWTH_LIMIT_MIB)
@@ -386,9 +392,10 @@ def print_report(result: SoakResult) -> None:
           f'{result.bodies} bodies, transport {result.transport}')
     print(f'  frames published        {result.frames_published}')
     print(f'  frames lost             {result.frames_lost}')
-    print(f'  node kept up            {result.kept_up} (core p99 max '
-          f'{result.core_time_p99_ms_max:.1f} ms, publisher late by at most '
-          f'{result.publisher_max_lateness_ms:.1f} ms, achieved {result.achieved_hz:.2f} Hz)')
+    print(f'  node kept up            {result.kept_up} (core time p50 / p99, worst window '
+          f'{result.core_time_p50_ms_max:.1f} / {result.core_time_p99_ms_max:.1f} ms; '
+          f'publisher late by at most {result.publisher_max_lateness_ms:.1f} ms; achieved '
+          f'{result.achieved_hz:.2f} Hz)')
     print(f'  latency p50 / p99 / max {result.latency_p50_ms:.1f} / {result.latency_p99_ms:.1f}'
           f' / {result.latency_max_ms:.1f} ms')
     print(f'  node CPU                {result.node_cpu:.2f} cores')

@@ -124,6 +124,15 @@ class CorrectorConfig:
         'pixels lie within it of a line along the forearm through the hand centre.',
         0.005, 0.1)
 
+    # Added by the core (issue 3, third round). Other body parts the hand is not.
+    thigh_radius_m: float = setting(
+        0.075, 'Pixels within this distance of a thigh (hip to knee) are never taken as hand '
+        '(0 = off).', 0.0, 0.2)
+
+    wrist_cut_m: float = setting(
+        0.0, 'The arm is cut this far beyond the wrist: the forearm\'s rounded end, which '
+        'reaches past the wrist joint, is not hand.', 0.0, 0.1)
+
     def validate(self) -> Optional[str]:
         """Check every field against its range.
 

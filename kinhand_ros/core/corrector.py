@@ -5,6 +5,7 @@ arm segmentation, wrist by forward kinematics, hand centroid), for both arms, an
 each body's state (arm-swing tables, forearm lengths, swing direction) between frames.
 """
 
+import copy
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -17,8 +18,8 @@ from kinhand_ros.core.arm_segmentation import ArmSplit, arm_region, split_arm_de
 from kinhand_ros.core.body_region import (BodyRegion, Roi, body_roi, extract_body_region,
                                           usable_joints)
 from kinhand_ros.core.config import CorrectorConfig
-from kinhand_ros.core.hand_centroid import HandSearch, find_hand
-from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Side, TrackingState
+from kinhand_ros.core.hand_centroid import Capsule, HandSearch, find_hand
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import (ArmResult, BodyResult, BodySkeleton, Frame, FrameResult,
                                     Intrinsics, JointEstimate, Method)
@@ -31,6 +32,14 @@ _HAND_OFFSET_RANGE_M = (0.0, 0.25)
 _SEED_FRACTIONS = np.linspace(0.35, 1.0, 8)
 # Margin of the hand's crop around the capsule and the guesses, in final kernel radii.
 _KERNEL_REACH = 3.5
+_TRACKER_OFFSETS = 60
+# A learned tracker offset larger than this (any axis, metres) is not believed.
+_TRACKER_OFFSET_LIMIT_M = 0.03
+# However stamps and ids behave (a stuck clock, id churn), no more bodies than this are kept.
+MAX_REMEMBERED_BODIES = 64
+# Time going back by more than this is a jump; this many jumps in a row are a restart.
+_TIME_JUMP_S = 1.0
+_RESTART_AFTER_JUMPS = 3
 
 
 @dataclass
@@ -40,6 +49,9 @@ class ArmState:
     table: SwingTable
     forearm: kinematics.ForearmLengthEstimator
     hand_offsets: deque = field(default_factory=lambda: deque(maxlen=120))
+    # Depth centroid minus TRACKED tracker hand: the tracker's hand joint lies inside the
+    # hand, behind its visible surface, so the two differ by a steady offset.
+    tracker_offsets: deque = field(default_factory=lambda: deque(maxlen=_TRACKER_OFFSETS))
     previous_alpha: Optional[float] = None
     alpha_rate: float = 0.0
     half: SwingHalf = SwingHalf.FORWARD
@@ -75,6 +87,7 @@ class HandCorrector:
         self._pending: Optional[CorrectorConfig] = None
         self._bodies: dict[int, BodyState] = {}
         self._last_stamp_s: Optional[float] = None
+        self._jumps_back = 0
         self._timings: dict[str, float] = {}
 
     # The public API ----------------------------------------------------------------------
@@ -95,6 +108,7 @@ class HandCorrector:
         """Forget every body (swing tables, forearm lengths)."""
         self._bodies.clear()
         self._last_stamp_s = None
+        self._jumps_back = 0
 
     def table_sizes(self) -> dict[tuple[int, Side], int]:
         """The number of swing-table entries per (body_id, side)."""
@@ -111,7 +125,9 @@ class HandCorrector:
         for body_id, body in self._bodies.items():
             bodies[str(body_id)] = {
                 side.value: {'table': arm.table.to_dict(), 'forearm': arm.forearm.to_dict(),
-                             'hand_offsets': [float(v) for v in arm.hand_offsets]}
+                             'hand_offsets': [float(v) for v in arm.hand_offsets],
+                             'tracker_offsets': [[float(v) for v in offset]
+                                                 for offset in arm.tracker_offsets]}
                 for side, arm in body.arms.items()}
         return {'version': STATE_VERSION, 'bodies': bodies}
 
@@ -140,6 +156,11 @@ class HandCorrector:
                     value = float(value)
                     if _HAND_OFFSET_RANGE_M[0] <= value <= _HAND_OFFSET_RANGE_M[1]:
                         arm.hand_offsets.append(value)
+                for offset in saved.get('tracker_offsets') or []:
+                    offset = np.asarray(offset, dtype=np.float64).reshape(-1)
+                    if (offset.size == 3 and np.all(np.isfinite(offset))
+                            and np.all(np.abs(offset) <= _TRACKER_OFFSET_LIMIT_M)):
+                        arm.tracker_offsets.append(offset)
             self._bodies[body_id] = body
 
     def process(self, frame: Frame) -> FrameResult:
@@ -159,7 +180,12 @@ class HandCorrector:
             self._pending = None
         self._timings = {'region': 0.0, 'split': 0.0, 'arms': 0.0}
         stamp_s = frame.stamp_ns * 1e-9
-        self._forget(stamp_s)
+        stale = self._is_stale(stamp_s)
+        # A lone stale frame (a late driver buffer, a bag cut) is corrected but learns
+        # nothing: the state is put back as it was.
+        saved = copy.deepcopy(self._bodies) if stale else None
+        if not stale:
+            self._forget(stamp_s)
         problem = _frame_problem(frame)
         index_of = {}
         if frame.body_index_ids:
@@ -171,6 +197,8 @@ class HandCorrector:
                 continue
             results.append(self._process_body(frame, skeleton, stamp_s,
                                               index_of.get(skeleton.body_id)))
+        if saved is not None:
+            self._bodies = saved
         total = time.perf_counter() - start
         self._timings['total'] = total
         return FrameResult(frame.stamp_ns, tuple(results), total)
@@ -199,11 +227,26 @@ class HandCorrector:
         return BodyState({side: ArmState(self._new_table(), kinematics.ForearmLengthEstimator(
             self._config.forearm_min_samples)) for side in Side}, stamp_s)
 
+    def _is_stale(self, stamp_s: float) -> bool:
+        """True for a frame from well before the last one, unless time went back for good.
+
+        Several such frames in a row are a real clock jump or a restarted bag: the old state
+        belongs to another recording and is dropped.
+        """
+        if self._last_stamp_s is None or stamp_s >= self._last_stamp_s - _TIME_JUMP_S:
+            self._jumps_back = 0
+            return False
+        self._jumps_back += 1
+        if self._jumps_back < _RESTART_AFTER_JUMPS:
+            return True
+        self._bodies.clear()
+        self._last_stamp_s = None
+        self._jumps_back = 0
+        return False
+
     def _forget(self, stamp_s: float) -> None:
-        if self._last_stamp_s is not None and stamp_s < self._last_stamp_s - 1.0:
-            # Time went back (a bag restarted): the old state belongs to another recording.
-            self._bodies.clear()
-        self._last_stamp_s = stamp_s
+        if self._last_stamp_s is None or stamp_s > self._last_stamp_s:
+            self._last_stamp_s = stamp_s
         timeout = self._config.body_timeout_s
         for body_id in [b for b, body in self._bodies.items()
                         if stamp_s - body.last_seen_s > timeout]:
@@ -225,11 +268,13 @@ class HandCorrector:
     def _process_body(self, frame: Frame, skeleton: BodySkeleton, stamp_s: float,
                       index_value: Optional[int]) -> BodyResult:
         config = self._config
-        body = self._bodies.get(skeleton.body_id)
-        if body is None or np.isnan(body.last_seen_s):
-            body = body or self._new_body(stamp_s)
-            self._bodies[skeleton.body_id] = body
-        body.last_seen_s = stamp_s
+        body = self._bodies.pop(skeleton.body_id, None) or self._new_body(stamp_s)
+        # Re-inserted, so the dict runs from the least to the most recently seen body.
+        self._bodies[skeleton.body_id] = body
+        while len(self._bodies) > MAX_REMEMBERED_BODIES:
+            del self._bodies[next(iter(self._bodies))]
+        if np.isnan(body.last_seen_s) or stamp_s > body.last_seen_s:
+            body.last_seen_s = stamp_s
         started = time.perf_counter()
         roi = body_roi(skeleton, frame.intrinsics, config.roi_margin_m, config.arm_reach_m)
         if roi is None:
@@ -246,10 +291,11 @@ class HandCorrector:
         usable = usable_joints(skeleton)
         positions = skeleton.positions.copy()
         methods = np.full(JOINT_COUNT, Method.PASSED_THROUGH, dtype=np.uint8)
+        thighs = _thigh_capsules(skeleton, usable, config.thigh_radius_m)
         arms = {}
         for side, chain in ARMS.items():
             result = self._process_arm(body.arms[side], chain, skeleton, usable, axes, region,
-                                       split, frame.intrinsics, stamp_s)
+                                       split, frame.intrinsics, stamp_s, thighs)
             arms[side] = result
             for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
                 methods[joint] = estimate.method
@@ -265,7 +311,8 @@ class HandCorrector:
 
     def _process_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                      usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
-                     intrinsics: Intrinsics, stamp_s: float) -> ArmResult:
+                     intrinsics: Intrinsics, stamp_s: float,
+                     exclude: tuple[Capsule, ...]) -> ArmResult:
         config = self._config
         positions, states = skeleton.positions, skeleton.states
         shoulder, elbow = positions[chain.shoulder], positions[chain.elbow]
@@ -311,14 +358,13 @@ class HandCorrector:
         if expected is kinematic_hand and usable[chain.hand]:
             starts.append(tracked_hand)
         segment, seg_reason = self._segment(region, split, intrinsics, elbow, wrist, axis,
-                                            kinematic_hand, starts)
+                                            kinematic_hand, starts, exclude)
         count = segment.count if segment is not None else 0
         if segment is not None and not seg_reason:
             found = segment.position
             tracked_hand = positions[chain.hand]
-            if (states[chain.hand] == TrackingState.TRACKED and usable[chain.hand]
-                    and np.all(np.abs(tracked_hand - found) <= config.agree_tolerance_m)):
-                hand = _estimate(tracked_hand, Method.PASSED_THROUGH, 'agrees_with_depth')
+            if states[chain.hand] == TrackingState.TRACKED and usable[chain.hand]:
+                hand = self._fuse(state, tracked_hand, found)
             else:
                 hand = _estimate(found, Method.DEPTH_CENTROID)
             if all_tracked and wrist_method == Method.PASSED_THROUGH:
@@ -331,6 +377,25 @@ class HandCorrector:
         if hand.method == Method.FAILED:
             hand = _tracker(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
+
+    def _fuse(self, state: ArmState, tracked_hand: np.ndarray,
+              found: np.ndarray) -> JointEstimate:
+        """A TRACKED hand and the depth centroid: the tracker unless the depth disagrees.
+
+        The difference is compared after removing its learned steady part (the tracker's
+        joint sits inside the hand, the centroid on its visible surface), so a good tracker
+        is passed through and only a noisy or drifting one is replaced.
+        """
+        difference = found - tracked_hand
+        steady = np.zeros(3)
+        if len(state.tracker_offsets) >= self._config.forearm_min_samples:
+            steady = np.median(np.asarray(state.tracker_offsets), axis=0)
+        agrees = bool(np.all(np.abs(difference - steady) <= self._config.agree_tolerance_m))
+        if np.all(np.abs(difference) <= _TRACKER_OFFSET_LIMIT_M):
+            state.tracker_offsets.append(difference)
+        if agrees:
+            return _estimate(tracked_hand, Method.PASSED_THROUGH, 'agrees_with_depth')
+        return _estimate(found, Method.DEPTH_CENTROID, 'tracker_disagrees')
 
     def _update_half(self, state: ArmState, alpha: float) -> None:
         if state.previous_alpha is not None:
@@ -366,7 +431,8 @@ class HandCorrector:
 
     def _segment(self, region: BodyRegion, split: ArmSplit, intrinsics: Intrinsics,
                  elbow: np.ndarray, wrist: np.ndarray, axis: np.ndarray,
-                 kinematic_hand: np.ndarray, starts: list[np.ndarray]):
+                 kinematic_hand: np.ndarray, starts: list[np.ndarray],
+                 exclude: tuple[Capsule, ...] = ()):
         """Steps 2 (per arm) and 4: the arm's region, cut at the wrist, and the hand in it.
 
         Returns:
@@ -389,7 +455,8 @@ class HandCorrector:
         raw = region.raw_depth[rows, cols]
         offset = (region.roi.top + crop.top, region.roi.left + crop.left)
         search = HandSearch(wrist, axis, config.hand_length_m, config.hand_radius_m,
-                            config.hand_kernel_m)
+                            config.hand_kernel_m, exclude, config.wrist_cut_m,
+                            config.hand_refine_radius_m, config.hand_depth_m)
         front = None
         if split.threshold_m is not None:
             seeds = _segment_seeds(intrinsics, elbow, kinematic_hand, offset, mask.shape)
@@ -409,6 +476,17 @@ def _tracker(skeleton: BodySkeleton, joint: int, usable: np.ndarray,
     if usable[joint]:
         return _estimate(skeleton.positions[joint], Method.TRACKER_FALLBACK, reason)
     return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'joint_not_usable')
+
+
+def _thigh_capsules(skeleton: BodySkeleton, usable: np.ndarray,
+                    radius_m: float) -> tuple[Capsule, ...]:
+    """The thighs (hip to knee) as capsules: a hand hanging beside one is not the thigh."""
+    capsules = []
+    for hip, knee in ((Joint.HIP_LEFT, Joint.KNEE_LEFT), (Joint.HIP_RIGHT, Joint.KNEE_RIGHT)):
+        if radius_m > 0 and usable[hip] and usable[knee]:
+            capsules.append(Capsule(skeleton.positions[hip], skeleton.positions[knee],
+                                    radius_m))
+    return tuple(capsules)
 
 
 def _frame_problem(frame: Frame) -> str:

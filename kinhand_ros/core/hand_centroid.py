@@ -114,6 +114,28 @@ def _segment(rows: np.ndarray, cols: np.ndarray, z: np.ndarray, offset: tuple[in
 
 
 @dataclass(frozen=True)
+class Capsule:
+    """A body part the hand is not: the points within ``radius_m`` of a segment."""
+
+    start: np.ndarray
+    end: np.ndarray
+    radius_m: float
+
+
+def inside_capsules(points: np.ndarray, capsules: tuple[Capsule, ...]) -> np.ndarray:
+    """(n,) bool: the points lying inside any of ``capsules``."""
+    inside = np.zeros(len(points), dtype=bool)
+    for capsule in capsules:
+        segment = capsule.end - capsule.start
+        length_sq = float(segment @ segment)
+        relative = points - capsule.start
+        along = np.clip(relative @ segment / max(length_sq, 1e-12), 0.0, 1.0)
+        offsets = relative - along[:, None] * segment
+        inside |= np.einsum('ij,ij->i', offsets, offsets) <= capsule.radius_m ** 2
+    return inside
+
+
+@dataclass(frozen=True)
 class HandSearch:
     """Where the hand is looked for: a 3D capsule beyond the wrist along the forearm.
 
@@ -123,6 +145,12 @@ class HandSearch:
         length_m: the capsule reaches this far beyond the wrist.
         radius_m: and this far from its axis (where the guess from region B is taken).
         kernel_m: the final radius of the mean shift around the hand's own axis.
+        exclude: other body parts (thighs, the other forearm) whose pixels are never hand.
+        cut_m: the arm is cut this far beyond the wrist (the forearm's rounded end reaches
+            past the wrist joint and is not hand).
+        grow_radius_m: the hand is grown from the mean shift's core to the pixels within
+            this distance of its line (0 = no growth)...
+        grow_depth_m: ...and within this depth of the core's median depth.
     """
 
     wrist: np.ndarray
@@ -130,6 +158,10 @@ class HandSearch:
     length_m: float
     radius_m: float
     kernel_m: float
+    exclude: tuple[Capsule, ...] = ()
+    cut_m: float = 0.0
+    grow_radius_m: float = 0.0
+    grow_depth_m: float = 0.04
 
 
 def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int],
@@ -164,7 +196,9 @@ def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int]
     axis = search.axis
     relative = points - search.wrist
     along = relative @ axis
-    beyond = (along > 0) & (along <= search.length_m)
+    beyond = (along > search.cut_m) & (along <= search.length_m)
+    if search.exclude:
+        beyond &= ~inside_capsules(points, search.exclude)
     starts = list(starts)
     if front is not None:
         radial_sq = np.einsum('ij,ij->i', relative, relative) - along ** 2
@@ -173,6 +207,7 @@ def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int]
             starts.append(points[in_front].mean(axis=0))
     rows, cols, z, points = rows[beyond], cols[beyond], z[beyond], points[beyond]
     best = np.zeros(rows.size, dtype=bool)
+    best_centre = None
     for start in starts:
         keep = np.zeros(rows.size, dtype=bool)
         centre = np.asarray(start, dtype=np.float64)
@@ -185,5 +220,23 @@ def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int]
             keep = inside
             centre = points[keep].mean(axis=0)
         if np.count_nonzero(keep) > np.count_nonzero(best):
-            best = keep
+            best, best_centre = keep, centre
+    if search.grow_radius_m > 0 and best.any():
+        best = _grow(points, z, best, best_centre, axis, search)
     return _segment(rows[best], cols[best], z[best], offset, intrinsics)
+
+
+def _grow(points: np.ndarray, z: np.ndarray, core: np.ndarray, centre: np.ndarray,
+          axis: np.ndarray, search: 'HandSearch') -> np.ndarray:
+    """The whole hand around the mean shift's narrow core.
+
+    The core is only the middle strip of the hand; a hand seen flat is wider, and a strip
+    parallel to the forearm misses part of a bent hand, which moves the centroid. The hand
+    is every pixel within ``grow_radius_m`` of the core's line and within ``grow_depth_m``
+    of the core's depth (the torso behind the hand and the wall lie farther back).
+    """
+    offsets = points - centre
+    radial_sq = np.einsum('ij,ij->i', offsets, offsets) - (offsets @ axis) ** 2
+    core_depth = float(np.median(z[core]))
+    return ((radial_sq <= search.grow_radius_m ** 2)
+            & (np.abs(z - core_depth) <= search.grow_depth_m)) | core

@@ -51,7 +51,8 @@ def progress_bar(label: str):
 
 
 def evaluate_bag(bag: pathlib.Path, out_dir: pathlib.Path, offline: bool = False,
-                 speed: float = 1.0, ros_args: tuple[str, ...] = ()) -> tuple[dict, str]:
+                 speed: float = 1.0, ros_args: tuple[str, ...] = (),
+                 node_module: str = 'kinhand_ros.node') -> tuple[dict, str]:
     """Run the corrector on a scene bag and write the report.
 
     Args:
@@ -60,6 +61,7 @@ def evaluate_bag(bag: pathlib.Path, out_dir: pathlib.Path, offline: bool = False
         offline: run the core on the bag without DDS, instead of replaying into the node.
         speed: replay pace factor (1.0 = the recorded 30 Hz).
         ros_args: extra node arguments.
+        node_module: the node to evaluate (a module for ``python -m``, or a script path).
 
     Returns:
         The figures and the text of the tables.
@@ -79,7 +81,7 @@ def evaluate_bag(bag: pathlib.Path, out_dir: pathlib.Path, offline: bool = False
     else:
         from kinhand_ros.evaluation.replay import replay_bag
         result = replay_bag(bag, speed=speed, ros_args=ros_args,
-                            progress=progress_bar('replaying'))
+                            progress=progress_bar('replaying'), node_module=node_module)
         if result.node_returncode != 0:
             print(f'evaluation: the node exited with {result.node_returncode}:\n'
                   f'{result.node_stderr}', file=sys.stderr)

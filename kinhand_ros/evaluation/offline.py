@@ -182,7 +182,8 @@ OUTPUT_TYPES = {
 def correct_bag(in_path: Path, out_path: Optional[Path] = None,
                 corrector_config: Optional[CorrectorConfig] = None,
                 node_config: Optional[NodeConfig] = None, topics: Topics = Topics(),
-                progress: Optional[Callable[[int], None]] = None) -> OfflineResult:
+                progress: Optional[Callable[[int], None]] = None,
+                copy_inputs: bool = True) -> OfflineResult:
     """Correct every frame of a bag, and write the inputs plus the outputs to a new bag.
 
     Args:
@@ -192,6 +193,8 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
         node_config: the node's settings that apply offline (sync, primary body, frame id).
         topics: the input topic names and the output namespace.
         progress: optional callable(frames_done).
+        copy_inputs: also copy every input message into the output bag (False writes only
+            the corrected topics, a much smaller and faster bag).
 
     Returns:
         The outputs and counts.
@@ -210,7 +213,7 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
         try:
             copies, outputs = {}, {}
             if writer is not None:
-                for connection in reader.connections:
+                for connection in reader.connections if copy_inputs else ():
                     copies[connection.id] = writer.add_connection(
                         connection.topic, connection.msgtype, msgdef=connection.msgdef.data,
                         rihs01=connection.digest)
@@ -224,7 +227,7 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
             last_time = 0
             for connection, log_time, raw in reader.messages():
                 last_time = log_time
-                if writer is not None:
+                if connection.id in copies:
                     writer.write(copies[connection.id], log_time, raw)
                 if connection.id not in wanted:
                     continue
@@ -255,6 +258,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     for name in ('depth', 'camera_info', 'skeleton', 'body_index'):
         parser.add_argument(f'--{name.replace("_", "-")}-topic', default=getattr(Topics, name))
     parser.add_argument('--output-namespace', default='')
+    parser.add_argument('--outputs-only', action='store_true',
+                        help='write only the corrected topics, not a copy of the inputs')
     args = parser.parse_args(argv)
     if args.out_bag.exists():
         print(f'offline: {args.out_bag} exists; choose another output path', file=sys.stderr)
@@ -262,7 +267,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     corrector_config, node_config = load_params(args.params)
     topics = Topics(args.depth_topic, args.camera_info_topic, args.skeleton_topic,
                     args.body_index_topic, args.output_namespace)
-    result = correct_bag(args.in_bag, args.out_bag, corrector_config, node_config, topics)
+    result = correct_bag(args.in_bag, args.out_bag, corrector_config, node_config, topics,
+                         copy_inputs=not args.outputs_only)
     rate = result.frames / result.elapsed_s if result.elapsed_s > 0 else 0.0
     print(f'offline: {result.frames} frames corrected in {result.elapsed_s:.2f} s '
           f'({rate:.0f} frames/s, core {1e3 * result.core_time_s / max(result.frames, 1):.2f} '

@@ -26,6 +26,7 @@ from rosbags.rosbag2 import Reader
 POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
 SKELETON_TOPIC = 'skeleton'
 REQUIRED_INPUTS = ('depth/image_raw', 'depth/camera_info', SKELETON_TOPIC)
+SETTLE_S = 1.0
 PARAMS_FILE = Path(__file__).resolve().parents[2] / 'params' / 'corrector.yaml'
 
 
@@ -75,12 +76,13 @@ def start_node(ros_args: Sequence[str] = (), params_file: Optional[Path] = PARAM
     Args:
         ros_args: extra arguments after ``--ros-args`` (remaps, ``-p name:=value``).
         params_file: the parameters YAML to load, or None.
-        module: the node's module, run with ``python -m``.
+        module: the node's module, run with ``python -m``, or the path of a ``.py`` script.
 
     Returns:
         The running process (stderr piped).
     """
-    command = [sys.executable, '-m', module, '--ros-args']
+    program = [str(module)] if str(module).endswith('.py') else ['-m', module]
+    command = [sys.executable, *program, '--ros-args']
     if params_file is not None and Path(params_file).is_file():
         command += ['--params-file', str(params_file)]
     command += list(ros_args)
@@ -167,7 +169,8 @@ def spin_until(executor: Executor, deadline: float, condition=lambda: False) -> 
 
 def replay_bag(bag_path: Path, speed: float = 1.0, ros_args: Sequence[str] = (),
                params_file: Optional[Path] = PARAMS_FILE, connect_timeout_s: float = 30.0,
-               drain_timeout_s: float = 3.0, progress=None) -> ReplayResult:
+               drain_timeout_s: float = 3.0, progress=None,
+               node_module: str = 'kinhand_ros.node') -> ReplayResult:
     """Replay a bag into a freshly started corrector node and collect what it publishes.
 
     Args:
@@ -178,6 +181,7 @@ def replay_bag(bag_path: Path, speed: float = 1.0, ros_args: Sequence[str] = (),
         connect_timeout_s: how long to wait for DDS discovery before giving up.
         drain_timeout_s: after the last input, how long to wait for more output.
         progress: optional callable(done_frames, total_frames) for progress display.
+        node_module: the node to start (see ``start_node``).
 
     Returns:
         The collected outputs.
@@ -191,7 +195,7 @@ def replay_bag(bag_path: Path, speed: float = 1.0, ros_args: Sequence[str] = (),
         messages = [(conn.topic.lstrip('/'), stamp, raw)
                     for conn, stamp, raw in reader.messages()]
     skeleton_stamps = sorted({stamp for topic, stamp, _ in messages if topic == SKELETON_TOPIC})
-    process = start_node(ros_args, params_file)
+    process = start_node(ros_args, params_file, node_module)
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
@@ -202,6 +206,9 @@ def replay_bag(bag_path: Path, speed: float = 1.0, ros_args: Sequence[str] = (),
         if not spin_until(executor, time.monotonic() + connect_timeout_s, collector.connected):
             raise RuntimeError('the corrector node did not connect within '
                                f'{connect_timeout_s:.0f} s (exit code {process.poll()})')
+        # Matched on this side does not mean matched on the node's side yet: the first
+        # best-effort samples sent right now could still be lost. Let discovery settle.
+        spin_until(executor, time.monotonic() + SETTLE_S)
         start_wall = time.monotonic()
         first_stamp = messages[0][1] if messages else 0
         done_frames = 0

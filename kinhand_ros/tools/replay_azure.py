@@ -14,6 +14,7 @@ Usage: ``python -m kinhand_ros.tools.replay_azure BAG [--rate 1.0] [--synthetic-
 """
 
 import argparse
+import functools
 import pathlib
 import sys
 import time
@@ -22,8 +23,8 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from kinhand_ros.azure_kinect import (BODY_INDEX_BACKGROUND, AzureBody, bodies_from_markers,
-                                      marker_frame_from_msg)
+from kinhand_ros.azure_kinect import BODY_INDEX_BACKGROUND, AzureBody, bodies_from_markers
+from kinhand_ros.conversions import marker_frame_from_msg
 from kinhand_ros.core.joints import Joint
 from kinhand_ros.core.types import Intrinsics
 
@@ -39,6 +40,8 @@ DEPTH_MODES = {
 }
 SYNTHETIC_INTRINSICS = DEPTH_MODES['WFOV_2X2BINNED']
 WALL_DEPTH_M = 2.5
+# Pause between seeing a subscriber and the first message, so that message is not lost.
+SETTLE_S = 0.5
 NEAR_CLIP_M = 0.05
 
 # (from, to, radius m) of the solid parts drawn for each body.
@@ -182,6 +185,53 @@ def to_ros2_marker_array(msg: Any) -> Any:
     return out
 
 
+def to_ros2_cdr(msg: Any) -> bytes:
+    """Serialise a decoded (rosbags, ROS 1) MarkerArray as a ROS 2 Jazzy one, in CDR.
+
+    rclpy publishers take these bytes as they are, which spares building thousands of
+    rclpy Marker objects per replay; the fields copied are those of
+    :func:`to_ros2_marker_array`, the rest (points, texture, mesh) are empty as the
+    driver leaves them.
+    """
+    store = _jazzy_store()
+    types = store.types
+    header_type, time_type = types['std_msgs/msg/Header'], types['builtin_interfaces/msg/Time']
+    empty = np.zeros(0, np.uint8)
+    markers = []
+    for item in msg.markers:
+        stamp = time_type(sec=item.header.stamp.sec, nanosec=item.header.stamp.nanosec)
+        markers.append(types['visualization_msgs/msg/Marker'](
+            header=header_type(stamp=stamp, frame_id=item.header.frame_id),
+            ns=item.ns, id=item.id, type=item.type, action=item.action,
+            pose=types['geometry_msgs/msg/Pose'](
+                position=types['geometry_msgs/msg/Point'](
+                    x=item.pose.position.x, y=item.pose.position.y, z=item.pose.position.z),
+                orientation=types['geometry_msgs/msg/Quaternion'](
+                    x=item.pose.orientation.x, y=item.pose.orientation.y,
+                    z=item.pose.orientation.z, w=item.pose.orientation.w)),
+            scale=types['geometry_msgs/msg/Vector3'](
+                x=item.scale.x, y=item.scale.y, z=item.scale.z),
+            color=types['std_msgs/msg/ColorRGBA'](
+                r=item.color.r, g=item.color.g, b=item.color.b, a=item.color.a),
+            lifetime=types['builtin_interfaces/msg/Duration'](
+                sec=item.lifetime.sec, nanosec=item.lifetime.nanosec),
+            frame_locked=bool(item.frame_locked), points=[], colors=[], texture_resource='',
+            texture=types['sensor_msgs/msg/CompressedImage'](
+                header=header_type(stamp=time_type(sec=0, nanosec=0), frame_id=''),
+                format='', data=empty),
+            uv_coordinates=[], text='', mesh_resource='',
+            mesh_file=types['visualization_msgs/msg/MeshFile'](filename='', data=empty),
+            mesh_use_embedded_materials=False))
+    array = types['visualization_msgs/msg/MarkerArray'](markers=markers)
+    return bytes(store.serialize_cdr(array, 'visualization_msgs/msg/MarkerArray'))
+
+
+@functools.lru_cache(maxsize=1)
+def _jazzy_store() -> Any:
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
 def depth_messages(stamp_ns: int, frame_id: str, depth_m: np.ndarray, body_index: np.ndarray,
                    depth_unit: str, intrinsics: Intrinsics = SYNTHETIC_INTRINSICS
                    ) -> tuple[Any, Any, Any]:
@@ -266,6 +316,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         deadline = time.monotonic() + args.wait_s
         while markers_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
+        if markers_pub.get_subscription_count():
+            time.sleep(SETTLE_S)  # the subscriber's side of the match completes a bit later
         node.get_logger().info(
             f'replaying {len(recording)} arrays from {topics[0]} on '
             f'{markers_pub.topic_name} at {args.rate}x')
@@ -287,7 +339,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 info_pub.publish(info_msg)
                 if index_pub is not None:
                     index_pub.publish(index_msg)
-            markers_pub.publish(to_ros2_marker_array(item.msg))
+            markers_pub.publish(to_ros2_cdr(item.msg))
             published += 1
         time.sleep(0.5)  # let the last messages leave before the publishers go
         node.get_logger().info(f'published {published} arrays')
