@@ -56,17 +56,19 @@ corrector:
     # A lone swing-table entry serves upper-arm angles at most this far from it. (range [0.0,
     #   90.0])
     swing_max_extrapolation_deg: 10.0
-    # Hand pixels are kept at most this far in depth from the expected hand (or, in front of the
-    #   body, behind the hand's front surface). (range [0.01, 0.5])
-    hand_depth_m: 0.08
-    # The hand centroid is refined on the pixels within this 3D distance of it. (range [0.02, 0.4])
-    hand_refine_radius_m: 0.13
+    # The hand grown around the mean shift's core keeps pixels at most this far in depth from the
+    #   core's median depth (the torso behind it is farther). (range [0.005, 0.5])
+    hand_depth_m: 0.03
+    # The hand is grown from the mean shift's narrow core to the pixels within this distance of its
+    #   line along the forearm (a hand seen flat is wider than the core). (range [0.02, 0.4])
+    hand_refine_radius_m: 0.045
     # Wrist to visible hand centre along the forearm, used by the kinematic hand until it is
     #   learned from TRACKED frames. (range [0.0, 0.25])
     hand_offset_m: 0.07
-    # A TRACKED hand within this distance (every axis) of the depth centroid is passed through
-    #   unchanged. (range [0.0, 0.2])
-    agree_tolerance_m: 0.015
+    # A TRACKED hand whose difference from the depth centroid, less its learned steady offset, is
+    #   within this on every axis across the forearm (twice this along it) is kept, moved by that
+    #   offset. (range [0.0, 0.2])
+    agree_tolerance_m: 0.0075
     # Final radius of the hand-shaped mean shift that finds the hand in 3D: hand pixels lie within
     #   it of a line along the forearm through the hand centre. (range [0.005, 0.1])
     hand_kernel_m: 0.02
@@ -75,7 +77,10 @@ corrector:
     thigh_radius_m: 0.075
     # The arm is cut this far beyond the wrist: the forearm's rounded end, which reaches past the
     #   wrist joint, is not hand. (range [0.0, 0.1])
-    wrist_cut_m: 0.0
+    wrist_cut_m: 0.01
+    # A TRACKED hand farther than this from the depth centroid (after the learned steady offset) is
+    #   kept: the depth segment is wrong, not the tracker. (range [0.01, 1.0])
+    tracker_trust_m: 0.04
     # --- node (kinhand_ros.node_config) ---
     # Largest stamp difference paired as one frame; 0 pairs exact stamps only. (range [0.0, 0.05])
     sync_tolerance_s: 0.0

@@ -11,6 +11,9 @@ Bad frames carry body ids of their own, so they cannot touch the good body's swi
 what they may not do is crash, leak a NaN, stall the synchronizer or skew the good frames.
 Then random SetParameters / SetParametersAtomically calls while frames stream: the node
 survives, and the parameters read back are exactly the ones the results said were set.
+SetParametersAtomically is all or nothing: one invalid value and nothing changes.
+SetParameters is rclpy's per-parameter service (what ``ros2 param set`` calls): each
+parameter is accepted or refused on its own, and a refused one keeps its old value.
 """
 
 import copy
@@ -296,7 +299,8 @@ def stream(tmp_path_factory):
     good = [m for m in sim_messages(N_GOOD, seed=5) if m.topic != 'body_index/image_raw']
     log = tmp_path_factory.mktemp('node') / 'node.log'
     rclpy.init()
-    node = NodeProcess(log, *NODE_ARGS)
+    # The declared defaults (those of CorrectorConfig), as the in-process reference uses.
+    node = NodeProcess(log, *NODE_ARGS, params_file=None)
     client = Client('fuzz_client', node)
     try:
         assert client.wait_for_discovery(body_index=False), f'no discovery:\n{node.output()}'

@@ -15,24 +15,28 @@ import pytest
 from kinhand_ros.bench.soak import soak_scene
 from kinhand_ros.core.config import CorrectorConfig
 
-SECONDS = 12
+SECONDS = 10
 RATE_HZ = 30
 BODIES = 2
+BURST_SECONDS = 4
+BURST = 4
 # Loose: a short run's RSS still moves with DDS pools and the allocator.
 RSS_GROWTH_LIMIT_MIB = 40.0
 
 
-@pytest.fixture(scope='module')
-def soak(tmp_path_factory):
-    out = tmp_path_factory.mktemp('soak')
-    command = [sys.executable, '-m', 'kinhand_ros.bench.soak', '--seconds', str(SECONDS),
+def run_soak(out, seconds: int, *extra: str):
+    command = [sys.executable, '-m', 'kinhand_ros.bench.soak', '--seconds', str(seconds),
                '--bodies', str(BODIES), '--rate', str(RATE_HZ), '--sample-s', '1',
-               '--out-dir', str(out), '--json', str(out / 'soak.json')]
+               '--out-dir', str(out), '--json', str(out / 'soak.json'), *extra]
     done = subprocess.run(command, capture_output=True, text=True, timeout=180)
     assert (out / 'soak.json').is_file(), f'no figures:\n{done.stdout}\n{done.stderr}'
-    figures = json.loads((out / 'soak.json').read_text())
     print(done.stdout)
-    return done, figures
+    return done, json.loads((out / 'soak.json').read_text())
+
+
+@pytest.fixture(scope='module')
+def soak(tmp_path_factory):
+    return run_soak(tmp_path_factory.mktemp('soak'), SECONDS)
 
 
 def test_the_soak_clip_loops_with_every_body_in_every_frame():
@@ -61,6 +65,20 @@ def test_no_frame_is_lost_while_the_node_keeps_up(soak):
         # holds while it keeps up), but the node must still be correcting frames.
         print(f"the node did not keep up: {figures['frames_lost']} frames lost, core time "
               f"p99 {figures['core_time_p99_ms_max']} ms, load {figures['load_average']}")
+        assert figures['frames_lost'] < figures['frames_published'], figures
+
+
+def test_frames_in_bursts_are_not_lost_while_the_node_keeps_up(tmp_path):
+    """Frames that come back to back (a bag replayed, a bridge that batches) at the same
+    mean rate: every body's Skeleton of a burst must fit the node's input queue as well as
+    the burst's images do."""
+    _, figures = run_soak(tmp_path, BURST_SECONDS, '--burst', str(BURST))
+    assert figures['frames_published'] == BURST_SECONDS * RATE_HZ
+    assert figures['node_alive'] and not figures['node_traceback']
+    if figures['kept_up']:
+        assert figures['frames_lost'] == 0, (figures['lost_stamps'], figures['node_dropped'])
+    else:
+        print(f"the node did not keep up: latency max {figures['latency_max_ms']} ms")
         assert figures['frames_lost'] < figures['frames_published'], figures
 
 

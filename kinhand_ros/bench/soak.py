@@ -49,7 +49,8 @@ from kinhand_ros.bench.transport import PROFILE_ENV, write_profile
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.evaluation.replay import message_class
 from kinhand_ros.node_config import NodeConfig
-from kinhand_ros.sim import SceneConfig, generate
+from kinhand_ros.sim import SceneConfig
+from kinhand_ros.sim.bag import cached_scene, read_frames
 
 REPO = Path(__file__).resolve().parents[2]
 # People side by side, standing 2.4-2.8 m from the camera (so they stay in view for ever).
@@ -70,6 +71,7 @@ class SoakResult:
     rate_hz: float
     bodies: int
     transport: str
+    burst: int = 1
     frames_published: int = 0
     frames_lost: int = 0
     lost_stamps: list[int] = field(default_factory=list)
@@ -115,8 +117,13 @@ def soak_scene(bodies: int, seed: int = 21) -> SceneConfig:
 
 
 def render_clip(bodies: int) -> list[SerializedFrame]:
-    """The clip every soak plays, serialized once; every frame holds ``bodies`` skeletons."""
-    clip = [serialize_frame(sim.frame) for sim in generate(soak_scene(bodies))]
+    """The clip every soak plays, serialized once; every frame holds ``bodies`` skeletons.
+
+    It is rendered once into the simulator's fixture cache (``.cache/kinhand``) and read
+    back from there afterwards.
+    """
+    path = cached_scene(soak_scene(bodies), f'soak{bodies}')
+    clip = [serialize_frame(frame) for frame in read_frames(path)]
     counts = {sum(topic == 'skeleton' for topic, _ in frame.messages) for frame in clip}
     if counts != {bodies}:
         raise RuntimeError(f'the soak clip does not show {bodies} bodies in every frame: '
@@ -264,7 +271,8 @@ def _rss_figures(samples: list[tuple[float, float]], warmup_s: float) -> tuple[f
 def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
              out_dir: Path = Path('out/soak'), sample_period_s: float = 10.0,
              warmup_s: Optional[float] = None, large_shm: bool = True,
-             ros_args: Sequence[str] = (), progress: bool = False) -> SoakResult:
+             ros_args: Sequence[str] = (), progress: bool = False,
+             burst: int = 1) -> SoakResult:
     """Run the soak and return its figures (the node's log goes to ``out_dir/node.log``).
 
     Args:
@@ -277,6 +285,8 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
         large_shm: run both processes with the 16 MB shared-memory profile.
         ros_args: extra node arguments.
         progress: print a line per RSS sample.
+        burst: frames published back to back, every ``burst`` periods (the same mean rate;
+            a bag replay or a bridge that batches does this). 1 publishes evenly.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     warmup_s = min(60.0, 0.2 * duration_s) if warmup_s is None else warmup_s
@@ -289,7 +299,8 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
     # Fast DDS reads its profile when this process's first participant is made: set it now.
     os.environ.clear()
     os.environ.update(env)
-    result = SoakResult(duration_s, rate_hz, bodies, 'large_shm' if large_shm else 'default')
+    result = SoakResult(duration_s, rate_hz, bodies, 'large_shm' if large_shm else 'default',
+                        burst=burst)
     clip = render_clip(bodies)
     log_path = out_dir / 'node.log'
     namespace = f'/kinhand_soak_{os.getpid()}'
@@ -306,7 +317,7 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
         started = time.monotonic()
         next_sample = 0.0
         for index in range(total):
-            due = started + index * period
+            due = started + (index - index % burst) * period
             driver.spin_until(due)
             lateness = max(lateness, time.monotonic() - due)
             stamp = START_STAMP_NS + index * 33_333_333
@@ -330,9 +341,11 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
                     driver.publish_time.pop(old, None)
         published_s = time.monotonic() - started
         driver.last_output = time.monotonic()
-        driver.spin_until(time.monotonic() + 10.0, lambda: all(
-            driver.received[s] >= bodies for s in stamps[-30:]) and
-            time.monotonic() - driver.last_output > 0.3)
+        # The last outputs: until all came (or none came for a second: those are lost).
+        driver.spin_until(time.monotonic() + 10.0, lambda: (all(
+            driver.received[s] >= bodies for s in stamps[-30:])
+            and time.monotonic() - driver.last_output > 0.3)
+            or time.monotonic() - driver.last_output > 1.0)
         wall = time.monotonic() - started
         result.node_cpu = (cpu_seconds(process.pid) - cpu_before) / wall
         # One more diagnostics report after the last frame.
@@ -377,7 +390,7 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
     # a stall that long pushes frames out of the best-effort queue before the node sees them.
     period_ms = 1e3 / rate_hz
     queue_ms = NodeConfig().input_queue_depth * period_ms
-    result.kept_up = bool(result.publisher_max_lateness_ms < period_ms
+    result.kept_up = bool(result.publisher_max_lateness_ms < period_ms * burst
                           and result.core_time_p50_ms_max < period_ms
                           and result.latency_max_ms < queue_ms)
     result.passed = bool(result.frames_lost == 0 and result.node_alive
@@ -389,7 +402,8 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
 def print_report(result: SoakResult) -> None:
     """Print the soak's figures as a short table."""
     print(f'soak: {result.duration_s / 60:.1f} min at {result.rate_hz:.0f} Hz, '
-          f'{result.bodies} bodies, transport {result.transport}')
+          f'{result.bodies} bodies, transport {result.transport}'
+          + (f', bursts of {result.burst} frames' if result.burst > 1 else ''))
     print(f'  frames published        {result.frames_published}')
     print(f'  frames lost             {result.frames_lost}')
     print(f'  node kept up            {result.kept_up} (core time p50 / p99, worst window '
@@ -428,6 +442,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--out-dir', type=Path, default=Path('out/soak'))
     parser.add_argument('--json', type=Path, default=None,
                         help='where the figures are written (default OUT_DIR/soak.json)')
+    parser.add_argument('--burst', type=int, default=1,
+                        help='publish this many frames back to back (same mean rate)')
     parser.add_argument('--default-transport', action='store_true',
                         help='Fast DDS defaults instead of the 16 MB shared-memory profile')
     args = parser.parse_args(argv)
@@ -435,7 +451,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     sample = args.sample_s if args.sample_s is not None else (1.0 if duration < 120 else 10.0)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     result = run_soak(duration, args.bodies, args.rate, args.out_dir, sample,
-                      large_shm=not args.default_transport, progress=True)
+                      large_shm=not args.default_transport, progress=True,
+                      burst=max(1, args.burst))
     print_report(result)
     path = args.json or args.out_dir / 'soak.json'
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -106,17 +106,19 @@ class CorrectorConfig:
 
     # Step 4, continued.
     hand_depth_m: float = setting(
-        0.08, 'Hand pixels are kept at most this far in depth from the expected hand (or, in '
-        'front of the body, behind the hand\'s front surface).', 0.01, 0.5)
+        0.03, 'The hand grown around the mean shift\'s core keeps pixels at most this far in '
+        'depth from the core\'s median depth (the torso behind it is farther).', 0.005, 0.5)
     hand_refine_radius_m: float = setting(
-        0.13, 'The hand centroid is refined on the pixels within this 3D distance of it.',
+        0.045, 'The hand is grown from the mean shift\'s narrow core to the pixels within this '
+        'distance of its line along the forearm (a hand seen flat is wider than the core).',
         0.02, 0.4)
     hand_offset_m: float = setting(
         0.07, 'Wrist to visible hand centre along the forearm, used by the kinematic hand '
         'until it is learned from TRACKED frames.', 0.0, 0.25)
     agree_tolerance_m: float = setting(
-        0.015, 'A TRACKED hand within this distance (every axis) of the depth centroid is '
-        'passed through unchanged.', 0.0, 0.2)
+        0.0075, 'A TRACKED hand whose difference from the depth centroid, less its learned '
+        'steady offset, is within this on every axis across the forearm (twice this along '
+        'it) is kept, moved by that offset.', 0.0, 0.2)
 
     # Added by the core (issue 3, second round). Step 4 in 3D.
     hand_kernel_m: float = setting(
@@ -130,8 +132,12 @@ class CorrectorConfig:
         '(0 = off).', 0.0, 0.2)
 
     wrist_cut_m: float = setting(
-        0.0, 'The arm is cut this far beyond the wrist: the forearm\'s rounded end, which '
+        0.01, 'The arm is cut this far beyond the wrist: the forearm\'s rounded end, which '
         'reaches past the wrist joint, is not hand.', 0.0, 0.1)
+
+    tracker_trust_m: float = setting(
+        0.04, 'A TRACKED hand farther than this from the depth centroid (after the learned '
+        'steady offset) is kept: the depth segment is wrong, not the tracker.', 0.01, 1.0)
 
     def validate(self) -> Optional[str]:
         """Check every field against its range.

@@ -33,8 +33,14 @@ _SEED_FRACTIONS = np.linspace(0.35, 1.0, 8)
 # Margin of the hand's crop around the capsule and the guesses, in final kernel radii.
 _KERNEL_REACH = 3.5
 _TRACKER_OFFSETS = 60
+# Along the forearm, the depth must disagree this many times the agreement tolerance.
+_ALONG_FACTOR = 2.0
+# A segment smaller than this share of the learned hand size shows only part of the hand.
+_PARTIAL_HAND = 0.5
 # A learned tracker offset larger than this (any axis, metres) is not believed.
 _TRACKER_OFFSET_LIMIT_M = 0.03
+# Joints farther than this from the camera (any axis) are tracking garbage, not a thigh.
+_PLAUSIBLE_RANGE_M = 50.0
 # However stamps and ids behave (a stuck clock, id churn), no more bodies than this are kept.
 MAX_REMEMBERED_BODIES = 64
 # Time going back by more than this is a jump; this many jumps in a row are a restart.
@@ -52,6 +58,9 @@ class ArmState:
     # Depth centroid minus TRACKED tracker hand: the tracker's hand joint lies inside the
     # hand, behind its visible surface, so the two differ by a steady offset.
     tracker_offsets: deque = field(default_factory=lambda: deque(maxlen=_TRACKER_OFFSETS))
+    # Hand pixel count times depth squared (a size that does not change with distance) of
+    # segments that agreed with a TRACKED hand: how much hand a full segment holds.
+    hand_sizes: deque = field(default_factory=lambda: deque(maxlen=_TRACKER_OFFSETS))
     previous_alpha: Optional[float] = None
     alpha_rate: float = 0.0
     half: SwingHalf = SwingHalf.FORWARD
@@ -364,13 +373,17 @@ class HandCorrector:
             found = segment.position
             tracked_hand = positions[chain.hand]
             if states[chain.hand] == TrackingState.TRACKED and usable[chain.hand]:
-                hand = self._fuse(state, tracked_hand, found)
+                hand = self._fuse(state, tracked_hand, found, axis, count)
             else:
                 hand = _estimate(found, Method.DEPTH_CENTROID)
             if all_tracked and wrist_method == Method.PASSED_THROUGH:
                 offset = float(np.dot(found - wrist, axis))
                 if _HAND_OFFSET_RANGE_M[0] <= offset <= _HAND_OFFSET_RANGE_M[1]:
                     state.hand_offsets.append(offset)
+        elif usable[chain.hand]:
+            # Without a usable segment (the hand hidden or cut off) the tracker's own guess,
+            # which sees the whole image, beats the kinematic hand.
+            hand = _estimate(positions[chain.hand], Method.TRACKER_FALLBACK, seg_reason)
         else:
             hand = _estimate(kinematic_hand, Method.KINEMATICS, seg_reason)
         wrist_estimate = _estimate(wrist, wrist_method, wrist_reason)
@@ -378,8 +391,8 @@ class HandCorrector:
             hand = _tracker(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
 
-    def _fuse(self, state: ArmState, tracked_hand: np.ndarray,
-              found: np.ndarray) -> JointEstimate:
+    def _fuse(self, state: ArmState, tracked_hand: np.ndarray, found: np.ndarray,
+              axis: np.ndarray, count: int) -> JointEstimate:
         """A TRACKED hand and the depth centroid: the tracker unless the depth disagrees.
 
         The difference is compared after removing its learned steady part (the tracker's
@@ -390,11 +403,31 @@ class HandCorrector:
         steady = np.zeros(3)
         if len(state.tracker_offsets) >= self._config.forearm_min_samples:
             steady = np.median(np.asarray(state.tracker_offsets), axis=0)
-        agrees = bool(np.all(np.abs(difference - steady) <= self._config.agree_tolerance_m))
+        residual = difference - steady
+        # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
+        # way: along the forearm, the depth must disagree more before it is believed.
+        along = float(residual @ axis)
+        across = residual - along * axis
+        tolerance = self._config.agree_tolerance_m
+        agrees = bool(abs(along) <= _ALONG_FACTOR * tolerance
+                      and np.all(np.abs(across) <= tolerance))
         if np.all(np.abs(difference) <= _TRACKER_OFFSET_LIMIT_M):
             state.tracker_offsets.append(difference)
+        size = count * float(found[2]) ** 2
+        learned = len(state.hand_sizes) >= self._config.forearm_min_samples
+        partial = learned and size < _PARTIAL_HAND * float(np.median(state.hand_sizes))
+        if agrees:
+            state.hand_sizes.append(size)
+        # A segment showing only part of the hand has its centroid off along the hand.
+        agrees = agrees or partial
+        if agrees and len(state.tracker_offsets) >= self._config.forearm_min_samples:
+            # Moved by the steady offset onto the visible surface the centroid measures.
+            return _estimate(tracked_hand + steady, Method.DEPTH_REFINED, 'tracker_offset')
         if agrees:
             return _estimate(tracked_hand, Method.PASSED_THROUGH, 'agrees_with_depth')
+        if np.linalg.norm(difference - steady) > self._config.tracker_trust_m:
+            # Far beyond the tracker's noise: the segment, not the TRACKED hand, is wrong.
+            return _estimate(tracked_hand, Method.PASSED_THROUGH, 'depth_implausible')
         return _estimate(found, Method.DEPTH_CENTROID, 'tracker_disagrees')
 
     def _update_half(self, state: ArmState, alpha: float) -> None:
@@ -483,7 +516,8 @@ def _thigh_capsules(skeleton: BodySkeleton, usable: np.ndarray,
     """The thighs (hip to knee) as capsules: a hand hanging beside one is not the thigh."""
     capsules = []
     for hip, knee in ((Joint.HIP_LEFT, Joint.KNEE_LEFT), (Joint.HIP_RIGHT, Joint.KNEE_RIGHT)):
-        if radius_m > 0 and usable[hip] and usable[knee]:
+        if (radius_m > 0 and usable[hip] and usable[knee]
+                and np.all(np.abs(skeleton.positions[[hip, knee]]) < _PLAUSIBLE_RANGE_M)):
             capsules.append(Capsule(skeleton.positions[hip], skeleton.positions[knee],
                                     radius_m))
     return tuple(capsules)

@@ -12,6 +12,10 @@ from kinhand_ros.core.types import BodySkeleton, Frame, Intrinsics, Method
 from kinhand_ros.sim import SCENES, generate
 
 
+# Hands measured on the depth image, or TRACKED hands the depth confirmed (or refined).
+DEPTH_METHODS = (Method.DEPTH_CENTROID, Method.PASSED_THROUGH, Method.DEPTH_REFINED)
+
+
 @pytest.fixture(scope='module')
 def frames():
     config = SCENES['two_bodies'].replace(n_frames=24)
@@ -50,7 +54,7 @@ def test_hand_is_found_in_the_depth_image(frames):
     corrector = HandCorrector()
     methods = [arm.hand.method for frame in frames
                for body in corrector.process(frame).bodies for arm in body.arms.values()]
-    depth_based = sum(m in (Method.DEPTH_CENTROID, Method.PASSED_THROUGH) for m in methods)
+    depth_based = sum(m in DEPTH_METHODS for m in methods)
     assert depth_based >= 0.7 * len(methods)  # a regression floor; measured 76%
 
 
@@ -95,7 +99,7 @@ def test_without_a_body_index_the_depth_band_still_finds_the_hands(frames):
         for body in result.bodies:
             for arm in body.arms.values():
                 total += 1
-                found += arm.hand.method in (Method.DEPTH_CENTROID, Method.PASSED_THROUGH)
+                found += arm.hand.method in DEPTH_METHODS
     assert found >= 0.7 * total
 
 
@@ -199,3 +203,71 @@ def test_set_config_applies_on_the_next_frame_and_rejects_bad_values(frames):
             if arm.hand.method == Method.KINEMATICS:
                 assert arm.hand.reason == 'hand_too_few_pixels'
             assert arm.hand.method != Method.DEPTH_CENTROID
+
+
+def test_a_tracked_hand_behind_the_visible_surface_is_moved_by_the_learned_offset(frames):
+    """The tracker's hand joint sits inside the hand; once the steady offset to the depth
+    centroid is learned, an agreeing TRACKED hand is moved onto the visible surface."""
+    measuring = HandCorrector(CorrectorConfig(agree_tolerance_m=0.0, tracker_trust_m=1.0))
+    inset = np.array([0.0, 0.0, 0.008])
+    hand = ARMS[Side.LEFT].hand
+    corrector = HandCorrector()
+    outputs = []
+    for frame in frames[:16]:
+        skeleton = frame.skeletons[0]
+        found = measuring.process(dataclasses.replace(frame, skeletons=(skeleton,)))
+        arm = found.bodies[0].arms[Side.LEFT]
+        if arm.hand.method != Method.DEPTH_CENTROID:
+            continue
+        positions = skeleton.positions.copy()
+        positions[hand] = arm.hand.position + inset
+        states = skeleton.states.copy()
+        states[hand] = TrackingState.TRACKED
+        moved = BodySkeleton(skeleton.body_id, positions, states)
+        result = corrector.process(dataclasses.replace(frame, skeletons=(moved,)))
+        outputs.append((result.bodies[0].arms[Side.LEFT].hand, arm.hand.position))
+    assert len(outputs) >= 10
+    late = outputs[CorrectorConfig().forearm_min_samples + 1:]
+    refined = [(estimate, truth) for estimate, truth in late
+               if estimate.method == Method.DEPTH_REFINED]
+    assert len(refined) >= 0.8 * len(late)
+    for estimate, truth in refined:
+        assert estimate.reason == 'tracker_offset'
+        assert np.linalg.norm(estimate.position - truth) < 0.004
+
+
+def test_a_lone_stale_frame_learns_nothing_but_a_restart_starts_over(frames):
+    corrector = HandCorrector()
+    for frame in frames[:12]:
+        corrector.process(frame)
+    sizes = corrector.table_sizes()
+    state = corrector.save_state()
+    stale = dataclasses.replace(frames[3], stamp_ns=frames[11].stamp_ns - 5 * 10**9)
+    result = corrector.process(stale)
+    assert_sane(result)
+    assert corrector.table_sizes() == sizes
+    assert corrector.save_state() == state
+    # Time that stays back (a restarted bag) is a new recording: the third frame in a row
+    # starts over as a fresh corrector would.
+    corrector.process(frames[12])
+    back = [dataclasses.replace(frame, stamp_ns=frame.stamp_ns - 5 * 10**9)
+            for frame in frames[:3]]
+    for frame in back:
+        corrector.process(frame)
+    fresh = HandCorrector()
+    fresh.process(back[2])
+    assert corrector.table_sizes() == fresh.table_sizes()
+    assert sum(fresh.table_sizes().values()) < sum(sizes.values())
+
+
+def test_the_remembered_bodies_are_bounded_and_the_newest_are_kept(frames):
+    from kinhand_ros.core.corrector import MAX_REMEMBERED_BODIES
+    corrector = HandCorrector()
+    frame = frames[0]
+    body = frame.skeletons[0]
+    for index in range(MAX_REMEMBERED_BODIES + 5):
+        churned = BodySkeleton(500 + index, body.positions, body.states)
+        corrector.process(dataclasses.replace(frame, skeletons=(churned,)))
+    remembered = {body_id for body_id, _ in corrector.table_sizes()}
+    assert len(remembered) == MAX_REMEMBERED_BODIES
+    assert remembered == set(range(505, 505 + MAX_REMEMBERED_BODIES))

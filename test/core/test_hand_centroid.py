@@ -102,3 +102,54 @@ def test_find_hand_with_nothing_beyond_the_wrist_is_empty():
                            [np.array([0.05, 0.0, 1.0])])
     assert segment.count == 0
     assert np.all(np.isnan(segment.position))
+
+
+def test_inside_capsules_is_the_distance_to_the_segment():
+    capsule = hc.Capsule(np.zeros(3), np.array([0.0, 0.4, 0.0]), 0.08)
+    points = np.array([[0.0, 0.2, 0.0], [0.079, 0.2, 0.0], [0.081, 0.2, 0.0],
+                       [0.0, 0.47, 0.0], [0.0, 0.49, 0.0], [0.05, -0.05, 0.05]])
+    np.testing.assert_array_equal(hc.inside_capsules(points, (capsule,)),
+                                  [True, True, False, True, False, False])
+    assert not hc.inside_capsules(points, ()).any()
+
+
+def test_an_excluded_thigh_touching_the_hand_does_not_pull_its_centroid():
+    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.015)
+    thigh, thigh_mask = render_plane_bar(1.0, -0.2, 0.2, 0.1)
+    depth = np.where(mask | thigh_mask, np.float32(1.0), np.float32(0.0))
+    below = (np.arange(INTRINSICS.height)[:, None] - INTRINSICS.cy) / INTRINSICS.fy > 0.015
+    depth[~mask & ~(thigh_mask & below)] = 0.0
+    guess = [np.array([0.05, 0.0, 1.0])]
+    drifted = hc.find_hand(depth, depth > 0, (0, 0), INTRINSICS, search(), guess)
+    assert drifted.position[1] > 0.004     # without the capsule the thigh pulls it down
+    thigh_capsule = hc.Capsule(np.array([-0.2, 0.06, 1.0]), np.array([0.2, 0.06, 1.0]), 0.044)
+    excluded = hc.HandSearch(WRIST, AXIS, 0.2, 0.1, 0.02, (thigh_capsule,))
+    segment = hc.find_hand(depth, depth > 0, (0, 0), INTRINSICS, excluded, guess)
+    assert segment.position[1] == pytest.approx(0.0, abs=0.003)
+    assert segment.position[0] == pytest.approx(0.06, abs=0.003)
+
+
+def test_the_hand_grows_from_its_core_to_its_width_but_not_onto_the_body_behind():
+    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.035)       # a hand seen flat
+    body = np.float32(1.04)
+    depth = np.where(mask, depth, body)
+    guess = [np.array([0.05, 0.01, 1.0])]
+    core = hc.find_hand(depth, depth > 0, (0, 0), INTRINSICS, search(), guess)
+    grown_search = hc.HandSearch(WRIST, AXIS, 0.2, 0.1, 0.02, grow_radius_m=0.045,
+                                 grow_depth_m=0.03)
+    grown = hc.find_hand(depth, depth > 0, (0, 0), INTRINSICS, grown_search, guess)
+    x = (np.arange(INTRINSICS.width) - INTRINSICS.cx) / INTRINSICS.fx
+    hand = mask & (x > 0)
+    assert core.count < np.count_nonzero(hand)
+    assert grown.count == np.count_nonzero(hand)
+    assert np.all(grown.depth == pytest.approx(1.0))
+    x0, y0, _ = hc.binary_centroid(hand)
+    assert grown.centroid == pytest.approx((x0, y0))
+
+
+def test_the_cut_beyond_the_wrist_leaves_out_the_forearm_end():
+    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.015)
+    cut = hc.HandSearch(WRIST, AXIS, 0.2, 0.1, 0.02, cut_m=0.02)
+    segment = hc.find_hand(depth, mask, (0, 0), INTRINSICS, cut, [np.array([0.05, 0.0, 1.0])])
+    x = (np.arange(INTRINSICS.width) - INTRINSICS.cx) / INTRINSICS.fx
+    assert segment.count == np.count_nonzero(mask & (x > 0.02))
