@@ -110,7 +110,8 @@ class NodeConfig:
 
     # Quality of service (topic-like).
     input_queue_depth: int = node_setting(
-        5, 'History depth of the sensor-data (best effort) input subscriptions.', 1, 100,
+        5, 'History depth of the sensor-data (best effort) input subscriptions; the skeleton '
+        'subscription holds 6 times as many, one message per body.', 1, 100,
         read_only=True)
     output_queue_depth: int = node_setting(
         10, 'History depth of the reliable output publishers.', 1, 1000, read_only=True)

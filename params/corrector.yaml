@@ -134,8 +134,8 @@ corrector:
     diagnostics_window_s: 5.0
     # The same warning is logged at most once per this period. (range [0.0, 3600.0])
     warn_throttle_s: 5.0
-    # History depth of the sensor-data (best effort) input subscriptions. (range [1, 100]; read-
-    #   only at runtime)
+    # History depth of the sensor-data (best effort) input subscriptions; the skeleton subscription
+    #   holds 6 times as many, one message per body. (range [1, 100]; read-only at runtime)
     input_queue_depth: 5
     # History depth of the reliable output publishers. (range [1, 1000]; read-only at runtime)
     output_queue_depth: 10
