@@ -1,5 +1,6 @@
 """kinhand_msgs works end to end: over DDS between processes, and through rosbags bags."""
 
+import pathlib
 import subprocess
 import sys
 import textwrap
@@ -17,25 +18,19 @@ from kinhand_ros.bag_types import msg_dir, typestore
 
 CONTRACT_MSG_NAMES = ('Joint.msg', 'Skeleton.msg')
 
-PUBLISHER = textwrap.dedent('''
+# Runs in its own process; it publishes the same sample_skeleton() this module defines.
+PUBLISHER = textwrap.dedent(f'''
     import sys, time
+    sys.path.insert(0, {str(pathlib.Path(__file__).resolve().parent)!r})
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from kinhand_msgs.msg import Skeleton
+    from test_kinhand_msgs import sample_skeleton
     rclpy.init()
     node = rclpy.create_node('skeleton_publisher')
     publisher = node.create_publisher(
         Skeleton, 'skeleton', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-    message = Skeleton()
-    message.header.frame_id = 'kinect2_ir_optical_frame'
-    message.header.stamp.sec = 1234
-    message.header.stamp.nanosec = 5678
-    message.body_id = 2 ** 40 + 7
-    for index, joint in enumerate(message.joints):
-        joint.position.x = index * 0.01
-        joint.position.y = -index * 0.02
-        joint.position.z = 1.0 + index * 0.03
-        joint.tracking_state = index % 3
+    message = sample_skeleton()
     deadline = time.monotonic() + 30.0
     while time.monotonic() < deadline:
         publisher.publish(message)

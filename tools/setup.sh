@@ -21,7 +21,8 @@ version=$("$python" -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/de
 case "$version" in
   3.11|3.12) ;;
   *)
-    echo "setup: $python is Python $version; kinhand_ros needs Python 3.11 (or 3.12), the" >&2
+    if [ "$version" = none ]; then found="could not be run"; else found="is Python $version"; fi
+    echo "setup: $python $found; kinhand_ros needs Python 3.11 (or 3.12), the" >&2
     echo "setup: version the ROS 2 Jazzy wheels are built for. Install python3.11 and run" >&2
     echo "setup:   make setup PYTHON=python3.11" >&2
     exit 2;;
