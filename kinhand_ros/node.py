@@ -279,12 +279,15 @@ class CorrectorNode(Node):
                         header, result.bodies[primary]).items():
                     self._point_pubs[topic].publish(point)
                     self._diagnostics.count_output(topic)
+        # Built only while someone listens: they cost more than the core's last step.
+        skeletons = settings.publish_skeleton and self._skeleton_pub.get_subscription_count() > 0
+        statuses = settings.publish_status and self._status_pub.get_subscription_count() > 0
         for body in result.bodies:
-            if settings.publish_skeleton:
+            if skeletons:
                 self._skeleton_pub.publish(conversions.skeleton_message(
                     header, body, raws[body.body_id]))
                 self._diagnostics.count_output('skeleton_corrected')
-            if settings.publish_status:
+            if statuses:
                 self._status_pub.publish(conversions.status_message(header, body))
                 self._diagnostics.count_output(STATUS_TOPIC)
         if settings.publish_markers and self._marker_pub.get_subscription_count() > 0:

@@ -78,10 +78,11 @@ class NodeConfig:
     publish_points: bool = node_setting(
         True, 'Publish hand_left, hand_right, wrist_left and wrist_right for the primary body.')
     publish_skeleton: bool = node_setting(
-        True, 'Publish skeleton_corrected for every body.')
+        True, 'Publish skeleton_corrected for every body (built only while someone '
+        'subscribes).')
     publish_status: bool = node_setting(
         True, 'Publish skeleton_corrected/status (kinhand_msgs/CorrectionStatus) for every '
-        'body.')
+        'body (built only while someone subscribes).')
     publish_markers: bool = node_setting(
         True, 'Publish the markers MarkerArray (built only while someone subscribes).')
     publish_diagnostics: bool = node_setting(

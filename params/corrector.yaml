@@ -108,9 +108,10 @@ corrector:
     primary_body: 'closest'
     # Publish hand_left, hand_right, wrist_left and wrist_right for the primary body.
     publish_points: true
-    # Publish skeleton_corrected for every body.
+    # Publish skeleton_corrected for every body (built only while someone subscribes).
     publish_skeleton: true
-    # Publish skeleton_corrected/status (kinhand_msgs/CorrectionStatus) for every body.
+    # Publish skeleton_corrected/status (kinhand_msgs/CorrectionStatus) for every body (built only
+    #   while someone subscribes).
     publish_status: true
     # Publish the markers MarkerArray (built only while someone subscribes).
     publish_markers: true
