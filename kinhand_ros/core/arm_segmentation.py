@@ -22,10 +22,12 @@ class BlockDepths:
         depth: (rows, cols) float32 depth (metres) of the uniform block each finest block
             belongs to; NaN where the block holds no body pixel.
         block_size: side of a finest block in pixels.
+        origin: (row, column) of the first block's top left pixel in the crop.
     """
 
     depth: np.ndarray
     block_size: int
+    origin: tuple[int, int] = (0, 0)
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,7 @@ def _block_stats(depth: np.ndarray, mask: np.ndarray, size: int):
     rows, cols = depth.shape[0] // size, depth.shape[1] // size
     area = float(size * size)
     valid = mask.astype(np.float32)
-    masked = np.where(mask, depth, np.float32(0)).astype(np.float32)
+    masked = np.where(mask, depth, np.float32(0)).astype(np.float32, copy=False)
     # INTER_AREA on an exact multiple averages each block (one pass, vectorised in OpenCV).
     count = np.rint(cv2.resize(valid, (cols, rows), interpolation=cv2.INTER_AREA) * area)
     total = cv2.resize(masked, (cols, rows), interpolation=cv2.INTER_AREA).astype(
@@ -60,16 +62,24 @@ def _block_stats(depth: np.ndarray, mask: np.ndarray, size: int):
                     borderType=cv2.BORDER_REPLICATE)[::size, ::size][:rows, :cols]
     high = cv2.dilate(np.where(mask, masked, -far), kernel, anchor=(0, 0),
                       borderType=cv2.BORDER_REPLICATE)[::size, ::size][:rows, :cols]
-    low = np.where(count > 0, low, np.inf)
-    high = np.where(count > 0, high, -np.inf)
+    empty = count == 0
+    low[empty] = np.inf
+    high[empty] = -np.inf
     return count.astype(np.int64), total, low, high
 
 
 def _merge_2x2(count, total, low, high):
-    rows, cols = count.shape[0] // 2, count.shape[1] // 2
-    shaped = (rows, 2, cols, 2)
-    return (count.reshape(shaped).sum(axis=(1, 3)), total.reshape(shaped).sum(axis=(1, 3)),
-            low.reshape(shaped).min(axis=(1, 3)), high.reshape(shaped).max(axis=(1, 3)))
+    # The four quarters of every 2 x 2 group as strided views: a few whole-array operations.
+    def quarters(values):
+        return values[0::2, 0::2], values[1::2, 0::2], values[0::2, 1::2], values[1::2, 1::2]
+    count_00, count_10, count_01, count_11 = quarters(count)
+    total_00, total_10, total_01, total_11 = quarters(total)
+    low_00, low_10, low_01, low_11 = quarters(low)
+    high_00, high_10, high_01, high_11 = quarters(high)
+    return (count_00 + count_10 + count_01 + count_11,
+            total_00 + total_10 + total_01 + total_11,
+            np.minimum(np.minimum(low_00, low_10), np.minimum(low_01, low_11)),
+            np.maximum(np.maximum(high_00, high_10), np.maximum(high_01, high_11)))
 
 
 def pyramid_blocks(depth: np.ndarray, mask: np.ndarray, block_size: int, levels: int,
@@ -94,8 +104,14 @@ def pyramid_blocks(depth: np.ndarray, mask: np.ndarray, block_size: int, levels:
     height, width = depth.shape
     pad_rows, pad_cols = (-height) % cell, (-width) % cell
     if pad_rows or pad_cols:
-        depth = np.pad(depth, ((0, pad_rows), (0, pad_cols)))
-        mask = np.pad(mask, ((0, pad_rows), (0, pad_cols)))
+        padded_depth = np.zeros((height + pad_rows, width + pad_cols), dtype=depth.dtype)
+        padded_depth[:height, :width] = depth
+        padded_mask = np.zeros(padded_depth.shape, dtype=bool)
+        padded_mask[:height, :width] = mask
+        depth, mask = padded_depth, padded_mask
+    if depth.size == 0:
+        shape = (depth.shape[0] // block_size, depth.shape[1] // block_size)
+        return BlockDepths(np.full(shape, np.nan, dtype=np.float32), block_size)
     stats = [_block_stats(depth, mask, block_size)]
     for _ in range(levels - 1):
         stats.append(_merge_2x2(*stats[-1]))
@@ -181,7 +197,8 @@ def otsu_threshold(counts: np.ndarray) -> Optional[int]:
 
 
 def split_arm_depth(depth: np.ndarray, mask: np.ndarray, block_size: int, levels: int,
-                    tolerance_m: float, bin_m: float, torso_half_width_m: float) -> ArmSplit:
+                    tolerance_m: float, bin_m: float, torso_half_width_m: float,
+                    box: Optional[tuple[int, int, int, int]] = None) -> ArmSplit:
     """Step 2 on one body: blocks, H_d, torso removal, Otsu.
 
     Args:
@@ -192,11 +209,22 @@ def split_arm_depth(depth: np.ndarray, mask: np.ndarray, block_size: int, levels
         tolerance_m: depth spread of a uniform block.
         bin_m: bin width of H_d.
         torso_half_width_m: depth removed on each side of the dominant depth.
+        box: optional (top, left, bottom, right) bounding box of ``mask``; computed when
+            None.
 
     Returns:
         The split; ``threshold_m`` is None when nothing remains after removing the torso.
     """
-    blocks = pyramid_blocks(depth, mask, block_size, levels, tolerance_m)
+    if box is None:
+        left, top, width, height = cv2.boundingRect(mask.view(np.uint8))
+        box = (top, left, top + height, left + width)
+    # The blocks outside the mask's box are empty: only the box, on the crop's own block
+    # grid, is segmented.
+    cell = block_size * 2 ** (levels - 1)
+    top, left = box[0] - box[0] % cell, box[1] - box[1] % cell
+    inner = (slice(top, box[2]), slice(left, box[3]))
+    blocks = pyramid_blocks(depth[inner], mask[inner], block_size, levels, tolerance_m)
+    blocks = BlockDepths(blocks.depth, blocks.block_size, (top, left))
     counts, start = block_histogram(blocks, bin_m)
     remaining, peak = remove_dominant_depth(counts, int(round(torso_half_width_m / bin_m)))
     if peak < 0:

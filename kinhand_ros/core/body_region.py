@@ -7,6 +7,7 @@ the connected component that holds the torso, so trackers without a body index w
 A depth median filter then removes isolated noise while keeping the body's edges.
 """
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
@@ -58,6 +59,8 @@ class BodyRegion:
         raw_depth: (h, w) float32 unfiltered depth in metres, 0 off the body. The hand is
             measured on it: at a distance a hand is only a few pixels wide, and the median
             filter would replace it by the leg or torso beside it.
+        box: a box in crop coordinates holding every pixel of ``mask`` (empty for an empty
+            mask); None when not computed.
     """
 
     roi: Roi
@@ -65,6 +68,7 @@ class BodyRegion:
     depth: np.ndarray
     source: str
     raw_depth: np.ndarray
+    box: Optional[Roi] = None
 
 
 def usable_joints(skeleton: BodySkeleton) -> np.ndarray:
@@ -75,7 +79,7 @@ def usable_joints(skeleton: BodySkeleton) -> np.ndarray:
 
 
 def body_roi(skeleton: BodySkeleton, intrinsics: Intrinsics, margin_m: float,
-             reach_m: float) -> Optional[Roi]:
+             reach_m: float, usable: Optional[np.ndarray] = None) -> Optional[Roi]:
     """The body's region of interest: its joints' projection plus margins.
 
     Args:
@@ -83,28 +87,34 @@ def body_roi(skeleton: BodySkeleton, intrinsics: Intrinsics, margin_m: float,
         intrinsics: the depth image's intrinsics.
         margin_m: margin around every joint (metres at the joint's depth).
         reach_m: extra reach around each elbow, so a hand the tracker lost stays inside.
+        usable: ``usable_joints(skeleton)`` when already known.
 
     Returns:
         The rectangle clipped to the image, or None when no joint can be projected.
     """
-    usable = usable_joints(skeleton)
+    if usable is None:
+        usable = usable_joints(skeleton)
     if not usable.any():
         return None
-    points = skeleton.positions[usable]
+    elbows = [chain.elbow for chain in ARMS.values() if usable[chain.elbow]]
+    points = np.concatenate([skeleton.positions[usable], skeleton.positions[elbows]])
     radii = np.full(len(points), margin_m)
-    for chain in ARMS.values():
-        if usable[chain.elbow]:
-            points = np.vstack([points, skeleton.positions[chain.elbow]])
-            radii = np.append(radii, reach_m)
-    pixels = intrinsics.project(points)
-    radius_px = radii * intrinsics.fx / points[:, 2]
-    left = np.floor(np.min(pixels[:, 0] - radius_px))
-    right = np.ceil(np.max(pixels[:, 0] + radius_px)) + 1
-    top = np.floor(np.min(pixels[:, 1] - radius_px))
-    bottom = np.ceil(np.max(pixels[:, 1] + radius_px)) + 1
-    roi = Roi(int(np.clip(top, 0, intrinsics.height)), int(np.clip(left, 0, intrinsics.width)),
-              int(np.clip(bottom, 0, intrinsics.height)),
-              int(np.clip(right, 0, intrinsics.width)))
+    radii[len(points) - len(elbows):] = reach_m
+    z = points[:, 2]
+    u = intrinsics.fx * points[:, 0] / z + intrinsics.cx
+    v = intrinsics.fy * points[:, 1] / z + intrinsics.cy
+    radius_px = radii * intrinsics.fx / z
+    width, height = intrinsics.width, intrinsics.height
+
+    def bounded(value: float, limit: int) -> float:
+        # Far outside the image is as good as just outside (and keeps infinities out).
+        return min(max(value, -2.0), limit + 2.0)
+    left = math.floor(bounded(float((u - radius_px).min()), width))
+    right = math.ceil(bounded(float((u + radius_px).max()), width)) + 1
+    top = math.floor(bounded(float((v - radius_px).min()), height))
+    bottom = math.ceil(bounded(float((v + radius_px).max()), height)) + 1
+    roi = Roi(min(max(top, 0), height), min(max(left, 0), width),
+              min(max(bottom, 0), height), min(max(right, 0), width))
     return None if roi.is_empty() else roi
 
 
@@ -214,15 +224,28 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
             source = 'body_index'
     if mask is None:
         mask = _depth_band_mask(raw, skeleton, intrinsics, roi, band_m, depth_unit_m)
-    mask &= raw > 0
-    masked = np.where(mask, raw, raw.dtype.type(0))
+    # Only a box around the body (and the filter's reach around it) is worked on: the crop
+    # is wider than the body (it reaches around the elbows) and is zero elsewhere.
+    left, top, width, height = cv2.boundingRect(mask.view(np.uint8))
+    metres = np.zeros(mask.shape, dtype=np.float32)
+    raw_metres = np.zeros(mask.shape, dtype=np.float32)
+    inner = (slice(top, top + height), slice(left, left + width))
+    mask[inner] &= raw[inner] > 0
+    if width == 0 or height == 0:
+        return BodyRegion(roi, mask, metres, source, raw_metres, Roi(0, 0, 0, 0))
+    reach = max(median_kernel // 2, 0)
+    box = (slice(max(top - reach, 0), top + height + reach),
+           slice(max(left - reach, 0), left + width + reach))
+    box_mask = mask[box]
+    masked = np.where(box_mask, raw[box], raw.dtype.type(0))
     filtered = _median(masked, median_kernel)
     # Keep the edges: the filter reads the background as zeros, so along the silhouette it
     # would erase the body's outer pixels (a hand at 4 m is only a few pixels wide); those
     # keep their own reading. The filter may also fill background pixels next to the body:
     # the body's own silhouette is kept.
-    filtered = np.where(filtered > 0, filtered, masked)
-    metres = filtered.astype(np.float32) * np.float32(depth_unit_m)
-    metres[~mask] = 0
-    raw_metres = masked.astype(np.float32) * np.float32(depth_unit_m)
-    return BodyRegion(roi, mask, metres, source, raw_metres)
+    filtered = np.where(box_mask & (filtered > 0), filtered, masked)
+    unit = np.float32(depth_unit_m)
+    np.multiply(filtered, unit, out=metres[box], dtype=np.float32)
+    np.multiply(masked, unit, out=raw_metres[box], dtype=np.float32)
+    return BodyRegion(roi, mask, metres, source, raw_metres,
+                      Roi(top, left, top + height, left + width))

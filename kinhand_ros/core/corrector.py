@@ -6,6 +6,7 @@ each body's state (arm-swing tables, forearm lengths, swing direction) between f
 """
 
 import copy
+import math
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ from kinhand_ros.core.body_region import (BodyRegion, Roi, body_roi, extract_bod
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import Capsule, HandSearch, find_hand
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Joint, Side, TrackingState
+from kinhand_ros.core.medians import column_medians, median
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import (ArmResult, BodyResult, BodySkeleton, Frame, FrameResult,
                                     Intrinsics, JointEstimate, Method)
@@ -46,6 +48,15 @@ MAX_REMEMBERED_BODIES = 64
 # Time going back by more than this is a jump; this many jumps in a row are a restart.
 _TIME_JUMP_S = 1.0
 _RESTART_AFTER_JUMPS = 3
+# Enum members as plain constants: looking a member up on its class costs more than the
+# arithmetic around it in the per-arm code.
+_TRACKED = int(TrackingState.TRACKED)
+_FAILED = Method.FAILED
+_PASSED_THROUGH = Method.PASSED_THROUGH
+_KINEMATICS = Method.KINEMATICS
+_DEPTH_CENTROID = Method.DEPTH_CENTROID
+_DEPTH_REFINED = Method.DEPTH_REFINED
+_TRACKER_FALLBACK = Method.TRACKER_FALLBACK
 
 
 @dataclass
@@ -75,9 +86,11 @@ class BodyState:
 
 
 def _estimate(position: Optional[np.ndarray], method: Method, reason: str = '') -> JointEstimate:
-    if position is None or method == Method.FAILED or not np.all(np.isfinite(position)):
-        return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'not_finite')
-    return JointEstimate(np.asarray(position, dtype=np.float64).copy(), method, reason)
+    if position is not None and method != _FAILED:
+        position = np.array(position, dtype=np.float64)
+        if np.isfinite(position).all():
+            return JointEstimate(position, method, reason)
+    return JointEstimate(np.full(3, np.nan), _FAILED, reason or 'not_finite')
 
 
 class HandCorrector:
@@ -285,21 +298,24 @@ class HandCorrector:
         if np.isnan(body.last_seen_s) or stamp_s > body.last_seen_s:
             body.last_seen_s = stamp_s
         started = time.perf_counter()
-        roi = body_roi(skeleton, frame.intrinsics, config.roi_margin_m, config.arm_reach_m)
+        usable = usable_joints(skeleton)
+        roi = body_roi(skeleton, frame.intrinsics, config.roi_margin_m, config.arm_reach_m,
+                       usable)
         if roi is None:
             return self._passed_on(skeleton, 'no_usable_joint')
         region = extract_body_region(frame.depth, frame.depth_unit_m, skeleton,
                                      frame.intrinsics, roi, config.median_kernel,
                                      config.body_band_m, frame.body_index, index_value)
         split_started = time.perf_counter()
+        box = region.box
         split = split_arm_depth(region.depth, region.mask, config.block_size_px,
                                 config.pyramid_levels, config.block_tolerance_m,
-                                config.histogram_bin_m, config.torso_half_width_m)
+                                config.histogram_bin_m, config.torso_half_width_m,
+                                (box.top, box.left, box.bottom, box.right) if box else None)
         arms_started = time.perf_counter()
         axes = kinematics.body_axes(skeleton.positions)
-        usable = usable_joints(skeleton)
         positions = skeleton.positions.copy()
-        methods = np.full(JOINT_COUNT, Method.PASSED_THROUGH, dtype=np.uint8)
+        methods = np.zeros(JOINT_COUNT, dtype=np.uint8)      # PASSED_THROUGH
         thighs = _thigh_capsules(skeleton, usable, config.thigh_radius_m)
         arms = {}
         for side, chain in ARMS.items():
@@ -308,7 +324,7 @@ class HandCorrector:
             arms[side] = result
             for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
                 methods[joint] = estimate.method
-                if estimate.method != Method.FAILED:
+                if estimate.method != _FAILED:
                     positions[joint] = estimate.position
         done = time.perf_counter()
         self._timings['region'] += split_started - started
@@ -335,8 +351,9 @@ class HandCorrector:
         alpha = kinematics.upper_arm_angle(shoulder, elbow, axes)
         self._update_half(state, alpha)
         tracked_wrist = positions[chain.wrist]
-        all_tracked = bool(usable[chain.wrist] and np.all(
-            states[[chain.shoulder, chain.elbow, chain.wrist]] == TrackingState.TRACKED))
+        all_tracked = bool(usable[chain.wrist] and states[chain.shoulder] == _TRACKED
+                           and states[chain.elbow] == _TRACKED
+                           and states[chain.wrist] == _TRACKED)
         if all_tracked and state.forearm.add(elbow, tracked_wrist):
             local = kinematics.forearm_local(upper_frame, elbow, tracked_wrist)
             if local is not None:
@@ -349,7 +366,7 @@ class HandCorrector:
         axis = kinematics.unit(wrist - elbow)
         if axis is None:
             axis = upper_frame[0]
-        hand_offset = (float(np.median(np.fromiter(state.hand_offsets, dtype=np.float64)))
+        hand_offset = (median(np.fromiter(state.hand_offsets, dtype=np.float64))
                        if len(state.hand_offsets) >= config.forearm_min_samples
                        else config.hand_offset_m)
         kinematic_hand = wrist + hand_offset * axis
@@ -358,8 +375,8 @@ class HandCorrector:
         # and plausible, else the kinematic hand.
         expected = kinematic_hand
         tracked_hand = positions[chain.hand]
-        if (states[chain.hand] == TrackingState.TRACKED and usable[chain.hand]
-                and np.linalg.norm(tracked_hand - kinematic_hand) <= config.max_correction_m):
+        hand_tracked = bool(states[chain.hand] == _TRACKED and usable[chain.hand])
+        if hand_tracked and _norm(tracked_hand - kinematic_hand) <= config.max_correction_m:
             expected = tracked_hand
         # A TRACKED hand is only moved onto the depth evidence around it; otherwise every
         # guess is tried.
@@ -372,22 +389,22 @@ class HandCorrector:
         if segment is not None and not seg_reason:
             found = segment.position
             tracked_hand = positions[chain.hand]
-            if states[chain.hand] == TrackingState.TRACKED and usable[chain.hand]:
+            if hand_tracked:
                 hand = self._fuse(state, tracked_hand, found, axis, count)
             else:
-                hand = _estimate(found, Method.DEPTH_CENTROID)
-            if all_tracked and wrist_method == Method.PASSED_THROUGH:
-                offset = float(np.dot(found - wrist, axis))
+                hand = _estimate(found, _DEPTH_CENTROID)
+            if all_tracked and wrist_method == _PASSED_THROUGH:
+                offset = float((found - wrist) @ axis)
                 if _HAND_OFFSET_RANGE_M[0] <= offset <= _HAND_OFFSET_RANGE_M[1]:
                     state.hand_offsets.append(offset)
         elif usable[chain.hand]:
             # Without a usable segment (the hand hidden or cut off) the tracker's own guess,
             # which sees the whole image, beats the kinematic hand.
-            hand = _estimate(positions[chain.hand], Method.TRACKER_FALLBACK, seg_reason)
+            hand = _estimate(positions[chain.hand], _TRACKER_FALLBACK, seg_reason)
         else:
-            hand = _estimate(kinematic_hand, Method.KINEMATICS, seg_reason)
+            hand = _estimate(kinematic_hand, _KINEMATICS, seg_reason)
         wrist_estimate = _estimate(wrist, wrist_method, wrist_reason)
-        if hand.method == Method.FAILED:
+        if hand.method == _FAILED:
             hand = _tracker(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
 
@@ -402,7 +419,7 @@ class HandCorrector:
         difference = found - tracked_hand
         steady = np.zeros(3)
         if len(state.tracker_offsets) >= self._config.forearm_min_samples:
-            steady = np.median(np.asarray(state.tracker_offsets), axis=0)
+            steady = column_medians(np.array(state.tracker_offsets))
         residual = difference - steady
         # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
         # way: along the forearm, the depth must disagree more before it is believed.
@@ -410,25 +427,26 @@ class HandCorrector:
         across = residual - along * axis
         tolerance = self._config.agree_tolerance_m
         agrees = bool(abs(along) <= _ALONG_FACTOR * tolerance
-                      and np.all(np.abs(across) <= tolerance))
-        if np.all(np.abs(difference) <= _TRACKER_OFFSET_LIMIT_M):
+                      and (np.abs(across) <= tolerance).all())
+        if (np.abs(difference) <= _TRACKER_OFFSET_LIMIT_M).all():
             state.tracker_offsets.append(difference)
         size = count * float(found[2]) ** 2
         learned = len(state.hand_sizes) >= self._config.forearm_min_samples
-        partial = learned and size < _PARTIAL_HAND * float(np.median(state.hand_sizes))
+        partial = learned and size < _PARTIAL_HAND * median(
+            np.fromiter(state.hand_sizes, dtype=np.float64))
         if agrees:
             state.hand_sizes.append(size)
         # A segment showing only part of the hand has its centroid off along the hand.
         agrees = agrees or partial
         if agrees and len(state.tracker_offsets) >= self._config.forearm_min_samples:
             # Moved by the steady offset onto the visible surface the centroid measures.
-            return _estimate(tracked_hand + steady, Method.DEPTH_REFINED, 'tracker_offset')
+            return _estimate(tracked_hand + steady, _DEPTH_REFINED, 'tracker_offset')
         if agrees:
-            return _estimate(tracked_hand, Method.PASSED_THROUGH, 'agrees_with_depth')
-        if np.linalg.norm(difference - steady) > self._config.tracker_trust_m:
+            return _estimate(tracked_hand, _PASSED_THROUGH, 'agrees_with_depth')
+        if _norm(difference - steady) > self._config.tracker_trust_m:
             # Far beyond the tracker's noise: the segment, not the TRACKED hand, is wrong.
-            return _estimate(tracked_hand, Method.PASSED_THROUGH, 'depth_implausible')
-        return _estimate(found, Method.DEPTH_CENTROID, 'tracker_disagrees')
+            return _estimate(tracked_hand, _PASSED_THROUGH, 'depth_implausible')
+        return _estimate(found, _DEPTH_CENTROID, 'tracker_disagrees')
 
     def _update_half(self, state: ArmState, alpha: float) -> None:
         if state.previous_alpha is not None:
@@ -446,20 +464,20 @@ class HandCorrector:
         """The wrist: the TRACKED one when it is consistent, else forward kinematics."""
         positions, states = skeleton.positions, skeleton.states
         elbow, tracked = positions[chain.elbow], positions[chain.wrist]
-        if usable[chain.wrist] and states[chain.wrist] == TrackingState.TRACKED:
-            length = float(np.linalg.norm(tracked - elbow))
+        if usable[chain.wrist] and states[chain.wrist] == _TRACKED:
+            length = _norm(tracked - elbow)
             if abs(length - forearm_length) <= self._config.wrist_tolerance_m:
-                return tracked.copy(), Method.PASSED_THROUGH, ''
+                return tracked.copy(), _PASSED_THROUGH, ''
         entry = state.table.lookup(alpha, state.half, stamp_s)
         if entry is not None:
             wrist = kinematics.wrist_from_local(elbow, upper_frame, entry.local, forearm_length)
             if wrist is not None:
                 reason = '' if entry.half == state.half else 'other_swing_half'
-                return wrist, Method.KINEMATICS, reason
+                return wrist, _KINEMATICS, reason
         direction = kinematics.unit(tracked - elbow) if usable[chain.wrist] else None
         if direction is not None:
-            return elbow + forearm_length * direction, Method.KINEMATICS, 'no_swing_entry'
-        return (elbow + forearm_length * upper_frame[0], Method.KINEMATICS,
+            return elbow + forearm_length * direction, _KINEMATICS, 'no_swing_entry'
+        return (elbow + forearm_length * upper_frame[0], _KINEMATICS,
                 'no_swing_entry_straight_arm')
 
     def _segment(self, region: BodyRegion, split: ArmSplit, intrinsics: Intrinsics,
@@ -472,13 +490,18 @@ class HandCorrector:
             (segment or None, reason); the reason is '' when the segment can be used.
         """
         config = self._config
-        hand_pixel = intrinsics.project(kinematic_hand)
+        # The hand, the hand's crop (the capsule beyond the wrist and every guess) and the
+        # seeds along the forearm, projected at once.
+        reach = np.array([wrist, wrist + config.hand_length_m * axis] + starts)
+        seed_points = elbow + _SEED_FRACTIONS[:, None] * (kinematic_hand - elbow)
+        points = np.concatenate([kinematic_hand[None], reach, seed_points])
+        if not (points[:, 2] > 0.1).all():
+            return None, 'hand_outside_image'
+        pixels = _project(intrinsics, points)
+        hand_pixel = pixels[0]
         if not (0 <= hand_pixel[0] < intrinsics.width and 0 <= hand_pixel[1] < intrinsics.height):
             return None, 'hand_outside_image'
-        # The hand's crop: the capsule beyond the wrist and every guess, with the mean
-        # shift's reach around them.
-        reach = np.vstack([wrist, wrist + config.hand_length_m * axis] + starts)
-        crop = _arm_crop(region.roi, intrinsics, reach,
+        crop = _arm_crop(region.roi, intrinsics, reach, pixels[1:1 + len(reach)],
                          float(config.hand_kernel_m * _KERNEL_REACH))
         if crop is None:
             return None, 'hand_outside_image'
@@ -492,14 +515,14 @@ class HandCorrector:
                             config.hand_refine_radius_m, config.hand_depth_m)
         front = None
         if split.threshold_m is not None:
-            seeds = _segment_seeds(intrinsics, elbow, kinematic_hand, offset, mask.shape)
+            seeds = _segment_seeds(pixels[1 + len(reach):], offset, mask.shape)
             front = arm_region(mask & (depth < split.threshold_m), seeds)
         segment = find_hand(raw, mask, offset, intrinsics, search, starts, front)
         if segment.count < config.min_hand_pixels:
             return segment, 'hand_too_few_pixels'
-        if not np.all(np.isfinite(segment.position)):
+        if not np.isfinite(segment.position).all():
             return segment, 'hand_no_depth'
-        if np.linalg.norm(segment.position - kinematic_hand) > config.max_correction_m:
+        if _norm(segment.position - kinematic_hand) > config.max_correction_m:
             return segment, 'hand_correction_too_large'
         return segment, ''
 
@@ -517,7 +540,7 @@ def _thigh_capsules(skeleton: BodySkeleton, usable: np.ndarray,
     capsules = []
     for hip, knee in ((Joint.HIP_LEFT, Joint.KNEE_LEFT), (Joint.HIP_RIGHT, Joint.KNEE_RIGHT)):
         if (radius_m > 0 and usable[hip] and usable[knee]
-                and np.all(np.abs(skeleton.positions[[hip, knee]]) < _PLAUSIBLE_RANGE_M)):
+                and (np.abs(skeleton.positions[[hip, knee]]) < _PLAUSIBLE_RANGE_M).all()):
             capsules.append(Capsule(skeleton.positions[hip], skeleton.positions[knee],
                                     radius_m))
     return tuple(capsules)
@@ -541,27 +564,44 @@ def _frame_problem(frame: Frame) -> str:
     return ''
 
 
-def _arm_crop(body: Roi, intrinsics: Intrinsics, points: np.ndarray,
+def _norm(vector: np.ndarray) -> float:
+    """``np.linalg.norm`` of a 3-vector (the same arithmetic, without its overhead)."""
+    return math.sqrt(float(vector.dot(vector)))
+
+
+def _project(intrinsics: Intrinsics, points: np.ndarray) -> np.ndarray:
+    """``Intrinsics.project`` of points known to lie in front of the camera."""
+    pixels = np.empty((len(points), 2))
+    pixels[:, 0] = intrinsics.fx * points[:, 0] / points[:, 2] + intrinsics.cx
+    pixels[:, 1] = intrinsics.fy * points[:, 1] / points[:, 2] + intrinsics.cy
+    return pixels
+
+
+def _arm_crop(body: Roi, intrinsics: Intrinsics, points: np.ndarray, pixels: np.ndarray,
               radius_m: float) -> Optional[Roi]:
-    """The hand's crop inside the body crop, around ``points``, in body-crop coordinates."""
-    if np.any(points[:, 2] <= 0.1):
+    """The hand's crop inside the body crop, around ``points``, in body-crop coordinates.
+
+    ``pixels`` are the points' projections.
+    """
+    radius = radius_m * intrinsics.fx / float(points[:, 2].min())
+    low = pixels.min(axis=0) - radius
+    high = pixels.max(axis=0) + radius
+    if not (np.isfinite(low).all() and np.isfinite(high).all()):
         return None
-    pixels = intrinsics.project(points)
-    radius = radius_m * intrinsics.fx / points[:, 2].min()
-    left = int(np.floor(pixels[:, 0].min() - radius)) - body.left
-    right = int(np.ceil(pixels[:, 0].max() + radius)) + 1 - body.left
-    top = int(np.floor(pixels[:, 1].min() - radius)) - body.top
-    bottom = int(np.ceil(pixels[:, 1].max() + radius)) + 1 - body.top
+    left = math.floor(max(float(low[0]), -1.0)) - body.left
+    right = math.ceil(min(float(high[0]), intrinsics.width + 1.0)) + 1 - body.left
+    top = math.floor(max(float(low[1]), -1.0)) - body.top
+    bottom = math.ceil(min(float(high[1]), intrinsics.height + 1.0)) + 1 - body.top
     height, width = body.shape
     crop = Roi(max(top, 0), max(left, 0), min(bottom, height), min(right, width))
     return None if crop.is_empty() else crop
 
 
-def _segment_seeds(intrinsics: Intrinsics, elbow: np.ndarray, hand: np.ndarray,
-                   offset: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
-    """Pixels along the forearm, elbow to hand, in crop (row, column) coordinates."""
-    points = elbow + _SEED_FRACTIONS[:, None] * (hand - elbow)
-    pixels = np.rint(intrinsics.project(points)).astype(np.int64)
+def _segment_seeds(pixels: np.ndarray, offset: tuple[int, int],
+                   shape: tuple[int, int]) -> np.ndarray:
+    """The seed pixels along the forearm (their projections ``pixels``) in crop (row, column)
+    coordinates, those inside the crop."""
+    pixels = np.rint(pixels).astype(np.int64)
     rows = pixels[:, 1] - offset[0]
     cols = pixels[:, 0] - offset[1]
     inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])

@@ -11,11 +11,13 @@ it to a 3D point. Pixels are measured on the unfiltered depth: a hand at 4 m is 
 pixels wide and the median filter would replace it by what lies beside it.
 """
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
+from kinhand_ros.core.medians import median
 from kinhand_ros.core.types import Intrinsics
 
 
@@ -75,9 +77,14 @@ def robust_depth(depths: np.ndarray, inlier_m: float = 0.08) -> Optional[float]:
     depths = depths[np.isfinite(depths) & (depths > 0)]
     if depths.size == 0:
         return None
-    median = float(np.median(depths))
-    inliers = depths[np.abs(depths - median) <= inlier_m]
-    return float(inliers.mean()) if inliers.size else median
+    return _robust_valid_depth(depths, inlier_m)
+
+
+def _robust_valid_depth(depths: np.ndarray, inlier_m: float = 0.08) -> float:
+    """``robust_depth`` of depths known to be finite and positive (at least one)."""
+    middle = median(depths)
+    inliers = depths[np.abs(depths - middle) <= inlier_m]
+    return float(inliers.mean()) if inliers.size else middle
 
 
 def centroid_position(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray,
@@ -106,11 +113,15 @@ def centroid_position(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray,
 
 def _segment(rows: np.ndarray, cols: np.ndarray, z: np.ndarray, offset: tuple[int, int],
              intrinsics: Intrinsics) -> HandSegment:
-    position = centroid_position(rows, cols, z, offset, intrinsics)
-    if position is None:
+    if rows.size == 0:
         return HandSegment(rows, cols, z, (np.nan, np.nan), np.full(3, np.nan))
-    centroid = (float(cols.mean()) + offset[1], float(rows.mean()) + offset[0])
-    return HandSegment(rows, cols, z, centroid, position)
+    # Integer sums are exact: the same as the means, without their overhead.
+    u0 = float(cols.sum()) / cols.size + offset[1]
+    v0 = float(rows.sum()) / rows.size + offset[0]
+    depth = _robust_valid_depth(z)
+    position = np.array([(u0 - intrinsics.cx) * depth / intrinsics.fx,
+                         (v0 - intrinsics.cy) * depth / intrinsics.fy, depth])
+    return HandSegment(rows, cols, z, (u0, v0), position)
 
 
 @dataclass(frozen=True)
@@ -124,15 +135,31 @@ class Capsule:
 
 def inside_capsules(points: np.ndarray, capsules: tuple[Capsule, ...]) -> np.ndarray:
     """(n,) bool: the points lying inside any of ``capsules``."""
-    inside = np.zeros(len(points), dtype=bool)
-    for capsule in capsules:
-        segment = capsule.end - capsule.start
-        length_sq = float(segment @ segment)
-        relative = points - capsule.start
-        along = np.clip(relative @ segment / max(length_sq, 1e-12), 0.0, 1.0)
-        offsets = relative - along[:, None] * segment
-        inside |= np.einsum('ij,ij->i', offsets, offsets) <= capsule.radius_m ** 2
-    return inside
+    if not capsules or len(points) == 0:
+        return np.zeros(len(points), dtype=bool)
+    # Every capsule at once, relative to the first one's start (which keeps the squared
+    # distances below free of cancellation): one product gives each point's offset along
+    # every segment and from every start.
+    origin = capsules[0].start
+    starts = np.array([capsule.start for capsule in capsules]) - origin
+    segments = np.array([capsule.end - capsule.start for capsule in capsules])
+    lengths_sq = np.maximum(np.einsum('ij,ij->i', segments, segments), 1e-12)[:, None]
+    relative = points - origin
+    # (capsules, points) arrays: numpy's inner loops run over the points.
+    products = np.concatenate([segments, starts]) @ relative.T
+    count = len(capsules)
+    # (p - s) . d and |p - s|^2 for every capsule (s its start, d its segment).
+    along = products[:count] - np.einsum('ij,ij->i', starts, segments)[:, None]
+    distance_sq = products[count:]
+    distance_sq *= -2.0
+    distance_sq += np.einsum('ij,ij->i', relative, relative)
+    distance_sq += np.einsum('ij,ij->i', starts, starts)[:, None]
+    fraction = along / lengths_sq
+    np.minimum(np.maximum(fraction, 0.0, out=fraction), 1.0, out=fraction)
+    # |p - s - t d|^2 with t the clipped fraction along the segment.
+    distance_sq += fraction * (fraction * lengths_sq - 2.0 * along)
+    radii_sq = np.array([[capsule.radius_m ** 2] for capsule in capsules])
+    return (distance_sq <= radii_sq).any(axis=0)
 
 
 @dataclass(frozen=True)
@@ -189,54 +216,88 @@ def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int]
     Returns:
         The hand segment (empty when no pixel is left).
     """
-    valid = candidates & (depth > 0)
-    rows, cols = np.nonzero(valid)
+    rows, cols = np.nonzero(candidates & (depth > 0))
     z = depth[rows, cols].astype(np.float64)
-    points = intrinsics.back_project(cols + offset[1], rows + offset[0], z)
+    points = np.empty((rows.size, 3))
+    np.multiply(cols + (offset[1] - intrinsics.cx), z, out=points[:, 0])
+    points[:, 0] /= intrinsics.fx
+    np.multiply(rows + (offset[0] - intrinsics.cy), z, out=points[:, 1])
+    points[:, 1] /= intrinsics.fy
+    points[:, 2] = z
     axis = search.axis
-    relative = points - search.wrist
-    along = relative @ axis
+    # The kernel is a cylinder along the forearm: only the part of a point across the
+    # forearm matters, held as one complex number (two coordinates) per point.
+    across = _across_axis(axis)
+    along = points @ axis - float(search.wrist @ axis)
     beyond = (along > search.cut_m) & (along <= search.length_m)
     if search.exclude:
-        beyond &= ~inside_capsules(points, search.exclude)
-    starts = list(starts)
+        beyond[beyond] = ~inside_capsules(points[beyond], search.exclude)
+    plane = points @ across
+    centres = [complex(np.asarray(start, dtype=np.float64) @ across) for start in starts]
     if front is not None:
-        radial_sq = np.einsum('ij,ij->i', relative, relative) - along ** 2
-        in_front = beyond & front[rows, cols] & (radial_sq <= search.radius_m ** 2)
+        wrist = complex(search.wrist @ across)
+        in_front = beyond & front[rows, cols]
+        in_front[in_front] = np.abs(plane[in_front] - wrist) <= search.radius_m
         if in_front.any():
-            starts.append(points[in_front].mean(axis=0))
-    rows, cols, z, points = rows[beyond], cols[beyond], z[beyond], points[beyond]
-    best = np.zeros(rows.size, dtype=bool)
-    best_centre = None
-    for start in starts:
-        keep = np.zeros(rows.size, dtype=bool)
-        centre = np.asarray(start, dtype=np.float64)
+            centres.append(complex(plane[in_front].mean()))
+    kept = np.flatnonzero(beyond)
+    plane = plane[kept]
+    best, best_count, best_centre = None, 0, 0j
+    for centre in centres:
+        keep, count = None, 0
         for radius in search.kernel_m * _KERNEL_STEPS:
-            offsets = points - centre
-            radial_sq = np.einsum('ij,ij->i', offsets, offsets) - (offsets @ axis) ** 2
-            inside = radial_sq <= radius ** 2
-            if not inside.any():
+            inside = np.abs(plane - centre) <= radius
+            inside_count = int(np.count_nonzero(inside))
+            if inside_count == 0:
                 break
-            keep = inside
-            centre = points[keep].mean(axis=0)
-        if np.count_nonzero(keep) > np.count_nonzero(best):
-            best, best_centre = keep, centre
-    if search.grow_radius_m > 0 and best.any():
-        best = _grow(points, z, best, best_centre, axis, search)
-    return _segment(rows[best], cols[best], z[best], offset, intrinsics)
+            keep, count = inside, inside_count
+            centre = complex(plane[inside].sum()) / count
+        if count > best_count:
+            best, best_count, best_centre = keep, count, centre
+    if best is None:
+        kept = kept[:0]
+    else:
+        if search.grow_radius_m > 0:
+            best = _grow(plane, z[kept], best, best_centre, search)
+        kept = kept[best]
+    return _segment(rows[kept], cols[kept], z[kept], offset, intrinsics)
 
 
-def _grow(points: np.ndarray, z: np.ndarray, core: np.ndarray, centre: np.ndarray,
-          axis: np.ndarray, search: 'HandSearch') -> np.ndarray:
+def _across_axis(axis: np.ndarray) -> np.ndarray:
+    """(3,) complex: two unit vectors orthogonal to ``axis`` and each other, as re + 1j im."""
+    x, y, z = np.asarray(axis, dtype=np.float64).tolist()
+    norm = math.sqrt(x * x + y * y + z * z)
+    x, y, z = x / norm, y / norm, z / norm
+    # Crossed with the coordinate axis least aligned with the forearm.
+    if abs(x) <= abs(y) and abs(x) <= abs(z):
+        first = (0.0, z, -y)
+    elif abs(y) <= abs(z):
+        first = (-z, 0.0, x)
+    else:
+        first = (y, -x, 0.0)
+    length = math.sqrt(first[0] ** 2 + first[1] ** 2 + first[2] ** 2)
+    first = [v / length for v in first]
+    second = [y * first[2] - z * first[1], z * first[0] - x * first[2],
+              x * first[1] - y * first[0]]
+    return np.array([complex(re, im) for re, im in zip(first, second)])
+
+
+def _grow(plane: np.ndarray, z: np.ndarray, core: np.ndarray, centre: complex,
+          search: 'HandSearch') -> np.ndarray:
     """The whole hand around the mean shift's narrow core.
 
     The core is only the middle strip of the hand; a hand seen flat is wider, and a strip
     parallel to the forearm misses part of a bent hand, which moves the centroid. The hand
     is every pixel within ``grow_radius_m`` of the core's line and within ``grow_depth_m``
     of the core's depth (the torso behind the hand and the wall lie farther back).
+
+    Args:
+        plane: (n,) complex, every candidate's position across the forearm.
+        z: (n,) their depths.
+        core: (n,) bool, the mean shift's pixels.
+        centre: the core's centre across the forearm.
+        search: the grow radius and depth.
     """
-    offsets = points - centre
-    radial_sq = np.einsum('ij,ij->i', offsets, offsets) - (offsets @ axis) ** 2
-    core_depth = float(np.median(z[core]))
-    return ((radial_sq <= search.grow_radius_m ** 2)
+    core_depth = median(z[core])
+    return ((np.abs(plane - centre) <= search.grow_radius_m)
             & (np.abs(z - core_depth) <= search.grow_depth_m)) | core

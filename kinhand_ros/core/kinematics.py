@@ -14,12 +14,14 @@ upper arm (``upper_arm_frame``): the same local direction gives the same elbow b
 plane the arm swings in.
 """
 
+import math
 from collections import deque
 from typing import Optional
 
 import numpy as np
 
 from kinhand_ros.core.joints import Joint
+from kinhand_ros.core.medians import median
 
 _EPS = 1e-9
 # A forearm length sample outside this range (metres) is a tracking error, not an arm.
@@ -28,10 +30,18 @@ FOREARM_PLAUSIBLE_M = (0.12, 0.45)
 
 def unit(vector: np.ndarray) -> Optional[np.ndarray]:
     """Return ``vector`` scaled to length 1, or None when it is degenerate or not finite."""
-    norm = float(np.linalg.norm(vector))
-    if not np.isfinite(norm) or norm < _EPS:
+    # The same arithmetic as np.linalg.norm, without its overhead on a 3-vector.
+    norm = math.sqrt(float(vector.dot(vector)))
+    if not math.isfinite(norm) or norm < _EPS:
         return None
     return vector / norm
+
+
+def cross(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """The cross product of two 3-vectors (np.cross without its overhead)."""
+    ax, ay, az = first.tolist()
+    bx, by, bz = second.tolist()
+    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
 
 
 def paper_wrist(elbow: np.ndarray, alpha: float, beta: float,
@@ -91,8 +101,8 @@ def body_axes(positions: np.ndarray) -> np.ndarray:
         down = unit(np.array([0.0, 1.0, 0.0]) - lateral[1] * lateral)
         if down is None:
             down = np.array([0.0, 0.0, 1.0])
-    forward = np.cross(down, lateral)
-    return np.stack([lateral, down, forward])
+    forward = cross(down, lateral)
+    return np.array([lateral, down, forward])
 
 
 def upper_arm_angle(shoulder: np.ndarray, elbow: np.ndarray, axes: np.ndarray) -> float:
@@ -119,7 +129,7 @@ def upper_arm_frame(shoulder: np.ndarray, elbow: np.ndarray,
         side = unit(axes[2] - np.dot(axes[2], along) * along)
         if side is None:
             return None
-    return np.stack([along, side, np.cross(along, side)])
+    return np.array([along, side, cross(along, side)])
 
 
 def forearm_local(frame: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> Optional[np.ndarray]:
@@ -168,14 +178,17 @@ class ForearmLengthEstimator:
         """
         self.min_samples = min_samples
         self._samples: deque[float] = deque(maxlen=capacity)
+        self._length: Optional[float] = None
 
     def add(self, elbow: np.ndarray, wrist: np.ndarray) -> bool:
         """Add one TRACKED frame; returns False when the sample was rejected."""
-        length = float(np.linalg.norm(wrist - elbow))
+        offset = wrist - elbow
+        length = math.sqrt(float(offset.dot(offset)))
         low, high = FOREARM_PLAUSIBLE_M
-        if not np.isfinite(length) or not low <= length <= high:
+        if not math.isfinite(length) or not low <= length <= high:
             return False
         self._samples.append(length)
+        self._length = None
         return True
 
     @property
@@ -187,7 +200,9 @@ class ForearmLengthEstimator:
         """The median length, or None before ``min_samples`` samples were seen."""
         if len(self._samples) < self.min_samples:
             return None
-        return float(np.median(np.fromiter(self._samples, dtype=np.float64)))
+        if self._length is None:
+            self._length = median(np.fromiter(self._samples, dtype=np.float64))
+        return self._length
 
     def to_dict(self) -> dict:
         """The samples as a plain dict."""
@@ -196,6 +211,7 @@ class ForearmLengthEstimator:
     def load_dict(self, state: dict) -> None:
         """Restore samples saved by ``to_dict`` (implausible values are dropped)."""
         self._samples.clear()
+        self._length = None
         for value in state.get('samples', []):
             value = float(value)
             if np.isfinite(value) and FOREARM_PLAUSIBLE_M[0] <= value <= FOREARM_PLAUSIBLE_M[1]:

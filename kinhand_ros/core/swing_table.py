@@ -10,6 +10,7 @@ The table is bounded: a fixed number of alpha bins per half, each holding a runn
 that follows the person, and entries older than ``max_age_s`` are forgotten.
 """
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Optional
@@ -70,6 +71,7 @@ class SwingTable:
         self._beta = np.zeros(shape)
         self._local = np.zeros(shape + (3,))
         self._stamp = np.full(shape, -np.inf)
+        self._restored = False
 
     def _bin(self, alpha: float) -> int:
         wrapped = (alpha + np.pi) % (2.0 * np.pi)
@@ -86,7 +88,7 @@ class SwingTable:
             local: (3,) forearm direction in the upper-arm frame.
             stamp_s: frame time, seconds.
         """
-        if not (np.isfinite(alpha) and np.isfinite(beta) and np.all(np.isfinite(local))):
+        if not (math.isfinite(alpha) and math.isfinite(beta) and np.isfinite(local).all()):
             return
         self.expire(stamp_s)
         index = (int(half), self._bin(alpha))
@@ -97,15 +99,16 @@ class SwingTable:
         self._alpha[index] += rate * (alpha - self._alpha[index])
         self._beta[index] += rate * (beta - self._beta[index])
         mixed = self._local[index] + rate * (local - self._local[index])
-        self._local[index] = mixed / max(np.linalg.norm(mixed), 1e-9)
+        self._local[index] = mixed / max(math.sqrt(float(mixed.dot(mixed))), 1e-9)
         self._count[index] = count
         self._stamp[index] = stamp_s
 
     def expire(self, stamp_s: float) -> None:
         """Drop entries older than ``max_age_s`` at time ``stamp_s``."""
         # Entries restored by load_dict carry no clock of this session: they start now.
-        restored = np.isnan(self._stamp)
-        self._stamp[restored] = stamp_s
+        if self._restored:
+            self._stamp[np.isnan(self._stamp)] = stamp_s
+            self._restored = False
         old = (stamp_s - self._stamp) > self.max_age_s
         self._count[old] = 0
 
@@ -123,7 +126,7 @@ class SwingTable:
         Returns:
             The entry, or None when neither half has anything near alpha.
         """
-        if not np.isfinite(alpha):
+        if not math.isfinite(alpha):
             return None
         self.expire(stamp_s)
         for candidate in (half, SwingHalf(1 - int(half))):
@@ -199,3 +202,4 @@ class SwingTable:
             self._beta[index] = beta
             self._local[index] = local / norm
             self._stamp[index] = np.nan
+            self._restored = True

@@ -130,3 +130,34 @@ def test_arm_region_keeps_only_what_touches_the_forearm():
     assert not region[20:28, 20:28].any()
     assert not seg.arm_region(candidates, np.zeros((0, 2), dtype=np.int64)).any()
     assert not seg.arm_region(candidates, np.array([[15, 15]])).any()
+
+
+def test_split_on_the_mask_box_equals_the_split_on_the_whole_crop():
+    depth, mask = synthetic_body()
+    # The same body inside a wider, mostly empty crop, off the block grid.
+    wide_depth = np.zeros((130, 150), dtype=np.float32)
+    wide_depth[13:13 + 96, 37:37 + 64] = depth
+    wide_mask = wide_depth > 0
+    wide = seg.split_arm_depth(wide_depth, wide_mask, 4, 2, 0.03, 0.02, 0.06)
+    boxed = seg.split_arm_depth(wide_depth, wide_mask, 4, 2, 0.03, 0.02, 0.06,
+                                box=(21, 45, 109, 93))
+    full_grid = seg.pyramid_blocks(wide_depth, wide_mask, 4, 2, 0.03)
+    for split in (wide, boxed):
+        top, left = split.blocks.origin
+        assert top % 8 == 0 and left % 8 == 0
+        rows, cols = split.blocks.depth.shape
+        window = full_grid.depth[top // 4:top // 4 + rows, left // 4:left // 4 + cols]
+        np.testing.assert_array_equal(split.blocks.depth, window)
+        assert np.isfinite(window).sum() == np.isfinite(full_grid.depth).sum()
+    assert wide.threshold_m is not None and wide.threshold_m == boxed.threshold_m
+    # The threshold of the blocks of the whole crop, taken directly.
+    counts, start = seg.block_histogram(full_grid, 0.02)
+    remaining, peak = seg.remove_dominant_depth(counts, 3)
+    threshold = start + (seg.otsu_threshold(remaining) + 1) * 0.02
+    assert wide.threshold_m == pytest.approx(min(threshold, start + (peak - 3) * 0.02))
+
+
+def test_split_of_an_empty_mask_has_no_threshold():
+    depth = np.zeros((40, 40), dtype=np.float32)
+    split = seg.split_arm_depth(depth, depth > 0, 4, 2, 0.03, 0.02, 0.06)
+    assert split.threshold_m is None and split.torso_depth_m is None

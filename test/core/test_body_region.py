@@ -1,5 +1,6 @@
 """Tests of kinhand_ros.core.body_region: region of interest, body index, depth band, filter."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -82,3 +83,33 @@ def test_float_depth_with_nan_is_accepted():
     assert np.all(np.isfinite(region.depth))
     assert not region.mask[25, 60]
     assert region.depth[50, 70] == pytest.approx(2.0)
+
+
+def test_filtering_only_the_body_box_equals_filtering_the_whole_crop():
+    depth, index = scene()
+    rng = np.random.default_rng(6)
+    noisy = depth.astype(np.int64) + rng.integers(-40, 40, depth.shape)
+    noisy[rng.random(depth.shape) < 0.05] = 0
+    noisy = noisy.astype(np.uint16)
+    roi = br.Roi(5, 10, 118, 150)
+    region = br.extract_body_region(noisy, 0.001, skeleton_at(2.0), INTRINSICS, roi, 5, 0.4,
+                                    index, 3)
+    # The same steps on the whole crop, written out.
+    raw = noisy[roi.slices]
+    mask = (index[roi.slices] == 3) & (raw > 0)
+    masked = np.where(mask, raw, 0).astype(np.uint16)
+    filtered = cv2.medianBlur(masked, 5)
+    filtered = np.where(filtered > 0, filtered, masked)
+    expected = np.where(mask, filtered.astype(np.float32) * np.float32(0.001), 0)
+    np.testing.assert_array_equal(region.mask, mask)
+    np.testing.assert_array_equal(region.depth, expected)
+    np.testing.assert_array_equal(region.raw_depth, masked.astype(np.float32) * np.float32(0.001))
+    box = region.box
+    assert mask[box.top:box.bottom, box.left:box.right].sum() == mask.sum()
+
+
+def test_a_region_without_body_pixels_is_empty():
+    depth, index = scene()
+    region = br.extract_body_region(depth, 0.001, skeleton_at(2.0), INTRINSICS,
+                                    br.Roi(0, 0, 120, 160), 5, 0.4, index, 7)
+    assert not region.mask.any() and not region.depth.any() and region.box.is_empty()

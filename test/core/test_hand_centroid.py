@@ -153,3 +153,33 @@ def test_the_cut_beyond_the_wrist_leaves_out_the_forearm_end():
     segment = hc.find_hand(depth, mask, (0, 0), INTRINSICS, cut, [np.array([0.05, 0.0, 1.0])])
     x = (np.arange(INTRINSICS.width) - INTRINSICS.cx) / INTRINSICS.fx
     assert segment.count == np.count_nonzero(mask & (x > 0.02))
+
+
+def test_inside_capsules_agrees_with_the_point_to_segment_distance():
+    rng = np.random.default_rng(5)
+    points = rng.uniform(-0.3, 0.3, size=(400, 3)) + (0.0, 0.0, 2.0)
+    capsules = (hc.Capsule(np.array([0.05, -0.1, 2.0]), np.array([0.1, 0.2, 2.1]), 0.07),
+                hc.Capsule(np.array([-0.1, 0.0, 1.9]), np.array([-0.1, 0.0, 1.9]), 0.1))
+    expected = np.zeros(len(points), dtype=bool)
+    for capsule in capsules:
+        segment = capsule.end - capsule.start
+        for index, point in enumerate(points):
+            along = np.clip((point - capsule.start) @ segment / max(segment @ segment, 1e-12),
+                            0.0, 1.0)
+            closest = capsule.start + along * segment
+            expected[index] |= np.linalg.norm(point - closest) <= capsule.radius_m
+    assert 0 < expected.sum() < len(points)
+    np.testing.assert_array_equal(hc.inside_capsules(points, capsules), expected)
+    assert hc.inside_capsules(points, ()).sum() == 0
+    assert hc.inside_capsules(points[:0], capsules).shape == (0,)
+
+
+def test_find_hand_with_a_forearm_pointing_away_from_the_camera():
+    # The same bar seen along a forearm pointing into the image (mostly +z) still segments.
+    depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.015)
+    axis = np.array([0.6, 0.0, 0.8])
+    segment = hc.find_hand(depth, mask, (0, 0), INTRINSICS,
+                           hc.HandSearch(np.array([0.0, 0.0, 0.9]), axis, 0.3, 0.1, 0.03),
+                           [np.array([0.05, 0.0, 1.0])])
+    assert segment.count > 0
+    assert np.all(np.isfinite(segment.position))

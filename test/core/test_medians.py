@@ -1,0 +1,27 @@
+"""Tests of kinhand_ros.core.medians: the same values as np.median, odd and even sizes."""
+
+import numpy as np
+
+from kinhand_ros.core import medians
+
+
+def test_median_equals_numpy_for_odd_and_even_sizes():
+    rng = np.random.default_rng(3)
+    for size in (1, 2, 3, 4, 7, 10, 121):
+        values = rng.normal(size=size)
+        assert medians.median(values) == np.median(values)
+    assert medians.median(np.array([4.0, 1.0, 3.0, 2.0])) == 2.5
+
+
+def test_median_leaves_its_input_in_order():
+    values = np.array([3.0, 1.0, 2.0])
+    medians.median(values)
+    np.testing.assert_array_equal(values, [3.0, 1.0, 2.0])
+
+
+def test_column_medians_equal_numpy():
+    rng = np.random.default_rng(4)
+    for rows in (1, 2, 5, 60):
+        values = rng.normal(size=(rows, 3))
+        np.testing.assert_array_equal(medians.column_medians(values),
+                                      np.median(values, axis=0))
