@@ -37,7 +37,7 @@ from typing import Any, Iterable, Optional
 
 import numpy as np
 
-from kinhand_ros.core.config import setting, validate_value
+from kinhand_ros.core.config import Settings, setting
 from kinhand_ros.core.joints import JOINT_COUNT, Joint, TrackingState
 from kinhand_ros.core.types import BodySkeleton
 
@@ -188,7 +188,7 @@ CONFIDENCE_SOURCES = ('auto', 'colour', 'none')
 
 
 @dataclass(frozen=True)
-class AzureKinectConfig:
+class AzureKinectConfig(Settings):
     """Settings of the Azure Kinect adapter (the bridge node's parameters)."""
 
     output_frame_id: str = setting(
@@ -204,22 +204,6 @@ class AzureKinectConfig:
     position_scale: float = setting(
         1.0, 'Metres per unit of the marker positions (1.0: the driver publishes metres).',
         1e-4, 10.0)
-
-    def validate(self) -> Optional[str]:
-        """Check every field against its declared range.
-
-        Returns:
-            None when valid, else a reason naming the first offending field.
-        """
-        for item in dataclasses.fields(self):
-            reason = validate_value(item.name, getattr(self, item.name), AzureKinectConfig)
-            if reason:
-                return reason
-        return None
-
-    def replace(self, **changes: Any) -> 'AzureKinectConfig':
-        """Return a copy with ``changes`` applied (not validated)."""
-        return dataclasses.replace(self, **changes)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ import textwrap
 from dataclasses import dataclass
 from typing import Any, Optional
 
-from kinhand_ros.core.config import setting, validate_value
+from kinhand_ros.core.config import Settings, setting
 from kinhand_ros.core.types import (KINECT_V2_CX, KINECT_V2_CY, KINECT_V2_FX, KINECT_V2_FY,
                                     KINECT_V2_HEIGHT, KINECT_V2_WIDTH, Intrinsics)
 
@@ -43,7 +43,7 @@ def node_setting(default: Any, description: str, low: Optional[float] = None,
 
 
 @dataclass(frozen=True)
-class NodeConfig:
+class NodeConfig(Settings):
     """Settings of the corrector node (times in seconds, lengths in metres)."""
 
     # Synchronisation of skeleton, depth and body index by stamp.
@@ -150,22 +150,6 @@ class NodeConfig:
         """Return the intrinsics to use until a CameraInfo arrives."""
         return Intrinsics(self.default_fx, self.default_fy, self.default_cx, self.default_cy,
                           self.default_width, self.default_height)
-
-    def validate(self) -> Optional[str]:
-        """Check every field against its range.
-
-        Returns:
-            None when valid, else a reason naming the first offending field.
-        """
-        for item in dataclasses.fields(self):
-            reason = validate_value(item.name, getattr(self, item.name), NodeConfig)
-            if reason:
-                return reason
-        return None
-
-    def replace(self, **changes: Any) -> 'NodeConfig':
-        """Return a copy with ``changes`` applied (not validated)."""
-        return dataclasses.replace(self, **changes)
 
 
 def is_read_only(name: str) -> bool:

@@ -31,8 +31,28 @@ def setting(default: Any, description: str, low: Optional[float] = None,
         'choices': choices})
 
 
+class Settings:
+    """What every frozen settings dataclass declared with ``setting()`` can do."""
+
+    def validate(self) -> Optional[str]:
+        """Check every field against its declared range.
+
+        Returns:
+            None when valid, else a reason naming the first offending field.
+        """
+        for item in dataclasses.fields(self):
+            reason = validate_value(item.name, getattr(self, item.name), type(self))
+            if reason:
+                return reason
+        return None
+
+    def replace(self, **changes: Any) -> Any:
+        """Return a copy with ``changes`` applied (not validated)."""
+        return dataclasses.replace(self, **changes)
+
+
 @dataclass(frozen=True)
-class CorrectorConfig:
+class CorrectorConfig(Settings):
     """Settings of the correction core (all lengths in metres, angles in degrees)."""
 
     # Step 1: body region.
@@ -138,22 +158,6 @@ class CorrectorConfig:
     tracker_trust_m: float = setting(
         0.04, 'A TRACKED hand farther than this from the depth centroid (after the learned '
         'steady offset) is kept: the depth segment is wrong, not the tracker.', 0.01, 1.0)
-
-    def validate(self) -> Optional[str]:
-        """Check every field against its range.
-
-        Returns:
-            None when valid, else a reason naming the first offending field.
-        """
-        for item in dataclasses.fields(self):
-            reason = validate_value(item.name, getattr(self, item.name))
-            if reason:
-                return reason
-        return None
-
-    def replace(self, **changes: Any) -> 'CorrectorConfig':
-        """Return a copy with ``changes`` applied (not validated)."""
-        return dataclasses.replace(self, **changes)
 
 
 def validate_value(name: str, value: Any, config_type: type = CorrectorConfig) -> Optional[str]:
