@@ -3,10 +3,8 @@
 import dataclasses
 import datetime
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Optional
 
 from kinhand_ros.bench import core, frames, messages, node, offline, stats, transport
@@ -97,13 +95,12 @@ def run(plan: Plan, sections: tuple[str, ...] = SECTIONS,
         figures['pixels'] = core.pixel_scaling(paper, PIXEL_SIZES, plan.core_warmup)
     if 'node' in sections:
         figures['node'] = {}
-        with tempfile.TemporaryDirectory(prefix='kinhand_bench_') as directory:
-            profile = transport.write_profile(Path(directory))
-            for name in plan.transports:
-                log(f'node over DDS, {name} transport')
-                figures['node'][name] = node.run_child(
-                    _node_arguments(plan, name == 'large_shm'),
-                    profile if name == 'large_shm' else None)
+        profile = transport.large_shm_profile()
+        for name in plan.transports:
+            log(f'node over DDS, {name} transport')
+            figures['node'][name] = node.run_child(
+                _node_arguments(plan, name == 'large_shm'),
+                profile if name == 'large_shm' else None)
     if 'offline' in sections:
         log(f'offline bag correction, {plan.offline_frames} frames')
         clip = [messages.serialize_frame(frame) for frame in paper]

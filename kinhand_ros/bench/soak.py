@@ -45,7 +45,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from kinhand_ros.bench.messages import TOPIC_TYPES, SerializedFrame, serialize_frame, stamp_of
 from kinhand_ros.bench.stats import cpu_seconds, rss_bytes
-from kinhand_ros.bench.transport import PROFILE_ENV, write_profile
+from kinhand_ros.bench.transport import PROFILE_ENV, large_shm_profile
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.evaluation.replay import message_class
 from kinhand_ros.node_config import NodeConfig
@@ -279,7 +279,7 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
         duration_s: how long frames are published.
         bodies: people in every frame (1-4).
         rate_hz: publishing rate.
-        out_dir: where the node's log (and the Fast DDS profile) are written.
+        out_dir: where the node's log is written.
         sample_period_s: how often the node's RSS is sampled.
         warmup_s: RSS before this is not judged (default: 20% of the run, at most 60 s).
         large_shm: run both processes with the 16 MB shared-memory profile.
@@ -293,7 +293,7 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
     env = dict(os.environ)
     env.pop('FASTDDS_DEFAULT_PROFILES_FILE', None)
     if large_shm:
-        env[PROFILE_ENV] = str(write_profile(out_dir))
+        env[PROFILE_ENV] = str(large_shm_profile())
     else:
         env.pop(PROFILE_ENV, None)
     # Fast DDS reads its profile when this process's first participant is made: set it now.
