@@ -48,7 +48,6 @@ from kinhand_ros.sync import DROP_REASONS, StampSynchronizer, SyncedFrame
 POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
 STATUS_TOPIC = 'skeleton_corrected/status'
 # A Kinect v2 tracks up to 6 bodies, each its own Skeleton message per frame.
-MAX_TRACKED_BODIES = 6
 # How often the synchronizer's bounded waits are checked.
 SYNC_POLL_PERIOD_S = 0.02
 
@@ -92,9 +91,7 @@ class CorrectorNode(Node):
         self.create_subscription(Image, 'depth/image_raw', self._on_depth, sensor_qos)
         self.create_subscription(CameraInfo, 'depth/camera_info', self._on_camera_info,
                                  sensor_qos)
-        # One Skeleton per body per frame: its queue must hold as many frames as the
-        # images' queue does, for as many bodies as a Kinect tracks.
-        skeleton_qos = QoSProfile(depth=self._settings.input_queue_depth * MAX_TRACKED_BODIES,
+        skeleton_qos = QoSProfile(depth=self._settings.skeleton_queue_depth,
                                   reliability=qos_profile_sensor_data.reliability,
                                   durability=qos_profile_sensor_data.durability,
                                   history=qos_profile_sensor_data.history)

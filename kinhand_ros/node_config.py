@@ -42,6 +42,10 @@ def node_setting(default: Any, description: str, low: Optional[float] = None,
     return dataclasses.field(default=default, metadata={**item.metadata, 'read_only': read_only})
 
 
+# A Kinect v2 tracks up to six bodies.
+MAX_TRACKED_BODIES = 6
+
+
 @dataclass(frozen=True)
 class NodeConfig(Settings):
     """Settings of the corrector node (times in seconds, lengths in metres)."""
@@ -145,6 +149,12 @@ class NodeConfig(Settings):
     def sync_max_wait_ns(self) -> int:
         """``sync_max_wait_s`` in nanoseconds."""
         return int(round(self.sync_max_wait_s * 1e9))
+
+    @property
+    def skeleton_queue_depth(self) -> int:
+        """History depth of the skeleton input: one Skeleton per body per frame, so it holds
+        as many frames as the images' queue does, for as many bodies as a Kinect tracks."""
+        return self.input_queue_depth * MAX_TRACKED_BODIES
 
     def default_intrinsics(self) -> Intrinsics:
         """Return the intrinsics to use until a CameraInfo arrives."""
