@@ -73,10 +73,7 @@ FLOORS = {
     ('out_of_plane', Side.RIGHT, TrackingState.INFERRED): 92.5,  # measured 94.0
 }
 # Targets still missed; strict, so the marker must go the day the target is met.
-NOT_MET = {
-    ('paper', Side.LEFT, TrackingState.INFERRED): 'target not met yet: measured 90.0% '
-    '(target 92.0%)',
-}
+NOT_MET: dict = {}
 
 
 def _target_cases():

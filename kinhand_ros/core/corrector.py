@@ -512,7 +512,7 @@ class HandCorrector:
         offset = (region.roi.top + crop.top, region.roi.left + crop.left)
         search = HandSearch(wrist, axis, config.hand_length_m, config.hand_radius_m,
                             config.hand_kernel_m, exclude, config.wrist_cut_m,
-                            config.hand_refine_radius_m, config.hand_depth_m)
+                            config.hand_refine_radius_m, config.hand_depth_m, recover_flying=True)
         front = None
         if split.threshold_m is not None:
             seeds = _segment_seeds(pixels[1 + len(reach):], offset, mask.shape)

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+import cv2
 import numpy as np
 
 from kinhand_ros.core.medians import median
@@ -24,6 +25,10 @@ from kinhand_ros.core.types import Intrinsics
 # The mean shift's radius at each step, as multiples of the final radius: wide enough at
 # first to reach the hand from a guess a few centimetres off, then narrowing onto it.
 _KERNEL_STEPS = np.array([2.5, 1.75, 1.25, 1.0, 1.0])
+# A flying pixel may lie this far beyond the hand's kept pixels along the forearm (rounding
+# only: one in the column of the hand's last pixel lies no farther along than that pixel).
+_FLYING_MARGIN_M = 1e-6
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 
 
 @dataclass(frozen=True)
@@ -112,13 +117,20 @@ def centroid_position(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray,
 
 
 def _segment(rows: np.ndarray, cols: np.ndarray, z: np.ndarray, offset: tuple[int, int],
-             intrinsics: Intrinsics) -> HandSegment:
+             intrinsics: Intrinsics, extra_rows: Optional[np.ndarray] = None,
+             extra_cols: Optional[np.ndarray] = None,
+             extra_z: Optional[np.ndarray] = None) -> HandSegment:
+    """The segment of hand pixels; ``extra`` pixels count for the centroid, not the depth."""
     if rows.size == 0:
         return HandSegment(rows, cols, z, (np.nan, np.nan), np.full(3, np.nan))
+    depth = _robust_valid_depth(z)
+    if extra_rows is not None and extra_rows.size:
+        rows = np.concatenate([rows, extra_rows])
+        cols = np.concatenate([cols, extra_cols])
+        z = np.concatenate([z, extra_z])
     # Integer sums are exact: the same as the means, without their overhead.
     u0 = float(cols.sum()) / cols.size + offset[1]
     v0 = float(rows.sum()) / rows.size + offset[0]
-    depth = _robust_valid_depth(z)
     position = np.array([(u0 - intrinsics.cx) * depth / intrinsics.fx,
                          (v0 - intrinsics.cy) * depth / intrinsics.fy, depth])
     return HandSegment(rows, cols, z, (u0, v0), position)
@@ -178,6 +190,9 @@ class HandSearch:
         grow_radius_m: the hand is grown from the mean shift's core to the pixels within
             this distance of its line (0 = no growth)...
         grow_depth_m: ...and within this depth of the core's median depth.
+        recover_flying: also count, for the centroid only, the flying pixels next to the
+            hand: pixels whose depth lies behind the hand but whose ray, taken at the hand's
+            depth, falls inside its cylinder.
     """
 
     wrist: np.ndarray
@@ -189,6 +204,7 @@ class HandSearch:
     cut_m: float = 0.0
     grow_radius_m: float = 0.0
     grow_depth_m: float = 0.04
+    recover_flying: bool = False
 
 
 def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int],
@@ -260,7 +276,67 @@ def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int]
         if search.grow_radius_m > 0:
             best = _grow(plane, z[kept], best, best_centre, search)
         kept = kept[best]
+        if search.recover_flying:
+            extra = _flying_pixels(depth, points, rows, cols, kept, axis, across,
+                                   best_centre, search)
+            return _segment(rows[kept], cols[kept], z[kept], offset, intrinsics,
+                            rows[extra], cols[extra], z[extra])
     return _segment(rows[kept], cols[kept], z[kept], offset, intrinsics)
+
+
+def _flying_pixels(depth: np.ndarray, points: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                   kept: np.ndarray, axis: np.ndarray, across: np.ndarray,
+                   centre: complex, search: 'HandSearch') -> np.ndarray:
+    """Indices of the hand's flying pixels: the hand's silhouette the depth lost.
+
+    At a thin hand's silhouette the sensor mixes the hand's depth with what lies behind it;
+    those pixels still show the hand but back-project far behind it, out of the cylinder,
+    and the centroid moves along the hand. A pixel next to the hand (8-connected), behind
+    it in depth, outside the excluded parts, whose ray at the hand's depth falls inside the
+    hand's cylinder, is one of them; the depth is mixed per pixel, so none has a neighbour
+    of its own depth.
+    """
+    if kept.size == 0:
+        return kept
+    hand_depth = _robust_valid_depth(points[kept, 2])
+    hand = np.zeros(depth.shape, dtype=np.uint8)
+    hand[rows[kept], cols[kept]] = 1
+    square = np.ones((3, 3), np.uint8)
+    near = cv2.dilate(hand, square).view(bool)
+    # A mixed pixel lies in depth between its neighbours, clear of both; a pixel of a
+    # surface behind the hand (a thigh) has neighbours of its own depth.
+    valid = depth.astype(np.float32)
+    nearest = cv2.erode(np.where(valid > 0, valid, np.float32(np.inf)), square)
+    farthest = cv2.dilate(valid, square)
+    z = points[:, 2]
+    margin = search.grow_depth_m
+    candidate = (near[rows, cols] & (z > hand_depth + margin)
+                 & (z > nearest[rows, cols] + margin) & (z < farthest[rows, cols] - margin))
+    candidate[kept] = False
+    index = np.flatnonzero(candidate)
+    if index.size:
+        # ...and has no neighbour of its own depth (a surface's corner between two others).
+        padded = np.pad(valid, 1)
+        r, c = rows[index] + 1, cols[index] + 1
+        twin = np.zeros(index.size, dtype=bool)
+        for dr, dc in _NEIGHBOURS:
+            twin |= np.abs(padded[r + dr, c + dc] - z[index]) <= margin
+        index = index[~twin]
+    if index.size == 0:
+        return index
+    # The same ray at the hand's depth.
+    moved = points[index] * (hand_depth / points[index, 2])[:, None]
+    along = moved @ axis
+    # Within the hand's own extent along the forearm: a mixed pixel past the fingertips
+    # shows what lies beyond the hand, not the hand.
+    hand_along = points[kept] @ axis
+    radius = max(search.grow_radius_m, search.kernel_m)
+    inside = ((along >= hand_along.min() - _FLYING_MARGIN_M)
+              & (along <= hand_along.max() + _FLYING_MARGIN_M)
+              & (np.abs(moved @ across - centre) <= radius))
+    if search.exclude:
+        inside &= ~inside_capsules(points[index], search.exclude)
+    return index[inside]
 
 
 def _across_axis(axis: np.ndarray) -> np.ndarray:

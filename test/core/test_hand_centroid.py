@@ -183,3 +183,34 @@ def test_find_hand_with_a_forearm_pointing_away_from_the_camera():
                            [np.array([0.05, 0.0, 1.0])])
     assert segment.count > 0
     assert np.all(np.isfinite(segment.position))
+
+
+def test_flying_pixels_at_the_hands_edge_count_for_the_centroid_but_a_surface_behind_does_not():
+    depth, hand_bar = render_plane_bar(1.0, -0.2, 0.12, 0.015)
+    v, u = np.mgrid[0:INTRINSICS.height, 0:INTRINSICS.width]
+    x = (u - INTRINSICS.cx) / INTRINSICS.fx
+    y = (v - INTRINSICS.cy) / INTRINSICS.fy
+    hand = hand_bar & (x > 0)
+    # A thigh 10 cm behind the hand, below it; the wall farther back.
+    thigh = ~hand_bar & (x > 0) & (x < 0.12) & (y > 0.015) & (y < 0.06)
+    depth = np.where(thigh, np.float32(1.1), depth)
+    depth = np.where(depth > 0, depth, np.float32(2.0))
+    # The upper edge of the hand's outer half mixes hand and wall: flying pixels.
+    top = np.nonzero(hand.any(axis=1))[0].min()
+    flying = hand & (v == top) & (x > 0.06)
+    # The mix differs from pixel to pixel.
+    depth = np.where(flying, np.where(u % 2 == 0, 1.3, 1.6).astype(np.float32), depth)
+    candidates = hand_bar | thigh
+    guess = [np.array([0.05, 0.0, 1.0])]
+    found = {}
+    for recover in (False, True):
+        hand_search = hc.HandSearch(WRIST, AXIS, 0.2, 0.1, 0.02, grow_radius_m=0.045,
+                                    grow_depth_m=0.03, recover_flying=recover)
+        found[recover] = hc.find_hand(depth, candidates, (0, 0), INTRINSICS, hand_search, guess)
+    x0, y0, count = hc.binary_centroid(hand)
+    assert found[False].count == count - np.count_nonzero(flying)
+    assert found[False].centroid != pytest.approx((x0, y0))
+    assert found[True].count == count
+    assert found[True].centroid == pytest.approx((x0, y0))
+    # The depth is the hand's own, not the flying pixels'.
+    np.testing.assert_allclose(found[True].position, INTRINSICS.back_project(x0, y0, 1.0))
