@@ -301,27 +301,30 @@ def _flying_pixels(depth: np.ndarray, points: np.ndarray, rows: np.ndarray, cols
     hand_depth = _robust_valid_depth(points[kept, 2])
     hand = np.zeros(depth.shape, dtype=np.uint8)
     hand[rows[kept], cols[kept]] = 1
-    square = np.ones((3, 3), np.uint8)
-    near = cv2.dilate(hand, square).view(bool)
-    # A mixed pixel lies in depth between its neighbours, clear of both; a pixel of a
-    # surface behind the hand (a thigh) has neighbours of its own depth.
-    valid = depth.astype(np.float32)
-    nearest = cv2.erode(np.where(valid > 0, valid, np.float32(np.inf)), square)
-    farthest = cv2.dilate(valid, square)
+    near = cv2.dilate(hand, np.ones((3, 3), np.uint8)).view(bool)
     z = points[:, 2]
     margin = search.grow_depth_m
-    candidate = (near[rows, cols] & (z > hand_depth + margin)
-                 & (z > nearest[rows, cols] + margin) & (z < farthest[rows, cols] - margin))
+    candidate = near[rows, cols] & (z > hand_depth + margin)
     candidate[kept] = False
     index = np.flatnonzero(candidate)
-    if index.size:
-        # ...and has no neighbour of its own depth (a surface's corner between two others).
-        padded = np.pad(valid, 1)
-        r, c = rows[index] + 1, cols[index] + 1
-        twin = np.zeros(index.size, dtype=bool)
-        for dr, dc in _NEIGHBOURS:
-            twin |= np.abs(padded[r + dr, c + dc] - z[index]) <= margin
-        index = index[~twin]
+    if index.size == 0:
+        return index
+    # Only the few pixels next to the hand need their 3x3 neighbourhood (centre included).
+    padded = cv2.copyMakeBorder(depth.astype(np.float32), 1, 1, 1, 1, cv2.BORDER_CONSTANT,
+                                value=0.0)
+    r, c = rows[index] + 1, cols[index] + 1
+    around = np.stack([padded[r + dr, c + dc] for dr, dc in _NEIGHBOURS])
+    centre_depth = padded[r, c]
+    readings = np.where(around > 0, around, np.float32(np.inf))
+    nearest = np.minimum(readings.min(axis=0),
+                         np.where(centre_depth > 0, centre_depth, np.float32(np.inf)))
+    farthest = np.maximum(around.max(axis=0), centre_depth)
+    own = z[index]
+    # A mixed pixel lies in depth between its neighbours, clear of both, and has no
+    # neighbour of its own depth; a pixel of a surface behind the hand (a thigh) has.
+    twin = (np.abs(around - own) <= margin).any(axis=0)
+    mixed = (own > nearest + margin) & (own < farthest - margin) & ~twin
+    index = index[mixed]
     if index.size == 0:
         return index
     # The same ray at the hand's depth.
