@@ -47,7 +47,6 @@ from kinhand_ros.sync import DROP_REASONS, StampSynchronizer, SyncedFrame
 
 POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
 STATUS_TOPIC = 'skeleton_corrected/status'
-# A Kinect v2 tracks up to 6 bodies, each its own Skeleton message per frame.
 # How often the synchronizer's bounded waits are checked.
 SYNC_POLL_PERIOD_S = 0.02
 

@@ -156,10 +156,10 @@ class OfflineCorrector:
         primary = conversions.select_primary_body(bodies, self.node_config.primary_body)
         for body_result in frame_result.bodies:
             raw = decoded.raws[int(body_result.body_id)]
-            skeleton = conversions.skeleton_message(header, body_result, raw)
-            self.result.skeletons[synced.stamp_ns][int(body_result.body_id)] = np.array(
-                [[j.position.x, j.position.y, j.position.z] for j in skeleton.joints])
-            yield self.topics.output('skeleton_corrected'), skeleton
+            self.result.skeletons[synced.stamp_ns][int(body_result.body_id)] = (
+                conversions.finite_positions(body_result, raw))
+            yield self.topics.output('skeleton_corrected'), conversions.skeleton_message(
+                header, body_result, raw)
             yield self.topics.output('skeleton_corrected/status'), conversions.status_message(
                 header, body_result)
             if primary is not None and int(body_result.body_id) == bodies[primary].body_id:

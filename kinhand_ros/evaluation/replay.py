@@ -23,6 +23,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 
+from kinhand_ros.conversions import stamp_to_ns
+
 POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
 SKELETON_TOPIC = 'skeleton'
 REQUIRED_INPUTS = ('depth/image_raw', 'depth/camera_info', SKELETON_TOPIC)
@@ -62,11 +64,6 @@ def message_class(msgtype: str) -> type:
     """Return the rclpy message class of a type name such as ``sensor_msgs/msg/Image``."""
     package, _, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{package}.msg'), name)
-
-
-def stamp_ns(header) -> int:
-    """Return a header's stamp in nanoseconds."""
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 def start_node(ros_args: Sequence[str] = (), params_file: Optional[Path] = PARAMS_FILE,
@@ -128,7 +125,7 @@ class _Collector:
     def _point_callback(self, topic: str):
         def on_point(message) -> None:
             received = time.monotonic()
-            stamp = stamp_ns(message.header)
+            stamp = stamp_to_ns(message.header.stamp)
             self.result.points[topic][stamp] = np.array(
                 [message.point.x, message.point.y, message.point.z])
             self.result.frame_ids.add(message.header.frame_id)
@@ -140,7 +137,7 @@ class _Collector:
     def _on_skeleton(self, message) -> None:
         positions = np.array([[j.position.x, j.position.y, j.position.z] for j in message.joints])
         states = np.array([j.tracking_state for j in message.joints], dtype=np.uint8)
-        self.result.skeletons[stamp_ns(message.header)][int(message.body_id)] = (
+        self.result.skeletons[stamp_to_ns(message.header.stamp)][int(message.body_id)] = (
             positions, states)
         self.result.frame_ids.add(message.header.frame_id)
         self.last_output = time.monotonic()

@@ -20,8 +20,8 @@ from typing import Any, Callable, Iterator, Optional
 import numpy as np
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
+from kinhand_ros import conversions
 from kinhand_ros.bag_types import typestore
-from kinhand_ros.core.joints import JOINT_COUNT
 from kinhand_ros.core.types import BodySkeleton, Frame, Intrinsics
 from kinhand_ros.sim.config import SCENES, SceneConfig
 from kinhand_ros.sim.scene import generate
@@ -137,31 +137,6 @@ def write_scene(config: SceneConfig, out: pathlib.Path,
     return out
 
 
-def _to_ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _intrinsics(message: Any) -> Intrinsics:
-    k = message.k
-    return Intrinsics(float(k[0]), float(k[4]), float(k[2]), float(k[5]), int(message.width),
-                      int(message.height))
-
-
-def _image(message: Any) -> np.ndarray:
-    dtype = {'16UC1': np.uint16, 'mono8': np.uint8, '32FC1': np.float32}[message.encoding]
-    dtype = np.dtype(dtype).newbyteorder('>' if message.is_bigendian else '<')
-    row_items = message.step // dtype.itemsize
-    pixels = np.frombuffer(message.data.tobytes(), dtype=dtype)
-    return pixels.reshape(message.height, row_items)[:, :message.width].astype(
-        dtype.newbyteorder('='))
-
-
-def _skeleton(message: Any) -> BodySkeleton:
-    positions = np.array([[j.position.x, j.position.y, j.position.z] for j in message.joints])
-    states = np.array([j.tracking_state for j in message.joints], np.uint8)
-    return BodySkeleton(int(message.body_id), positions.reshape(JOINT_COUNT, 3), states)
-
-
 @dataclass
 class _Pending:
     depth: Optional[np.ndarray] = None
@@ -191,16 +166,15 @@ def read_frames(path: pathlib.Path) -> Iterator[Frame]:
     with Reader(pathlib.Path(path)) as reader:
         for connection, _, raw in reader.messages():
             message = store.deserialize_cdr(raw, connection.msgtype)
-            stamp = _to_ns(message.header.stamp)
+            stamp = conversions.stamp_to_ns(message.header.stamp)
             if connection.topic == TOPICS['camera_info'][0]:
-                intrinsics = _intrinsics(message)
+                intrinsics = conversions.camera_info_to_intrinsics(message)
             elif connection.topic == TOPICS['depth'][0]:
-                pending[stamp].depth = _image(message)
-                pending[stamp].unit_m = 1.0 if message.encoding == '32FC1' else 0.001
+                pending[stamp].depth, pending[stamp].unit_m = conversions.depth_to_array(message)
             elif connection.topic == TOPICS['body_index'][0]:
-                pending[stamp].body_index = _image(message)
+                pending[stamp].body_index = conversions.body_index_to_array(message)
             elif connection.topic == TOPICS['skeleton'][0]:
-                pending[stamp].skeletons.append(_skeleton(message))
+                pending[stamp].skeletons.append(conversions.skeleton_to_body(message)[0])
             # A frame is complete once a later stamp starts (bags are in stamp order).
             for done in sorted(s for s in pending if s < stamp):
                 item = pending.pop(done)
