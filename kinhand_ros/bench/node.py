@@ -29,7 +29,8 @@ from kinhand_ros.bench.frames import FRAME_PERIOD_NS, paper_frames
 from kinhand_ros.bench.messages import TOPIC_TYPES, SerializedFrame, serialize_frame, stamp_of
 from kinhand_ros.bench.stats import cpu_seconds, rss_bytes, summarize
 from kinhand_ros.bench.transport import PROFILE_ENV, environment
-from kinhand_ros.evaluation.replay import PARAMS_FILE, message_class, start_node, stop_node
+from kinhand_ros.evaluation.replay import (PARAMS_FILE, input_publishers, message_class,
+                                           start_node, stop_node)
 
 POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
 FRAME_TOPIC = 'skeleton_corrected'
@@ -99,9 +100,7 @@ class NodeHarness:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.publishers = {topic: self.node.create_publisher(message_class(msgtype), topic,
-                                                             reliable)
-                           for topic, msgtype in TOPIC_TYPES.items()}
+        self.publishers = input_publishers(self.node, TOPIC_TYPES)
         point_class = message_class('geometry_msgs/msg/PointStamped')
         self.subscriptions = [
             self.node.create_subscription(point_class, topic, self._on_point, reliable,

@@ -47,7 +47,7 @@ from kinhand_ros.bench.messages import TOPIC_TYPES, SerializedFrame, serialize_f
 from kinhand_ros.bench.stats import cpu_seconds, rss_bytes
 from kinhand_ros.bench.transport import PROFILE_ENV, large_shm_profile
 from kinhand_ros.core.config import CorrectorConfig
-from kinhand_ros.evaluation.replay import message_class
+from kinhand_ros.evaluation.replay import input_publishers, message_class
 from kinhand_ros.node_config import NodeConfig
 from kinhand_ros.sim import SceneConfig
 from kinhand_ros.sim.bag import cached_scene, read_frames
@@ -172,10 +172,7 @@ class SoakDriver:
                                       context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.publishers = {topic: self.node.create_publisher(message_class(msgtype), topic,
-                                                             reliable)
-                           for topic, msgtype in TOPIC_TYPES.items()}
+        self.publishers = input_publishers(self.node, TOPIC_TYPES)
         self.outputs = self.node.create_subscription(
             message_class('kinhand_msgs/msg/Skeleton'), 'skeleton_corrected', self._on_output,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE), raw=True)

@@ -14,7 +14,7 @@ import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -66,6 +66,14 @@ def message_class(msgtype: str) -> type:
     return getattr(importlib.import_module(f'{package}.msg'), name)
 
 
+def input_publishers(node: Node, topics: dict[str, str], depth: int = 10) -> dict[str, Any]:
+    """Return one reliable publisher per topic (topic -> type name such as
+    ``sensor_msgs/msg/Image``): how the harnesses feed the corrector's inputs."""
+    reliable = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+    return {topic: node.create_publisher(message_class(msgtype), topic, reliable)
+            for topic, msgtype in topics.items()}
+
+
 def start_node(ros_args: Sequence[str] = (), params_file: Optional[Path] = PARAMS_FILE,
                module: str = 'kinhand_ros.node') -> subprocess.Popen:
     """Start the corrector node in its own process.
@@ -108,9 +116,7 @@ class _Collector:
         self.publish_time: dict[int, float] = {}
         self.last_output = time.monotonic()
         reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.publishers = {
-            topic: node.create_publisher(message_class(msgtype), topic, reliable)
-            for topic, msgtype in topics.items()}
+        self.publishers = input_publishers(node, topics, depth=100)
         point_class = message_class('geometry_msgs/msg/PointStamped')
         skeleton_class = message_class('kinhand_msgs/msg/Skeleton')
         self.subscriptions = [
