@@ -65,4 +65,12 @@ if [ "$(cat install/.kinhand-build 2>/dev/null)" != "$want" ]; then
   ) > log/setup-build.log 2>&1 || { cat log/setup-build.log >&2; echo "setup: colcon build failed" >&2; exit 1; }
   echo "$want" > install/.kinhand-build
 fi
+# 4. The core's numba kernels, compiled into numba's on-disk cache (__pycache__ beside the
+#    sources) so no test or node pays for it; numba notices a changed source and recompiles.
+want=$(checksum requirements.txt kinhand_ros/core/*.py)
+if [ "$(cat install/.kinhand-kernels 2>/dev/null)" != "$want" ]; then
+  echo "setup: compiling the core's kernels (about half a minute the first time)"
+  "$venv/bin/python" -c 'from kinhand_ros.core.corrector import warm_up; warm_up()'
+  echo "$want" > install/.kinhand-kernels
+fi
 echo "setup: ready. In a shell: . .venv/bin/activate && . install/setup.bash"

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 import cv2
+import numba
 import numpy as np
 
 
@@ -46,42 +47,6 @@ class ArmSplit:
     blocks: BlockDepths
 
 
-def _block_stats(depth: np.ndarray, mask: np.ndarray, size: int):
-    """Pixel count, depth sum, min and max of the body pixels of every size x size block."""
-    rows, cols = depth.shape[0] // size, depth.shape[1] // size
-    area = float(size * size)
-    valid = mask.astype(np.float32)
-    masked = np.where(mask, depth, np.float32(0)).astype(np.float32, copy=False)
-    # INTER_AREA on an exact multiple averages each block (one pass, vectorised in OpenCV).
-    count = np.rint(cv2.resize(valid, (cols, rows), interpolation=cv2.INTER_AREA) * area)
-    total = cv2.resize(masked, (cols, rows), interpolation=cv2.INTER_AREA).astype(
-        np.float64) * area
-    kernel = np.ones((size, size), np.uint8)
-    far = np.float32(1e6)
-    low = cv2.erode(np.where(mask, masked, far), kernel, anchor=(0, 0),
-                    borderType=cv2.BORDER_REPLICATE)[::size, ::size][:rows, :cols]
-    high = cv2.dilate(np.where(mask, masked, -far), kernel, anchor=(0, 0),
-                      borderType=cv2.BORDER_REPLICATE)[::size, ::size][:rows, :cols]
-    empty = count == 0
-    low[empty] = np.inf
-    high[empty] = -np.inf
-    return count.astype(np.int64), total, low, high
-
-
-def _merge_2x2(count, total, low, high):
-    # The four quarters of every 2 x 2 group as strided views: a few whole-array operations.
-    def quarters(values):
-        return values[0::2, 0::2], values[1::2, 0::2], values[0::2, 1::2], values[1::2, 1::2]
-    count_00, count_10, count_01, count_11 = quarters(count)
-    total_00, total_10, total_01, total_11 = quarters(total)
-    low_00, low_10, low_01, low_11 = quarters(low)
-    high_00, high_10, high_01, high_11 = quarters(high)
-    return (count_00 + count_10 + count_01 + count_11,
-            total_00 + total_10 + total_01 + total_11,
-            np.minimum(np.minimum(low_00, low_10), np.minimum(low_01, low_11)),
-            np.maximum(np.maximum(high_00, high_10), np.maximum(high_01, high_11)))
-
-
 def pyramid_blocks(depth: np.ndarray, mask: np.ndarray, block_size: int, levels: int,
                    tolerance_m: float) -> BlockDepths:
     """Pyramid segmentation into uniform depth blocks.
@@ -98,40 +63,63 @@ def pyramid_blocks(depth: np.ndarray, mask: np.ndarray, block_size: int, levels:
         tolerance_m: the largest depth spread of a uniform block.
 
     Returns:
-        The depth of every finest block (NaN where empty).
+        The depth of every finest block (NaN where empty); the grid covers the crop padded
+        to whole blocks of the coarsest level.
     """
+    return BlockDepths(_block_depths(np.ascontiguousarray(depth, dtype=np.float32),
+                                     np.ascontiguousarray(mask, dtype=np.bool_),
+                                     int(block_size), int(levels), np.float32(tolerance_m)),
+                       block_size)
+
+
+@numba.njit(cache=True, nogil=True)
+def _block_depths(depth: np.ndarray, mask: np.ndarray, block_size: int, levels: int,
+                  tolerance: np.float32) -> np.ndarray:
+    """``pyramid_blocks`` compiled: the statistics of every finest block in one pass over the
+    pixels, then the pyramid from the coarsest level down on those."""
     cell = block_size * 2 ** (levels - 1)
     height, width = depth.shape
-    pad_rows, pad_cols = (-height) % cell, (-width) % cell
-    if pad_rows or pad_cols:
-        padded_depth = np.zeros((height + pad_rows, width + pad_cols), dtype=depth.dtype)
-        padded_depth[:height, :width] = depth
-        padded_mask = np.zeros(padded_depth.shape, dtype=bool)
-        padded_mask[:height, :width] = mask
-        depth, mask = padded_depth, padded_mask
-    if depth.size == 0:
-        shape = (depth.shape[0] // block_size, depth.shape[1] // block_size)
-        return BlockDepths(np.full(shape, np.nan, dtype=np.float32), block_size)
-    stats = [_block_stats(depth, mask, block_size)]
-    for _ in range(levels - 1):
-        stats.append(_merge_2x2(*stats[-1]))
-    fine_count = stats[0][0]
-    result = np.full(fine_count.shape, np.nan, dtype=np.float32)
-    assigned = np.zeros(fine_count.shape, dtype=bool)
+    block_rows = -(-height // cell) * (cell // block_size)
+    block_cols = -(-width // cell) * (cell // block_size)
+    count = np.zeros((block_rows, block_cols), np.int64)
+    total = np.zeros((block_rows, block_cols), np.float64)
+    low = np.full((block_rows, block_cols), np.float32(np.inf))
+    high = np.full((block_rows, block_cols), np.float32(-np.inf))
+    for row in range(height):
+        block_row = row // block_size
+        for col in range(width):
+            if mask[row, col]:
+                block_col = col // block_size
+                value = depth[row, col]
+                count[block_row, block_col] += 1
+                total[block_row, block_col] += value
+                low[block_row, block_col] = min(low[block_row, block_col], value)
+                high[block_row, block_col] = max(high[block_row, block_col], value)
+    result = np.full((block_rows, block_cols), np.float32(np.nan))
+    assigned = np.zeros((block_rows, block_cols), np.bool_)
     for level in range(levels - 1, -1, -1):
-        count, total, low, high = stats[level]
-        occupied = count > 0
-        uniform = occupied & ((high - low) <= tolerance_m) if level else occupied
-        with np.errstate(invalid='ignore', divide='ignore'):
-            mean = np.where(occupied, total / np.maximum(count, 1), np.nan)
-        scale = 2 ** level
-        if scale > 1:
-            uniform = uniform.repeat(scale, axis=0).repeat(scale, axis=1)
-            mean = mean.repeat(scale, axis=0).repeat(scale, axis=1)
-        take = uniform & ~assigned & (fine_count > 0)
-        result[take] = mean[take]
-        assigned |= take
-    return BlockDepths(result, block_size)
+        span = 2 ** level
+        for top in range(0, block_rows, span):
+            for left in range(0, block_cols, span):
+                pixels = 0
+                depth_sum = 0.0
+                lowest = np.float32(np.inf)
+                highest = np.float32(-np.inf)
+                for row in range(top, top + span):
+                    for col in range(left, left + span):
+                        pixels += count[row, col]
+                        depth_sum += total[row, col]
+                        lowest = min(lowest, low[row, col])
+                        highest = max(highest, high[row, col])
+                if pixels == 0 or (level > 0 and highest - lowest > tolerance):
+                    continue
+                mean = np.float32(depth_sum / pixels)
+                for row in range(top, top + span):
+                    for col in range(left, left + span):
+                        if not assigned[row, col] and count[row, col] > 0:
+                            result[row, col] = mean
+                            assigned[row, col] = True
+    return result
 
 
 def block_histogram(blocks: BlockDepths, bin_m: float) -> tuple[np.ndarray, float]:
@@ -140,13 +128,30 @@ def block_histogram(blocks: BlockDepths, bin_m: float) -> tuple[np.ndarray, floa
     Returns:
         (counts, start_m): bin i covers [start_m + i * bin_m, start_m + (i + 1) * bin_m).
     """
-    values = blocks.depth[np.isfinite(blocks.depth)]
-    if values.size == 0:
-        return np.zeros(0, dtype=np.int64), 0.0
+    counts, start = _histogram(np.ascontiguousarray(blocks.depth, dtype=np.float32),
+                               np.float32(bin_m))
+    return counts, float(start)
+
+
+@numba.njit(cache=True, nogil=True)
+def _histogram(depth: np.ndarray, bin_m: np.float32) -> tuple[np.ndarray, np.float32]:
+    """``block_histogram`` of a block-depth grid, in float32 like the grid."""
+    lowest = np.float32(np.inf)
+    for value in depth.flat:
+        if np.isfinite(value):
+            lowest = min(lowest, value)
+    if not np.isfinite(lowest):
+        return np.zeros(0, np.int64), np.float32(0.0)
     # The small offset keeps depths that lie on a bin edge (up to rounding) in the upper bin.
-    start = np.floor(values.min() / bin_m + 1e-6) * bin_m
-    indices = np.maximum(np.floor((values - start) / bin_m + 1e-6), 0).astype(np.int64)
-    return np.bincount(indices), float(start)
+    offset = np.float32(1e-6)
+    start = np.float32(np.floor(lowest / bin_m + offset) * bin_m)
+    indices = np.empty(depth.size, np.int64)
+    count = 0
+    for value in depth.flat:
+        if np.isfinite(value):
+            indices[count] = max(np.int64(np.floor((value - start) / bin_m + offset)), 0)
+            count += 1
+    return np.bincount(indices[:count]), start
 
 
 def remove_dominant_depth(counts: np.ndarray, half_width_bins: int) -> tuple[np.ndarray, int]:
@@ -158,10 +163,16 @@ def remove_dominant_depth(counts: np.ndarray, half_width_bins: int) -> tuple[np.
     Returns:
         (remaining counts, index of the dominant bin); the index is -1 for an empty input.
     """
-    if counts.size == 0 or counts.max() <= 0:
-        return counts.copy(), -1
-    peak = int(np.argmax(counts))
+    remaining, peak = _remove_dominant(np.asarray(counts), int(half_width_bins))
+    return remaining, int(peak)
+
+
+@numba.njit(cache=True, nogil=True)
+def _remove_dominant(counts: np.ndarray, half_width_bins: int) -> tuple[np.ndarray, int]:
     remaining = counts.copy()
+    if counts.size == 0 or counts.max() <= 0:
+        return remaining, -1
+    peak = int(np.argmax(counts))
     remaining[max(0, peak - half_width_bins):peak + half_width_bins + 1] = 0
     return remaining, peak
 
@@ -175,25 +186,41 @@ def otsu_threshold(counts: np.ndarray) -> Optional[int]:
     Returns:
         t, or None when the histogram is empty.
     """
-    counts = np.asarray(counts, dtype=np.float64)
+    threshold = _otsu(np.asarray(counts, dtype=np.float64).reshape(-1))
+    return None if threshold < 0 else int(threshold)
+
+
+@numba.njit(cache=True, nogil=True)
+def _otsu(counts: np.ndarray) -> int:
+    """``otsu_threshold`` with -1 for an empty histogram."""
     total = counts.sum()
-    if counts.size == 0 or total <= 0:
-        return None
-    probability = counts / total                       # eq. 2
-    levels = np.arange(counts.size, dtype=np.float64)
-    p_b = np.cumsum(probability)                       # eq. 3, P_B for t = 0..L-1
-    p_a = 1.0 - p_b
-    moment_b = np.cumsum(levels * probability)
-    mean_all = moment_b[-1]                            # eq. 5, w_0
-    with np.errstate(invalid='ignore', divide='ignore'):
-        mean_b = moment_b / p_b                        # eq. 4
-        mean_a = (mean_all - moment_b) / p_a
-        variance = p_a * (mean_a - mean_all) ** 2 + p_b * (mean_b - mean_all) ** 2  # eq. 6
-    variance = np.where((p_a > 1e-12) & (p_b > 1e-12), variance, -1.0)
-    if variance.max() < 0:
+    if counts.size == 0 or not total > 0:
+        return -1
+    best, best_variance = -1, -1.0
+    p_b = 0.0
+    moment_b = 0.0
+    moment_all = 0.0
+    for level in range(counts.size):
+        moment_all += level * (counts[level] / total)
+    mean_all = moment_all                              # eq. 5, w_0
+    for level in range(counts.size):
+        probability = counts[level] / total            # eq. 2
+        p_b += probability                             # eq. 3, P_B
+        p_a = 1.0 - p_b
+        moment_b += level * probability
+        if p_a > 1e-12 and p_b > 1e-12:
+            mean_b = moment_b / p_b                    # eq. 4
+            mean_a = (mean_all - moment_b) / p_a
+            variance = (p_a * (mean_a - mean_all) ** 2
+                        + p_b * (mean_b - mean_all) ** 2)  # eq. 6
+            if variance > best_variance:               # eq. 7: the first maximum
+                best, best_variance = level, variance
+    if best < 0:
         # One occupied level: everything is region B.
-        return int(np.flatnonzero(counts)[-1])
-    return int(np.argmax(variance))                    # eq. 7
+        for level in range(counts.size - 1, -1, -1):
+            if counts[level] != 0:
+                return level
+    return best
 
 
 def split_arm_depth(depth: np.ndarray, mask: np.ndarray, block_size: int, levels: int,
@@ -249,10 +276,43 @@ def arm_region(candidates: np.ndarray, seeds: np.ndarray) -> np.ndarray:
     Returns:
         (h, w) bool: the connected components of ``candidates`` touching a seed.
     """
-    if len(seeds) == 0 or not candidates.any():
+    if len(seeds) == 0:
         return np.zeros(candidates.shape, dtype=bool)
-    count, labels = cv2.connectedComponents(candidates.view(np.uint8), connectivity=8)
-    keep = np.zeros(count, dtype=bool)
-    keep[labels[seeds[:, 0], seeds[:, 1]]] = True
-    keep[0] = False
-    return keep[labels]
+    return _connected_to(np.ascontiguousarray(candidates, dtype=np.bool_),
+                         np.ascontiguousarray(seeds, dtype=np.int64).reshape(-1, 2))
+
+
+@numba.njit(cache=True, nogil=True)
+def _connected_to(candidates: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """The 8-connected components of ``candidates`` holding a seed: a flood fill from each."""
+    height, width = candidates.shape
+    region = np.zeros((height, width), np.bool_)
+    stack = np.empty((height * width, 2), np.int64)
+    size = 0
+    for seed in range(seeds.shape[0]):
+        row, col = seeds[seed, 0], seeds[seed, 1]
+        if not (0 <= row < height and 0 <= col < width):
+            continue
+        if candidates[row, col] and not region[row, col]:
+            region[row, col] = True
+            stack[size, 0], stack[size, 1] = row, col
+            size += 1
+        while size > 0:
+            size -= 1
+            row, col = stack[size, 0], stack[size, 1]
+            for next_row in range(max(row - 1, 0), min(row + 2, height)):
+                for next_col in range(max(col - 1, 0), min(col + 2, width)):
+                    if candidates[next_row, next_col] and not region[next_row, next_col]:
+                        region[next_row, next_col] = True
+                        stack[size, 0], stack[size, 1] = next_row, next_col
+                        size += 1
+    return region
+
+
+def warm_up() -> None:
+    """Compile this step's kernels (or load them from numba's cache)."""
+    depth = np.full((8, 8), 2.0, dtype=np.float32)
+    mask = np.ones((8, 8), dtype=bool)
+    counts, _ = block_histogram(pyramid_blocks(depth, mask, 4, 2, 0.03), 0.02)
+    otsu_threshold(remove_dominant_depth(counts, 1)[0])
+    arm_region(mask, np.zeros((1, 2), dtype=np.int64))

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 import cv2
+import numba
 import numpy as np
 
 from kinhand_ros.core.joints import ARMS, SPINE_JOINTS, Joint, TrackingState
@@ -119,16 +120,24 @@ def body_roi(skeleton: BodySkeleton, intrinsics: Intrinsics, margin_m: float,
 
 
 def joint_pixels(skeleton: BodySkeleton, joints: tuple[int, ...], intrinsics: Intrinsics,
-                 roi: Roi) -> np.ndarray:
-    """(n, 2) int (row, column) crop coordinates of the usable ``joints`` inside ``roi``."""
-    usable = usable_joints(skeleton)
+                 roi: Roi, usable: Optional[np.ndarray] = None) -> np.ndarray:
+    """(n, 2) int (row, column) crop coordinates of the usable ``joints`` inside ``roi``.
+
+    ``usable`` is ``usable_joints(skeleton)`` when already known.
+    """
+    if usable is None:
+        usable = usable_joints(skeleton)
     chosen = [j for j in joints if usable[j]]
     if not chosen:
         return np.zeros((0, 2), dtype=np.int64)
-    pixels = np.rint(intrinsics.project(skeleton.positions[chosen])).astype(np.int64)
-    rows = pixels[:, 1] - roi.top
-    cols = pixels[:, 0] - roi.left
-    inside = (rows >= 0) & (rows < roi.shape[0]) & (cols >= 0) & (cols < roi.shape[1])
+    # Usable joints lie in front of the camera: the projection needs no guard.
+    points = skeleton.positions[chosen]
+    rows = np.rint(intrinsics.fy * points[:, 1] / points[:, 2] + intrinsics.cy).astype(
+        np.int64) - roi.top
+    cols = np.rint(intrinsics.fx * points[:, 0] / points[:, 2] + intrinsics.cx).astype(
+        np.int64) - roi.left
+    height, width = roi.shape
+    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
     return np.stack([rows[inside], cols[inside]], axis=1)
 
 
@@ -187,7 +196,8 @@ def _depth_band_mask(raw: np.ndarray, skeleton: BodySkeleton, intrinsics: Intrin
 def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySkeleton,
                         intrinsics: Intrinsics, roi: Roi, median_kernel: int, band_m: float,
                         body_index: Optional[np.ndarray] = None,
-                        index_value: Optional[int] = None) -> BodyRegion:
+                        index_value: Optional[int] = None,
+                        usable: Optional[np.ndarray] = None) -> BodyRegion:
     """Step 1: the body's median-filtered depth inside ``roi``.
 
     Args:
@@ -201,6 +211,7 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
         body_index: optional (H, W) uint8 body index map.
         index_value: this body's value in ``body_index``; matched from the skeleton's
             projection when None.
+        usable: ``usable_joints(skeleton)`` when already known.
 
     Returns:
         The body region (its mask may be empty when nothing matched).
@@ -217,7 +228,7 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     if body_index is not None and body_index.shape == depth.shape:
         index_crop = body_index[rows, cols]
         if index_value is None:
-            seeds = joint_pixels(skeleton, _SEED_JOINTS, intrinsics, roi)
+            seeds = joint_pixels(skeleton, _SEED_JOINTS, intrinsics, roi, usable)
             index_value = match_body_index(index_crop, seeds)
         if index_value is not None:
             mask = index_crop == index_value
@@ -227,25 +238,64 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     # Only a box around the body (and the filter's reach around it) is worked on: the crop
     # is wider than the body (it reaches around the elbows) and is zero elsewhere.
     left, top, width, height = cv2.boundingRect(mask.view(np.uint8))
-    metres = np.zeros(mask.shape, dtype=np.float32)
-    raw_metres = np.zeros(mask.shape, dtype=np.float32)
-    inner = (slice(top, top + height), slice(left, left + width))
-    mask[inner] &= raw[inner] > 0
     if width == 0 or height == 0:
-        return BodyRegion(roi, mask, metres, source, raw_metres, Roi(0, 0, 0, 0))
+        empty = np.zeros(mask.shape, dtype=np.float32)
+        return BodyRegion(roi, mask, empty, source, empty.copy(), Roi(0, 0, 0, 0))
+    bottom, right = top + height, left + width
     reach = max(median_kernel // 2, 0)
-    box = (slice(max(top - reach, 0), top + height + reach),
-           slice(max(left - reach, 0), left + width + reach))
-    box_mask = mask[box]
-    masked = np.where(box_mask, raw[box], raw.dtype.type(0))
+    box = (max(top - reach, 0), max(left - reach, 0), bottom + reach, right + reach)
+    masked = _masked_box(raw, mask, *box)
     filtered = _median(masked, median_kernel)
     # Keep the edges: the filter reads the background as zeros, so along the silhouette it
     # would erase the body's outer pixels (a hand at 4 m is only a few pixels wide); those
     # keep their own reading. The filter may also fill background pixels next to the body:
     # the body's own silhouette is kept.
-    filtered = np.where(box_mask & (filtered > 0), filtered, masked)
-    unit = np.float32(depth_unit_m)
-    np.multiply(filtered, unit, out=metres[box], dtype=np.float32)
-    np.multiply(masked, unit, out=raw_metres[box], dtype=np.float32)
-    return BodyRegion(roi, mask, metres, source, raw_metres,
-                      Roi(top, left, top + height, left + width))
+    metres, raw_metres = _to_metres(filtered, masked, mask, box[0], box[1],
+                                    np.float32(depth_unit_m))
+    return BodyRegion(roi, mask, metres, source, raw_metres, Roi(top, left, bottom, right))
+
+
+@numba.njit(cache=True, nogil=True)
+def _masked_box(raw: np.ndarray, mask: np.ndarray, top: int, left: int, bottom: int,
+                right: int) -> np.ndarray:
+    """The readings of the body's pixels in the box (clipped to the crop), 0 elsewhere; the
+    body's pixels without a reading leave ``mask`` (in place)."""
+    bottom = min(bottom, raw.shape[0])
+    right = min(right, raw.shape[1])
+    masked = np.zeros((bottom - top, right - left), raw.dtype)
+    for row in range(top, bottom):
+        for col in range(left, right):
+            if mask[row, col]:
+                if raw[row, col] > 0:
+                    masked[row - top, col - left] = raw[row, col]
+                else:
+                    mask[row, col] = False
+    return masked
+
+
+@numba.njit(cache=True, nogil=True)
+def _to_metres(filtered: np.ndarray, masked: np.ndarray, mask: np.ndarray, top: int,
+               left: int, unit: np.float32) -> tuple[np.ndarray, np.ndarray]:
+    """The crop's filtered and raw depth in metres: the filter's value on the body where it
+    found one, the body's own reading elsewhere on it, 0 off the body."""
+    metres = np.zeros(mask.shape, np.float32)
+    raw_metres = np.zeros(mask.shape, np.float32)
+    height, width = masked.shape
+    for row in range(height):
+        for col in range(width):
+            reading = masked[row, col]
+            value = filtered[row, col]
+            if not (mask[row + top, col + left] and value > 0):
+                value = reading
+            metres[row + top, col + left] = np.float32(value) * unit
+            raw_metres[row + top, col + left] = np.float32(reading) * unit
+    return metres, raw_metres
+
+
+def warm_up() -> None:
+    """Compile this step's kernels (or load them from numba's cache) for every depth type."""
+    for dtype in (np.uint16, np.float32):
+        raw = np.ones((4, 4), dtype=dtype)
+        mask = np.ones((4, 4), dtype=bool)
+        masked = _masked_box(raw, mask, 0, 0, 4, 4)
+        _to_metres(masked, masked, mask, 0, 0, np.float32(0.001))

@@ -6,22 +6,23 @@ each body's state (arm-swing tables, forearm lengths, swing direction) between f
 """
 
 import copy
+import functools
 import math
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
 
-from kinhand_ros.core import kinematics
+from kinhand_ros.core import arm_segmentation, body_region, hand_centroid, kinematics
 from kinhand_ros.core.arm_segmentation import ArmSplit, arm_region, split_arm_depth
 from kinhand_ros.core.body_region import (BodyRegion, Roi, body_roi, extract_body_region,
                                           usable_joints)
 from kinhand_ros.core.config import CorrectorConfig
-from kinhand_ros.core.hand_centroid import Capsule, HandSearch, find_hand
+from kinhand_ros.core.hand_centroid import (Capsule, HandQuery, HandSearch, HandSegment,
+                                            find_hands)
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Joint, Side, TrackingState
-from kinhand_ros.core.medians import column_medians, median
+from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import (ArmResult, BodyResult, BodySkeleton, Frame, FrameResult,
                                     Intrinsics, JointEstimate, Method)
@@ -65,13 +66,14 @@ class ArmState:
 
     table: SwingTable
     forearm: kinematics.ForearmLengthEstimator
-    hand_offsets: deque = field(default_factory=lambda: deque(maxlen=120))
+    hand_offsets: RecentValues = field(default_factory=lambda: RecentValues(120))
     # Depth centroid minus TRACKED tracker hand: the tracker's hand joint lies inside the
     # hand, behind its visible surface, so the two differ by a steady offset.
-    tracker_offsets: deque = field(default_factory=lambda: deque(maxlen=_TRACKER_OFFSETS))
+    tracker_offsets: RecentValues = field(
+        default_factory=lambda: RecentValues(_TRACKER_OFFSETS, 3))
     # Hand pixel count times depth squared (a size that does not change with distance) of
     # segments that agreed with a TRACKED hand: how much hand a full segment holds.
-    hand_sizes: deque = field(default_factory=lambda: deque(maxlen=_TRACKER_OFFSETS))
+    hand_sizes: RecentValues = field(default_factory=lambda: RecentValues(_TRACKER_OFFSETS))
     previous_alpha: Optional[float] = None
     alpha_rate: float = 0.0
     half: SwingHalf = SwingHalf.FORWARD
@@ -93,8 +95,20 @@ def _estimate(position: Optional[np.ndarray], method: Method, reason: str = '') 
     return JointEstimate(np.full(3, np.nan), _FAILED, reason or 'not_finite')
 
 
+@functools.cache
+def warm_up() -> None:
+    """Compile the core's kernels (or load them from numba's on-disk cache), once a process.
+
+    A ``HandCorrector`` calls it when it is created, so no frame pays for it: about ten
+    seconds the first time after installing, well under a second later.
+    """
+    body_region.warm_up()
+    arm_segmentation.warm_up()
+    hand_centroid.warm_up()
+
+
 class HandCorrector:
-    """The stateful hand and wrist corrector (numpy and OpenCV only)."""
+    """The stateful hand and wrist corrector (numpy, OpenCV and numba only)."""
 
     def __init__(self, config: CorrectorConfig = CorrectorConfig()) -> None:
         """Create a corrector.
@@ -111,6 +125,7 @@ class HandCorrector:
         self._last_stamp_s: Optional[float] = None
         self._jumps_back = 0
         self._timings: dict[str, float] = {}
+        warm_up()
 
     # The public API ----------------------------------------------------------------------
 
@@ -212,13 +227,26 @@ class HandCorrector:
         index_of = {}
         if frame.body_index_ids:
             index_of = {body_id: index for index, body_id in frame.body_index_ids.items()}
-        results = []
+        # Every body's arms are prepared first, then every hand is searched at once, then
+        # every arm is finished: the hand search's numpy calls are paid once per frame.
+        works: list = []
         for order, skeleton in enumerate(frame.skeletons):
             if problem or order >= self._config.max_bodies:
-                results.append(self._passed_on(skeleton, problem or 'too_many_bodies'))
+                works.append(self._passed_on(skeleton, problem or 'too_many_bodies'))
                 continue
-            results.append(self._process_body(frame, skeleton, stamp_s,
-                                              index_of.get(skeleton.body_id)))
+            works.append(self._begin_body(frame, skeleton, stamp_s,
+                                          index_of.get(skeleton.body_id)))
+        started = time.perf_counter()
+        arm_works = [arm for work in works if isinstance(work, _BodyWork)
+                     for arm in work.arms.values()]
+        queries = [arm.query for arm in arm_works if arm.query is not None]
+        segments = iter(find_hands(queries, frame.intrinsics))
+        for arm in arm_works:
+            if arm.query is not None:
+                arm.segment = next(segments)
+        results = [self._end_body(work) if isinstance(work, _BodyWork) else work
+                   for work in works]
+        self._timings['arms'] += time.perf_counter() - started
         if saved is not None:
             self._bodies = saved
         total = time.perf_counter() - start
@@ -287,8 +315,12 @@ class HandCorrector:
         return BodyResult(skeleton.body_id, skeleton.positions.copy(), skeleton.states.copy(),
                           methods, arms)
 
-    def _process_body(self, frame: Frame, skeleton: BodySkeleton, stamp_s: float,
-                      index_value: Optional[int]) -> BodyResult:
+    def _begin_body(self, frame: Frame, skeleton: BodySkeleton, stamp_s: float,
+                    index_value: Optional[int]):
+        """Steps 1-3 of one body, and its arms' hand searches to run: a ``_BodyWork``.
+
+        Returns the finished ``BodyResult`` instead when the body cannot be corrected.
+        """
         config = self._config
         body = self._bodies.pop(skeleton.body_id, None) or self._new_body(stamp_s)
         # Re-inserted, so the dict runs from the least to the most recently seen body.
@@ -305,7 +337,8 @@ class HandCorrector:
             return self._passed_on(skeleton, 'no_usable_joint')
         region = extract_body_region(frame.depth, frame.depth_unit_m, skeleton,
                                      frame.intrinsics, roi, config.median_kernel,
-                                     config.body_band_m, frame.body_index, index_value)
+                                     config.body_band_m, frame.body_index, index_value,
+                                     usable)
         split_started = time.perf_counter()
         box = region.box
         split = split_arm_depth(region.depth, region.mask, config.block_size_px,
@@ -314,30 +347,39 @@ class HandCorrector:
                                 (box.top, box.left, box.bottom, box.right) if box else None)
         arms_started = time.perf_counter()
         axes = kinematics.body_axes(skeleton.positions)
-        positions = skeleton.positions.copy()
-        methods = np.zeros(JOINT_COUNT, dtype=np.uint8)      # PASSED_THROUGH
         thighs = _thigh_capsules(skeleton, usable, config.thigh_radius_m)
-        arms = {}
-        for side, chain in ARMS.items():
-            result = self._process_arm(body.arms[side], chain, skeleton, usable, axes, region,
-                                       split, frame.intrinsics, stamp_s, thighs)
-            arms[side] = result
-            for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
-                methods[joint] = estimate.method
-                if estimate.method != _FAILED:
-                    positions[joint] = estimate.position
+        arms = {side: self._begin_arm(body.arms[side], chain, skeleton, usable, axes, region,
+                                      split, frame.intrinsics, stamp_s, thighs)
+                for side, chain in ARMS.items()}
         done = time.perf_counter()
         self._timings['region'] += split_started - started
         self._timings['split'] += arms_started - split_started
         self._timings['arms'] += done - arms_started
+        return _BodyWork(skeleton, arms)
+
+    def _end_body(self, work: '_BodyWork') -> BodyResult:
+        """The body's result once its hands have been searched."""
+        skeleton = work.skeleton
+        positions = skeleton.positions.copy()
+        methods = np.zeros(JOINT_COUNT, dtype=np.uint8)      # PASSED_THROUGH
+        arms = {}
+        for side, arm in work.arms.items():
+            result = arm.result if arm.result is not None else self._end_arm(arm)
+            arms[side] = result
+            chain = arm.chain
+            for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
+                methods[joint] = estimate.method
+                if estimate.method != _FAILED:
+                    positions[joint] = estimate.position
         return BodyResult(skeleton.body_id, positions, skeleton.states.copy(), methods, arms)
 
     # Per arm -----------------------------------------------------------------------------
 
-    def _process_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
-                     usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
-                     intrinsics: Intrinsics, stamp_s: float,
-                     exclude: tuple[Capsule, ...]) -> ArmResult:
+    def _begin_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+                   usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
+                   intrinsics: Intrinsics, stamp_s: float,
+                   exclude: tuple[Capsule, ...]) -> '_ArmWork':
+        """Step 3 (the swing table, the wrist) and the arm's hand search to run."""
         config = self._config
         positions, states = skeleton.positions, skeleton.states
         shoulder, elbow = positions[chain.shoulder], positions[chain.elbow]
@@ -346,8 +388,9 @@ class HandCorrector:
             upper_frame = kinematics.upper_arm_frame(shoulder, elbow, axes)
         if upper_frame is None:
             reason = 'no_elbow' if not usable[chain.elbow] else 'no_shoulder'
-            return ArmResult(chain.side, _tracker(skeleton, chain.wrist, usable, reason),
-                             _tracker(skeleton, chain.hand, usable, reason))
+            return _ArmWork(state, chain, skeleton, usable, result=ArmResult(
+                chain.side, _tracker(skeleton, chain.wrist, usable, reason),
+                _tracker(skeleton, chain.hand, usable, reason)))
         alpha = kinematics.upper_arm_angle(shoulder, elbow, axes)
         self._update_half(state, alpha)
         tracked_wrist = positions[chain.wrist]
@@ -366,7 +409,7 @@ class HandCorrector:
         axis = kinematics.unit(wrist - elbow)
         if axis is None:
             axis = upper_frame[0]
-        hand_offset = (median(np.fromiter(state.hand_offsets, dtype=np.float64))
+        hand_offset = (state.hand_offsets.median()
                        if len(state.hand_offsets) >= config.forearm_min_samples
                        else config.hand_offset_m)
         kinematic_hand = wrist + hand_offset * axis
@@ -383,18 +426,27 @@ class HandCorrector:
         starts = [expected]
         if expected is kinematic_hand and usable[chain.hand]:
             starts.append(tracked_hand)
-        segment, seg_reason = self._segment(region, split, intrinsics, elbow, wrist, axis,
-                                            kinematic_hand, starts, exclude)
+        query, reason = self._hand_query(region, split, intrinsics, elbow, wrist, axis,
+                                         kinematic_hand, starts, exclude)
+        return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
+                        axis, kinematic_hand, hand_tracked, all_tracked, query, reason)
+
+    def _end_arm(self, work: '_ArmWork') -> ArmResult:
+        """Step 4's outcome for one arm: the hand from its segment, or a fallback."""
+        state, chain, skeleton, usable = work.state, work.chain, work.skeleton, work.usable
+        positions = skeleton.positions
+        segment, seg_reason = work.segment, work.reason
+        if segment is not None:
+            seg_reason = self._segment_problem(segment, work.kinematic_hand)
         count = segment.count if segment is not None else 0
         if segment is not None and not seg_reason:
             found = segment.position
-            tracked_hand = positions[chain.hand]
-            if hand_tracked:
-                hand = self._fuse(state, tracked_hand, found, axis, count)
+            if work.hand_tracked:
+                hand = self._fuse(state, positions[chain.hand], found, work.axis, count)
             else:
                 hand = _estimate(found, _DEPTH_CENTROID)
-            if all_tracked and wrist_method == _PASSED_THROUGH:
-                offset = float((found - wrist) @ axis)
+            if work.all_tracked and work.wrist_method == _PASSED_THROUGH:
+                offset = float((found - work.wrist) @ work.axis)
                 if _HAND_OFFSET_RANGE_M[0] <= offset <= _HAND_OFFSET_RANGE_M[1]:
                     state.hand_offsets.append(offset)
         elif usable[chain.hand]:
@@ -402,8 +454,8 @@ class HandCorrector:
             # which sees the whole image, beats the kinematic hand.
             hand = _estimate(positions[chain.hand], _TRACKER_FALLBACK, seg_reason)
         else:
-            hand = _estimate(kinematic_hand, _KINEMATICS, seg_reason)
-        wrist_estimate = _estimate(wrist, wrist_method, wrist_reason)
+            hand = _estimate(work.kinematic_hand, _KINEMATICS, seg_reason)
+        wrist_estimate = _estimate(work.wrist, work.wrist_method, work.wrist_reason)
         if hand.method == _FAILED:
             hand = _tracker(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
@@ -419,7 +471,7 @@ class HandCorrector:
         difference = found - tracked_hand
         steady = np.zeros(3)
         if len(state.tracker_offsets) >= self._config.forearm_min_samples:
-            steady = column_medians(np.array(state.tracker_offsets))
+            steady = state.tracker_offsets.medians()
         residual = difference - steady
         # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
         # way: along the forearm, the depth must disagree more before it is believed.
@@ -432,8 +484,7 @@ class HandCorrector:
             state.tracker_offsets.append(difference)
         size = count * float(found[2]) ** 2
         learned = len(state.hand_sizes) >= self._config.forearm_min_samples
-        partial = learned and size < _PARTIAL_HAND * median(
-            np.fromiter(state.hand_sizes, dtype=np.float64))
+        partial = learned and size < _PARTIAL_HAND * state.hand_sizes.median()
         if agrees:
             state.hand_sizes.append(size)
         # A segment showing only part of the hand has its centroid off along the hand.
@@ -480,14 +531,14 @@ class HandCorrector:
         return (elbow + forearm_length * upper_frame[0], _KINEMATICS,
                 'no_swing_entry_straight_arm')
 
-    def _segment(self, region: BodyRegion, split: ArmSplit, intrinsics: Intrinsics,
-                 elbow: np.ndarray, wrist: np.ndarray, axis: np.ndarray,
-                 kinematic_hand: np.ndarray, starts: list[np.ndarray],
-                 exclude: tuple[Capsule, ...] = ()):
-        """Steps 2 (per arm) and 4: the arm's region, cut at the wrist, and the hand in it.
+    def _hand_query(self, region: BodyRegion, split: ArmSplit, intrinsics: Intrinsics,
+                    elbow: np.ndarray, wrist: np.ndarray, axis: np.ndarray,
+                    kinematic_hand: np.ndarray, starts: list[np.ndarray],
+                    exclude: tuple[Capsule, ...] = ()) -> tuple[Optional[HandQuery], str]:
+        """Steps 2 (per arm) and 4: the arm's region, cut at the wrist, as a hand search.
 
         Returns:
-            (segment or None, reason); the reason is '' when the segment can be used.
+            (query, '') or (None, the reason the hand cannot be looked for).
         """
         config = self._config
         # The hand, the hand's crop (the capsule beyond the wrist and every guess) and the
@@ -517,14 +568,50 @@ class HandCorrector:
         if split.threshold_m is not None:
             seeds = _segment_seeds(pixels[1 + len(reach):], offset, mask.shape)
             front = arm_region(mask & (depth < split.threshold_m), seeds)
-        segment = find_hand(raw, mask, offset, intrinsics, search, starts, front)
+        return HandQuery(raw, mask, offset, search, starts, front), ''
+
+    def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray) -> str:
+        """Why the hand segment cannot be used, or ''."""
+        config = self._config
         if segment.count < config.min_hand_pixels:
-            return segment, 'hand_too_few_pixels'
+            return 'hand_too_few_pixels'
         if not np.isfinite(segment.position).all():
-            return segment, 'hand_no_depth'
+            return 'hand_no_depth'
         if _norm(segment.position - kinematic_hand) > config.max_correction_m:
-            return segment, 'hand_correction_too_large'
-        return segment, ''
+            return 'hand_correction_too_large'
+        return ''
+
+
+@dataclass
+class _ArmWork:
+    """One arm between its preparation and its hand: what ``_end_arm`` needs.
+
+    ``result`` is set instead when the arm was settled without a hand search.
+    """
+
+    state: ArmState
+    chain: ArmChain
+    skeleton: BodySkeleton
+    usable: np.ndarray
+    wrist: Optional[np.ndarray] = None
+    wrist_method: Method = _FAILED
+    wrist_reason: str = ''
+    axis: Optional[np.ndarray] = None
+    kinematic_hand: Optional[np.ndarray] = None
+    hand_tracked: bool = False
+    all_tracked: bool = False
+    query: Optional[HandQuery] = None
+    reason: str = ''
+    segment: Optional[HandSegment] = None
+    result: Optional[ArmResult] = None
+
+
+@dataclass
+class _BodyWork:
+    """One body between its preparation and its hands."""
+
+    skeleton: BodySkeleton
+    arms: dict[Side, _ArmWork]
 
 
 def _tracker(skeleton: BodySkeleton, joint: int, usable: np.ndarray,
@@ -601,8 +688,8 @@ def _segment_seeds(pixels: np.ndarray, offset: tuple[int, int],
                    shape: tuple[int, int]) -> np.ndarray:
     """The seed pixels along the forearm (their projections ``pixels``) in crop (row, column)
     coordinates, those inside the crop."""
-    pixels = np.rint(pixels).astype(np.int64)
-    rows = pixels[:, 1] - offset[0]
-    cols = pixels[:, 0] - offset[1]
-    inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
-    return np.stack([rows[inside], cols[inside]], axis=1)
+    height, width = shape
+    seeds = [(row, col) for col, row in (np.rint(pixels).astype(np.int64)
+                                         - (offset[1], offset[0])).tolist()
+             if 0 <= row < height and 0 <= col < width]
+    return np.array(seeds, dtype=np.int64).reshape(-1, 2)

@@ -13,9 +13,9 @@ pixels wide and the median filter would replace it by what lies beside it.
 
 import math
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence
 
-import cv2
+import numba
 import numpy as np
 
 from kinhand_ros.core.medians import median
@@ -28,7 +28,6 @@ _KERNEL_STEPS = np.array([2.5, 1.75, 1.25, 1.0, 1.0])
 # A flying pixel may lie this far beyond the hand's kept pixels along the forearm (rounding
 # only: one in the column of the hand's last pixel lies no farther along than that pixel).
 _FLYING_MARGIN_M = 1e-6
-_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 
 
 @dataclass(frozen=True)
@@ -116,26 +115,6 @@ def centroid_position(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray,
     return intrinsics.back_project(u0, v0, z)
 
 
-def _segment(rows: np.ndarray, cols: np.ndarray, z: np.ndarray, offset: tuple[int, int],
-             intrinsics: Intrinsics, extra_rows: Optional[np.ndarray] = None,
-             extra_cols: Optional[np.ndarray] = None,
-             extra_z: Optional[np.ndarray] = None) -> HandSegment:
-    """The segment of hand pixels; ``extra`` pixels count for the centroid, not the depth."""
-    if rows.size == 0:
-        return HandSegment(rows, cols, z, (np.nan, np.nan), np.full(3, np.nan))
-    depth = _robust_valid_depth(z)
-    if extra_rows is not None and extra_rows.size:
-        rows = np.concatenate([rows, extra_rows])
-        cols = np.concatenate([cols, extra_cols])
-        z = np.concatenate([z, extra_z])
-    # Integer sums are exact: the same as the means, without their overhead.
-    u0 = float(cols.sum()) / cols.size + offset[1]
-    v0 = float(rows.sum()) / rows.size + offset[0]
-    position = np.array([(u0 - intrinsics.cx) * depth / intrinsics.fx,
-                         (v0 - intrinsics.cy) * depth / intrinsics.fy, depth])
-    return HandSegment(rows, cols, z, (u0, v0), position)
-
-
 @dataclass(frozen=True)
 class Capsule:
     """A body part the hand is not: the points within ``radius_m`` of a segment."""
@@ -146,32 +125,38 @@ class Capsule:
 
 
 def inside_capsules(points: np.ndarray, capsules: tuple[Capsule, ...]) -> np.ndarray:
-    """(n,) bool: the points lying inside any of ``capsules``."""
-    if not capsules or len(points) == 0:
-        return np.zeros(len(points), dtype=bool)
-    # Every capsule at once, relative to the first one's start (which keeps the squared
-    # distances below free of cancellation): one product gives each point's offset along
-    # every segment and from every start.
-    origin = capsules[0].start
-    starts = np.array([capsule.start for capsule in capsules]) - origin
-    segments = np.array([capsule.end - capsule.start for capsule in capsules])
-    lengths_sq = np.maximum(np.einsum('ij,ij->i', segments, segments), 1e-12)[:, None]
-    relative = points - origin
-    # (capsules, points) arrays: numpy's inner loops run over the points.
-    products = np.concatenate([segments, starts]) @ relative.T
-    count = len(capsules)
-    # (p - s) . d and |p - s|^2 for every capsule (s its start, d its segment).
-    along = products[:count] - np.einsum('ij,ij->i', starts, segments)[:, None]
-    distance_sq = products[count:]
-    distance_sq *= -2.0
-    distance_sq += np.einsum('ij,ij->i', relative, relative)
-    distance_sq += np.einsum('ij,ij->i', starts, starts)[:, None]
-    fraction = along / lengths_sq
-    np.minimum(np.maximum(fraction, 0.0, out=fraction), 1.0, out=fraction)
-    # |p - s - t d|^2 with t the clipped fraction along the segment.
-    distance_sq += fraction * (fraction * lengths_sq - 2.0 * along)
-    radii_sq = np.array([[capsule.radius_m ** 2] for capsule in capsules])
-    return (distance_sq <= radii_sq).any(axis=0)
+    """(n,) bool: the points (n, 3) lying inside any of ``capsules``."""
+    points = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    table = _capsule_table(capsules)
+    return np.array([_in_capsules(x, y, z, table) for x, y, z in points.tolist()],
+                    dtype=bool)
+
+
+def _capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
+    """(m, 8) the capsules as rows: start (3), segment (3), its squared length, squared radius."""
+    rows = []
+    for capsule in capsules:
+        start = np.asarray(capsule.start, dtype=np.float64)
+        segment = np.asarray(capsule.end, dtype=np.float64) - start
+        rows.append([*start.tolist(), *segment.tolist(), max(float(segment @ segment), 1e-12),
+                     capsule.radius_m ** 2])
+    return np.array(rows, dtype=np.float64).reshape(len(rows), 8)
+
+
+@numba.njit(cache=True, nogil=True)
+def _in_capsules(x: float, y: float, z: float, capsules: np.ndarray) -> bool:
+    """Whether the point (x, y, z) lies inside any row of ``_capsule_table``."""
+    for capsule in range(capsules.shape[0]):
+        row = capsules[capsule]
+        relative_x, relative_y, relative_z = x - row[0], y - row[1], z - row[2]
+        fraction = (relative_x * row[3] + relative_y * row[4] + relative_z * row[5]) / row[6]
+        fraction = min(max(fraction, 0.0), 1.0)
+        relative_x -= fraction * row[3]
+        relative_y -= fraction * row[4]
+        relative_z -= fraction * row[5]
+        if relative_x * relative_x + relative_y * relative_y + relative_z * relative_z <= row[7]:
+            return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -207,8 +192,30 @@ class HandSearch:
     recover_flying: bool = False
 
 
+@dataclass(frozen=True)
+class HandQuery:
+    """One arm's hand search: the arguments of ``find_hand`` but the intrinsics.
+
+    Attributes:
+        depth: (h, w) float32 crop depth, metres (0 = none), unfiltered.
+        candidates: (h, w) bool, the body's pixels in the crop.
+        offset: (top, left) of the crop in the image.
+        search: the cut and the first capsule.
+        starts: (3,) guesses of the hand's centre.
+        front: optional (h, w) bool, the arm's region in front of the body (the paper's
+            region B); the centroid of its pixels inside the capsule is one more guess.
+    """
+
+    depth: np.ndarray
+    candidates: np.ndarray
+    offset: tuple[int, int]
+    search: HandSearch
+    starts: Sequence[np.ndarray]
+    front: Optional[np.ndarray] = None
+
+
 def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int],
-              intrinsics: Intrinsics, search: HandSearch, starts: list[np.ndarray],
+              intrinsics: Intrinsics, search: HandSearch, starts: Sequence[np.ndarray],
               front: Optional[np.ndarray] = None) -> HandSegment:
     """Segment the hand in 3D and take its centroid.
 
@@ -232,119 +239,307 @@ def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int]
     Returns:
         The hand segment (empty when no pixel is left).
     """
-    rows, cols = np.nonzero(candidates & (depth > 0))
-    z = depth[rows, cols].astype(np.float64)
-    points = np.empty((rows.size, 3))
-    np.multiply(cols + (offset[1] - intrinsics.cx), z, out=points[:, 0])
-    points[:, 0] /= intrinsics.fx
-    np.multiply(rows + (offset[0] - intrinsics.cy), z, out=points[:, 1])
-    points[:, 1] /= intrinsics.fy
-    points[:, 2] = z
-    axis = search.axis
-    # The kernel is a cylinder along the forearm: only the part of a point across the
-    # forearm matters, held as one complex number (two coordinates) per point.
-    across = _across_axis(axis)
-    along = points @ axis - float(search.wrist @ axis)
-    beyond = (along > search.cut_m) & (along <= search.length_m)
-    if search.exclude:
-        beyond[beyond] = ~inside_capsules(points[beyond], search.exclude)
-    plane = points @ across
-    centres = [complex(np.asarray(start, dtype=np.float64) @ across) for start in starts]
-    if front is not None:
-        wrist = complex(search.wrist @ across)
-        in_front = beyond & front[rows, cols]
-        in_front[in_front] = np.abs(plane[in_front] - wrist) <= search.radius_m
-        if in_front.any():
-            centres.append(complex(plane[in_front].mean()))
-    kept = np.flatnonzero(beyond)
-    plane = plane[kept]
-    best, best_count, best_centre = None, 0, 0j
-    for centre in centres:
-        keep, count = None, 0
-        for radius in search.kernel_m * _KERNEL_STEPS:
-            inside = np.abs(plane - centre) <= radius
-            inside_count = int(np.count_nonzero(inside))
-            if inside_count == 0:
+    return find_hands([HandQuery(depth, candidates, offset, search, starts, front)],
+                      intrinsics)[0]
+
+
+def find_hands(queries: Sequence[HandQuery], intrinsics: Intrinsics) -> list[HandSegment]:
+    """``find_hand`` for several arms: every arm of every body of a frame.
+
+    Returns:
+        One segment per query, in order.
+    """
+    return [_find_one(query, intrinsics) for query in queries]
+
+
+_NO_FRONT = np.zeros((0, 0), dtype=np.bool_)
+
+
+def warm_up() -> None:
+    """Compile the hand kernels (or load them from numba's on-disk cache) now.
+
+    The first call in a process takes about a second with the cache, ten without (the first
+    run after installing); later calls cost microseconds. The corrector calls it when it is
+    created, so no frame pays for it.
+    """
+    depth = np.zeros((3, 4), dtype=np.float32)
+    depth[1, 1:3] = 1.0
+    depth[0, 1] = 1.2
+    intrinsics = Intrinsics(100.0, 100.0, 2.0, 1.0, 4, 3)
+    axis = np.array([1.0, 0.0, 0.0])
+    search = HandSearch(np.array([-0.02, 0.0, 1.0]), axis, 0.2, 0.1, 0.02,
+                        (Capsule(np.zeros(3), axis, 0.01),), 0.0, 0.04, 0.03, True)
+    find_hand(depth, depth > 0, (0, 0), intrinsics, search, [np.array([0.0, 0.0, 1.0])],
+              depth > 0)
+
+
+def _find_one(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
+    search = query.search
+    basis = np.array(_forearm_basis(search.axis), dtype=np.float64)
+    starts = np.array([np.asarray(start, dtype=np.float64) for start in query.starts],
+                      dtype=np.float64).reshape(-1, 3)
+    front = _NO_FRONT if query.front is None else np.ascontiguousarray(query.front,
+                                                                         dtype=np.bool_)
+    settings = np.array([intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy,
+                         float(query.offset[0]), float(query.offset[1]),
+                         float(np.asarray(search.wrist, dtype=np.float64) @ basis[0]),
+                         search.length_m, search.radius_m, search.kernel_m, search.cut_m,
+                         search.grow_radius_m, search.grow_depth_m,
+                         1.0 if search.recover_flying else 0.0], dtype=np.float64)
+    wrist = np.asarray(search.wrist, dtype=np.float64)
+    rows, cols, depth, hand_count, hand_depth = _hand_kernel(
+        np.ascontiguousarray(query.depth, dtype=np.float32),
+        np.ascontiguousarray(query.candidates, dtype=np.bool_), front, basis, wrist, starts,
+        _capsule_table(search.exclude), settings, _KERNEL_STEPS)
+    if hand_count == 0:
+        return HandSegment(rows, cols, depth, (np.nan, np.nan), np.full(3, np.nan))
+    # Integer sums are exact: the same as the means, without their overhead.
+    u0 = float(cols.sum()) / cols.size + query.offset[1]
+    v0 = float(rows.sum()) / rows.size + query.offset[0]
+    position = np.array([(u0 - intrinsics.cx) * hand_depth / intrinsics.fx,
+                         (v0 - intrinsics.cy) * hand_depth / intrinsics.fy, hand_depth])
+    return HandSegment(rows, cols, depth, (u0, v0), position)
+
+
+@numba.njit(cache=True, nogil=True)
+def _hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
+                 basis: np.ndarray, wrist: np.ndarray, starts: np.ndarray,
+                 capsules: np.ndarray, settings: np.ndarray, kernel_steps: np.ndarray):
+    """The hand of one arm's crop: ``find_hand`` compiled, one pass per step over its pixels.
+
+    Returns:
+        (rows, cols, depth) of the hand's pixels then its flying pixels, the number of hand
+        pixels (0 = no hand), and the hand's robust depth.
+    """
+    fx, fy, cx, cy, top, left, wrist_along = (settings[0], settings[1], settings[2],
+                                              settings[3], settings[4], settings[5],
+                                              settings[6])
+    length, radius, kernel, cut = settings[7], settings[8], settings[9], settings[10]
+    grow_radius, grow_depth, recover = settings[11], settings[12], settings[13] > 0.5
+    height, width = depth.shape
+    has_front = front.shape[0] == height and front.shape[1] == width
+    # Every candidate pixel with a reading: back-projected, along and across the forearm.
+    capacity = height * width
+    pixel_row = np.empty(capacity, np.int64)
+    pixel_col = np.empty(capacity, np.int64)
+    pixel_z = np.empty(capacity, np.float64)
+    pixel_along = np.empty(capacity, np.float64)
+    pixel_re = np.empty(capacity, np.float64)
+    pixel_im = np.empty(capacity, np.float64)
+    pixel_x = np.empty(capacity, np.float64)
+    pixel_y = np.empty(capacity, np.float64)
+    kept = np.empty(capacity, np.int64)
+    count = 0
+    kept_count = 0
+    front_count = 0
+    front_re = 0.0
+    front_im = 0.0
+    wrist_re = basis[1, 0] * wrist[0] + basis[1, 1] * wrist[1] + basis[1, 2] * wrist[2]
+    wrist_im = basis[2, 0] * wrist[0] + basis[2, 1] * wrist[1] + basis[2, 2] * wrist[2]
+    for row in range(height):
+        for col in range(width):
+            if not candidates[row, col] or not depth[row, col] > 0:
+                continue
+            z = np.float64(depth[row, col])
+            x = (col + (left - cx)) * z / fx
+            y = (row + (top - cy)) * z / fy
+            pixel_row[count] = row
+            pixel_col[count] = col
+            pixel_z[count] = z
+            pixel_x[count] = x
+            pixel_y[count] = y
+            along = basis[0, 0] * x + basis[0, 1] * y + basis[0, 2] * z
+            re = basis[1, 0] * x + basis[1, 1] * y + basis[1, 2] * z
+            im = basis[2, 0] * x + basis[2, 1] * y + basis[2, 2] * z
+            pixel_along[count] = along
+            pixel_re[count] = re
+            pixel_im[count] = im
+            beyond = along - wrist_along
+            if cut < beyond <= length and not _in_capsules(x, y, z, capsules):
+                kept[kept_count] = count
+                kept_count += 1
+                if has_front and front[row, col] and math.hypot(re - wrist_re,
+                                                                im - wrist_im) <= radius:
+                    front_count += 1
+                    front_re += re
+                    front_im += im
+            count += 1
+    # The guesses: every start, then region B's centroid.
+    guesses = starts.shape[0] + (1 if front_count > 0 else 0)
+    guess_re = np.empty(guesses, np.float64)
+    guess_im = np.empty(guesses, np.float64)
+    for guess in range(starts.shape[0]):
+        start = starts[guess]
+        guess_re[guess] = basis[1, 0] * start[0] + basis[1, 1] * start[1] + basis[1, 2] * start[2]
+        guess_im[guess] = basis[2, 0] * start[0] + basis[2, 1] * start[1] + basis[2, 2] * start[2]
+    if front_count > 0:
+        guess_re[guesses - 1] = front_re / front_count
+        guess_im[guesses - 1] = front_im / front_count
+    # The mean shift of every guess; the first to end on the most pixels wins.
+    inside = np.zeros(kept_count, np.bool_)
+    hand = np.zeros(kept_count, np.bool_)
+    best_count = 0
+    best_re = 0.0
+    best_im = 0.0
+    for guess in range(guesses):
+        centre_re, centre_im = guess_re[guess], guess_im[guess]
+        last_count = 0
+        for step in range(kernel_steps.size):
+            reach = kernel * kernel_steps[step]
+            step_count = 0
+            sum_re = 0.0
+            sum_im = 0.0
+            for index in range(kept_count):
+                pixel = kept[index]
+                near = math.hypot(pixel_re[pixel] - centre_re,
+                                  pixel_im[pixel] - centre_im) <= reach
+                if near:
+                    step_count += 1
+                    sum_re += pixel_re[pixel]
+                    sum_im += pixel_im[pixel]
+            if step_count == 0:
                 break
-            keep, count = inside, inside_count
-            centre = complex(plane[inside].sum()) / count
-        if count > best_count:
-            best, best_count, best_centre = keep, count, centre
-    if best is None:
-        kept = kept[:0]
-    else:
-        if search.grow_radius_m > 0:
-            best = _grow(plane, z[kept], best, best_centre, search)
-        kept = kept[best]
-        if search.recover_flying:
-            extra = _flying_pixels(depth, points, rows, cols, kept, axis, across,
-                                   best_centre, search)
-            return _segment(rows[kept], cols[kept], z[kept], offset, intrinsics,
-                            rows[extra], cols[extra], z[extra])
-    return _segment(rows[kept], cols[kept], z[kept], offset, intrinsics)
+            # This step's pixels are the guess's until a later step finds some.
+            for index in range(kept_count):
+                pixel = kept[index]
+                inside[index] = math.hypot(pixel_re[pixel] - centre_re,
+                                           pixel_im[pixel] - centre_im) <= reach
+            last_count = step_count
+            centre_re, centre_im = sum_re / step_count, sum_im / step_count
+        if last_count > best_count:
+            best_count = last_count
+            best_re, best_im = centre_re, centre_im
+            hand[:] = inside
+    empty_rows = np.empty(0, np.int64)
+    if best_count == 0:
+        return empty_rows, empty_rows.copy(), np.empty(0, np.float64), 0, np.nan
+    # The whole hand around the narrow core: within the grow radius of the core's line and
+    # the grow depth of the core's median depth.
+    if grow_radius > 0:
+        core_depths = np.empty(best_count, np.float64)
+        filled = 0
+        for index in range(kept_count):
+            if hand[index]:
+                core_depths[filled] = pixel_z[kept[index]]
+                filled += 1
+        core_depth = np.median(core_depths)
+        for index in range(kept_count):
+            pixel = kept[index]
+            if (not hand[index]
+                    and math.hypot(pixel_re[pixel] - best_re,
+                                   pixel_im[pixel] - best_im) <= grow_radius
+                    and abs(pixel_z[pixel] - core_depth) <= grow_depth):
+                hand[index] = True
+    hand_count = 0
+    for index in range(kept_count):
+        if hand[index]:
+            hand_count += 1
+    hand_pixels = np.empty(hand_count, np.int64)
+    filled = 0
+    for index in range(kept_count):
+        if hand[index]:
+            hand_pixels[filled] = kept[index]
+            filled += 1
+    hand_depth = _robust_depth_of(pixel_z[hand_pixels])
+    flying = np.empty(0, np.int64)
+    if recover:
+        flying = _flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y,
+                                pixel_along, pixel_re, pixel_im, count, hand_pixels,
+                                hand_depth, best_re, best_im, max(grow_radius, kernel),
+                                grow_depth, capsules)
+    total = hand_count + flying.size
+    rows = np.empty(total, np.int64)
+    cols = np.empty(total, np.int64)
+    depths = np.empty(total, np.float64)
+    for index in range(total):
+        pixel = hand_pixels[index] if index < hand_count else flying[index - hand_count]
+        rows[index] = pixel_row[pixel]
+        cols[index] = pixel_col[pixel]
+        depths[index] = pixel_z[pixel]
+    return rows, cols, depths, hand_count, hand_depth
 
 
-def _flying_pixels(depth: np.ndarray, points: np.ndarray, rows: np.ndarray, cols: np.ndarray,
-                   kept: np.ndarray, axis: np.ndarray, across: np.ndarray,
-                   centre: complex, search: 'HandSearch') -> np.ndarray:
-    """Indices of the hand's flying pixels: the hand's silhouette the depth lost.
+@numba.njit(cache=True, nogil=True)
+def _robust_depth_of(depths: np.ndarray) -> float:
+    """``_robust_valid_depth`` compiled: the mean of the depths within 8 cm of their median."""
+    middle = np.median(depths)
+    total = 0.0
+    inliers = 0
+    for value in depths:
+        if abs(value - middle) <= 0.08:
+            total += value
+            inliers += 1
+    return total / inliers if inliers else middle
+
+
+@numba.njit(cache=True, nogil=True)
+def _flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y, pixel_along,
+                   pixel_re, pixel_im, count, hand_pixels, hand_depth, centre_re, centre_im,
+                   radius, margin, capsules):
+    """The hand's flying pixels: the hand's silhouette the depth lost.
 
     At a thin hand's silhouette the sensor mixes the hand's depth with what lies behind it;
     those pixels still show the hand but back-project far behind it, out of the cylinder,
     and the centroid moves along the hand. A pixel next to the hand (8-connected), behind
     it in depth, outside the excluded parts, whose ray at the hand's depth falls inside the
     hand's cylinder, is one of them; the depth is mixed per pixel, so none has a neighbour
-    of its own depth.
+    of its own depth, and it lies between its neighbours in depth, clear of both.
     """
-    if kept.size == 0:
-        return kept
-    hand_depth = _robust_valid_depth(points[kept, 2])
-    hand = np.zeros(depth.shape, dtype=np.uint8)
-    hand[rows[kept], cols[kept]] = 1
-    near = cv2.dilate(hand, np.ones((3, 3), np.uint8)).view(bool)
-    z = points[:, 2]
-    margin = search.grow_depth_m
-    candidate = near[rows, cols] & (z > hand_depth + margin)
-    candidate[kept] = False
-    index = np.flatnonzero(candidate)
-    if index.size == 0:
-        return index
-    # Only the few pixels next to the hand need their 3x3 neighbourhood (centre included).
-    padded = cv2.copyMakeBorder(depth.astype(np.float32), 1, 1, 1, 1, cv2.BORDER_CONSTANT,
-                                value=0.0)
-    r, c = rows[index] + 1, cols[index] + 1
-    around = np.stack([padded[r + dr, c + dc] for dr, dc in _NEIGHBOURS])
-    centre_depth = padded[r, c]
-    readings = np.where(around > 0, around, np.float32(np.inf))
-    nearest = np.minimum(readings.min(axis=0),
-                         np.where(centre_depth > 0, centre_depth, np.float32(np.inf)))
-    farthest = np.maximum(around.max(axis=0), centre_depth)
-    own = z[index]
-    # A mixed pixel lies in depth between its neighbours, clear of both, and has no
-    # neighbour of its own depth; a pixel of a surface behind the hand (a thigh) has.
-    twin = (np.abs(around - own) <= margin).any(axis=0)
-    mixed = (own > nearest + margin) & (own < farthest - margin) & ~twin
-    index = index[mixed]
-    if index.size == 0:
-        return index
-    # The same ray at the hand's depth.
-    moved = points[index] * (hand_depth / points[index, 2])[:, None]
-    along = moved @ axis
-    # Within the hand's own extent along the forearm: a mixed pixel past the fingertips
-    # shows what lies beyond the hand, not the hand.
-    hand_along = points[kept] @ axis
-    radius = max(search.grow_radius_m, search.kernel_m)
-    inside = ((along >= hand_along.min() - _FLYING_MARGIN_M)
-              & (along <= hand_along.max() + _FLYING_MARGIN_M)
-              & (np.abs(moved @ across - centre) <= radius))
-    if search.exclude:
-        inside &= ~inside_capsules(points[index], search.exclude)
-    return index[inside]
+    height, width = depth.shape
+    is_hand = np.zeros((height, width), np.bool_)
+    lowest = np.inf
+    highest = -np.inf
+    for pixel in hand_pixels:
+        is_hand[pixel_row[pixel], pixel_col[pixel]] = True
+        lowest = min(lowest, pixel_along[pixel])
+        highest = max(highest, pixel_along[pixel])
+    found = np.empty(count, np.int64)
+    found_count = 0
+    for pixel in range(count):
+        own = pixel_z[pixel]
+        row, col = pixel_row[pixel], pixel_col[pixel]
+        if is_hand[row, col] or not own > hand_depth + margin:
+            continue
+        near = False
+        nearest = np.float32(depth[row, col])
+        farthest = nearest
+        twin = False
+        for row_step in range(-1, 2):
+            for col_step in range(-1, 2):
+                if row_step == 0 and col_step == 0:
+                    continue
+                around_row, around_col = row + row_step, col + col_step
+                reading = np.float32(0.0)
+                if 0 <= around_row < height and 0 <= around_col < width:
+                    reading = depth[around_row, around_col]
+                    near = near or is_hand[around_row, around_col]
+                if reading > 0:
+                    nearest = min(nearest, reading)
+                farthest = max(farthest, reading)
+                twin = twin or abs(reading - own) <= margin
+        if not near or twin or not (own > nearest + margin and own < farthest - margin):
+            continue
+        # The same ray at the hand's depth, within the hand's extent along the forearm (a
+        # mixed pixel past the fingertips shows what lies beyond the hand) and its cylinder.
+        scale = hand_depth / own
+        along = pixel_along[pixel] * scale
+        if not (lowest - _FLYING_MARGIN_M <= along <= highest + _FLYING_MARGIN_M):
+            continue
+        if math.hypot(pixel_re[pixel] * scale - centre_re,
+                      pixel_im[pixel] * scale - centre_im) > radius:
+            continue
+        if _in_capsules(pixel_x[pixel], pixel_y[pixel], own, capsules):
+            continue
+        found[found_count] = pixel
+        found_count += 1
+    return found[:found_count]
 
 
-def _across_axis(axis: np.ndarray) -> np.ndarray:
-    """(3,) complex: two unit vectors orthogonal to ``axis`` and each other, as re + 1j im."""
-    x, y, z = np.asarray(axis, dtype=np.float64).tolist()
+def _forearm_basis(axis: np.ndarray) -> list[list[float]]:
+    """[axis, first, second]: the forearm's direction as given and two unit vectors across
+    it, orthogonal to it and each other."""
+    given = np.asarray(axis, dtype=np.float64).tolist()
+    x, y, z = given
     norm = math.sqrt(x * x + y * y + z * z)
     x, y, z = x / norm, y / norm, z / norm
     # Crossed with the coordinate axis least aligned with the forearm.
@@ -358,25 +553,6 @@ def _across_axis(axis: np.ndarray) -> np.ndarray:
     first = [v / length for v in first]
     second = [y * first[2] - z * first[1], z * first[0] - x * first[2],
               x * first[1] - y * first[0]]
-    return np.array([complex(re, im) for re, im in zip(first, second)])
+    return [given, first, second]
 
 
-def _grow(plane: np.ndarray, z: np.ndarray, core: np.ndarray, centre: complex,
-          search: 'HandSearch') -> np.ndarray:
-    """The whole hand around the mean shift's narrow core.
-
-    The core is only the middle strip of the hand; a hand seen flat is wider, and a strip
-    parallel to the forearm misses part of a bent hand, which moves the centroid. The hand
-    is every pixel within ``grow_radius_m`` of the core's line and within ``grow_depth_m``
-    of the core's depth (the torso behind the hand and the wall lie farther back).
-
-    Args:
-        plane: (n,) complex, every candidate's position across the forearm.
-        z: (n,) their depths.
-        core: (n,) bool, the mean shift's pixels.
-        centre: the core's centre across the forearm.
-        search: the grow radius and depth.
-    """
-    core_depth = median(z[core])
-    return ((np.abs(plane - centre) <= search.grow_radius_m)
-            & (np.abs(z - core_depth) <= search.grow_depth_m)) | core

@@ -5,6 +5,8 @@ depths, learned offsets, forearm lengths); ``np.partition`` gives the same value
 times faster there.
 """
 
+from typing import Iterator, Optional
+
 import numpy as np
 
 
@@ -26,3 +28,47 @@ def column_medians(values: np.ndarray) -> np.ndarray:
         return np.partition(values, middle, axis=0)[middle].astype(np.float64)
     ordered = np.partition(values, (middle - 1, middle), axis=0)
     return (ordered[middle - 1] + ordered[middle]) / 2.0
+
+
+class RecentValues:
+    """The most recent values of a bounded history (a ring of rows) and their medians.
+
+    Appending is the only way in; the oldest value goes when the history is full. The
+    medians are those of ``np.median`` over the values held, kept until the next append.
+    """
+
+    def __init__(self, capacity: int, width: int = 1) -> None:
+        """Create an empty history of ``capacity`` values of ``width`` numbers each."""
+        self._rows = np.empty((capacity, width), dtype=np.float64)
+        self._count = 0
+        self._next = 0
+        self._medians: Optional[np.ndarray] = None
+
+    def append(self, value) -> None:
+        """Add a value (a number, or ``width`` numbers)."""
+        self._rows[self._next] = value
+        self._next = (self._next + 1) % len(self._rows)
+        self._count = min(self._count + 1, len(self._rows))
+        self._medians = None
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __iter__(self) -> Iterator:
+        """The values from the oldest: floats for a width of 1, else (width,) arrays."""
+        start = self._next if self._count == len(self._rows) else 0
+        order = np.roll(np.arange(self._count), -start) if start else range(self._count)
+        for index in order:
+            row = self._rows[index]
+            yield float(row[0]) if row.size == 1 else row.copy()
+
+    def medians(self) -> np.ndarray:
+        """(width,) the median of every column of the values held (at least one)."""
+        if self._medians is None:
+            self._medians = column_medians(self._rows[:self._count])
+            self._medians.flags.writeable = False
+        return self._medians
+
+    def median(self) -> float:
+        """The median of the values held (width 1, at least one)."""
+        return float(self.medians()[0])

@@ -161,3 +161,17 @@ def test_split_of_an_empty_mask_has_no_threshold():
     depth = np.zeros((40, 40), dtype=np.float32)
     split = seg.split_arm_depth(depth, depth > 0, 4, 2, 0.03, 0.02, 0.06)
     assert split.threshold_m is None and split.torso_depth_m is None
+
+
+def test_arm_region_equals_opencvs_connected_components_touching_the_seeds():
+    rng = np.random.default_rng(5)
+    for trial in range(20):
+        candidates = rng.random((30, 41)) < 0.45
+        seeds = np.stack([rng.integers(-2, 32, 6), rng.integers(-2, 43, 6)], axis=1)
+        count, labels = cv2.connectedComponents(candidates.view(np.uint8), connectivity=8)
+        inside = ((seeds[:, 0] >= 0) & (seeds[:, 0] < 30)
+                  & (seeds[:, 1] >= 0) & (seeds[:, 1] < 41))
+        touched = set(labels[seeds[inside, 0], seeds[inside, 1]].tolist()) - {0}
+        expected = np.isin(labels, sorted(touched)) & candidates
+        np.testing.assert_array_equal(seg.arm_region(candidates, seeds), expected,
+                                      err_msg=f'trial {trial}')

@@ -25,3 +25,20 @@ def test_column_medians_equal_numpy():
         values = rng.normal(size=(rows, 3))
         np.testing.assert_array_equal(medians.column_medians(values),
                                       np.median(values, axis=0))
+
+
+def test_recent_values_keep_the_newest_in_order_and_their_medians():
+    history = medians.RecentValues(3, 2)
+    for value in ([1.0, 10.0], [5.0, 20.0], [3.0, 40.0], [7.0, 30.0]):
+        history.append(value)
+    assert len(history) == 3
+    # The oldest ([1, 10]) went; the rest come back oldest first.
+    assert [row.tolist() for row in history] == [[5.0, 20.0], [3.0, 40.0], [7.0, 30.0]]
+    np.testing.assert_array_equal(history.medians(), [5.0, 30.0])
+    history.append([1.0, 1.0])
+    np.testing.assert_array_equal(history.medians(), np.median([[3, 40], [7, 30], [1, 1]], axis=0))
+    scalars = medians.RecentValues(4)
+    for value in (4.0, 1.0, 3.0, 2.0, 9.0):
+        scalars.append(value)
+    assert list(scalars) == [1.0, 3.0, 2.0, 9.0]
+    assert scalars.median() == np.median([1.0, 3.0, 2.0, 9.0])
