@@ -12,6 +12,7 @@ Run: ``python -m kinhand_ros.node --ros-args --params-file params/corrector.yaml
 
 import collections
 import dataclasses
+import gc
 import pathlib
 import signal
 import sys
@@ -79,6 +80,8 @@ class CorrectorNode(Node):
         self._apply_node_settings()
         self._intrinsics = self._settings.default_intrinsics()
         self._have_camera_info = False
+        # The last valid CameraInfo less its stamp: a camera repeats it with every frame.
+        self._camera_info_key: Optional[bytes] = None
         self._frame_id = ''
         self._points_stamps: collections.deque[int] = collections.deque(maxlen=16)
         self._load_state()
@@ -87,16 +90,20 @@ class CorrectorNode(Node):
                                 reliability=qos_profile_sensor_data.reliability,
                                 durability=qos_profile_sensor_data.durability,
                                 history=qos_profile_sensor_data.history)
-        self.create_subscription(Image, 'depth/image_raw', self._on_depth, sensor_qos)
+        # Every input is taken serialized and decoded by conversions (cheaper than rclpy's
+        # per-field conversion).
+        self.create_subscription(Image, 'depth/image_raw', self._on_depth, sensor_qos,
+                                 raw=True)
         self.create_subscription(CameraInfo, 'depth/camera_info', self._on_camera_info,
-                                 sensor_qos)
+                                 sensor_qos, raw=True)
         skeleton_qos = QoSProfile(depth=self._settings.skeleton_queue_depth,
                                   reliability=qos_profile_sensor_data.reliability,
                                   durability=qos_profile_sensor_data.durability,
                                   history=qos_profile_sensor_data.history)
-        self.create_subscription(Skeleton, 'skeleton', self._on_skeleton, skeleton_qos)
+        self.create_subscription(Skeleton, 'skeleton', self._on_skeleton, skeleton_qos,
+                                 raw=True)
         self._body_index_sub = self.create_subscription(
-            Image, 'body_index/image_raw', self._on_body_index, sensor_qos)
+            Image, 'body_index/image_raw', self._on_body_index, sensor_qos, raw=True)
 
         output_qos = QoSProfile(depth=self._settings.output_queue_depth,
                                 reliability=ReliabilityPolicy.RELIABLE)
@@ -179,27 +186,40 @@ class CorrectorNode(Node):
     def _now_s() -> float:
         return time.monotonic()
 
-    def _on_depth(self, msg: Image) -> None:
+    def _on_depth(self, raw: bytes) -> None:
         now = self._now_ns()
         self._diagnostics.count_input('depth', self._now_s())
-        self._process(self._sync.add_depth(conversions.stamp_to_ns(msg.header.stamp), msg, now))
+        msg = self._decode(conversions.image_from_cdr, raw, 'depth')
+        if msg is not None:
+            self._process(self._sync.add_depth(conversions.stamp_to_ns(msg.header.stamp), msg,
+                                               now))
 
-    def _on_skeleton(self, msg: Skeleton) -> None:
+    def _on_skeleton(self, raw: bytes) -> None:
         now = self._now_ns()
         self._diagnostics.count_input('skeleton', self._now_s())
-        self._process(self._sync.add_skeleton(conversions.stamp_to_ns(msg.header.stamp),
-                                              int(msg.body_id), msg, now))
+        msg = self._decode(conversions.skeleton_from_cdr, raw, 'skeleton')
+        if msg is not None:
+            self._process(self._sync.add_skeleton(conversions.stamp_to_ns(msg.header.stamp),
+                                                  int(msg.body_id), msg, now))
 
-    def _on_body_index(self, msg: Image) -> None:
+    def _on_body_index(self, raw: bytes) -> None:
         now = self._now_ns()
         self._diagnostics.count_input('body_index', self._now_s())
         if self._settings.body_index_mode == 'off':
             return
-        self._process(self._sync.add_body_index(conversions.stamp_to_ns(msg.header.stamp),
-                                                msg, now))
+        msg = self._decode(conversions.image_from_cdr, raw, 'body_index')
+        if msg is not None:
+            self._process(self._sync.add_body_index(conversions.stamp_to_ns(msg.header.stamp),
+                                                    msg, now))
 
-    def _on_camera_info(self, msg: CameraInfo) -> None:
+    def _on_camera_info(self, raw: bytes) -> None:
         self._diagnostics.count_input('camera_info', self._now_s())
+        key = conversions.cdr_without_stamp(raw)
+        if key is not None and key == self._camera_info_key:
+            return  # the intrinsics in use, again
+        msg = self._decode(conversions.camera_info_from_cdr, raw, 'camera_info')
+        if msg is None:
+            return
         try:
             intrinsics = conversions.camera_info_to_intrinsics(msg)
         except ConversionError as error:
@@ -209,6 +229,7 @@ class CorrectorNode(Node):
             self.get_logger().info(f'intrinsics from CameraInfo: {intrinsics}')
         self._intrinsics = intrinsics
         self._have_camera_info = True
+        self._camera_info_key = key
 
     def _on_poll(self) -> None:
         expect = (self._settings.body_index_mode == 'auto'
@@ -266,25 +287,27 @@ class CorrectorNode(Node):
             return  # shutting down (SIGINT/SIGTERM)
         settings = self._settings
         raws = decoded.raws
+        # The points and skeletons go out serialized by conversions (no message objects).
+        prefix = conversions.cdr_header(header)
         if settings.publish_points and synced.stamp_ns not in self._points_stamps:
             bodies = [raws[body.body_id] for body in result.bodies]
             primary = conversions.select_primary_body(bodies, settings.primary_body)
             if primary is not None:
                 self._points_stamps.append(synced.stamp_ns)
-                for topic, point in conversions.point_messages(
-                        header, result.bodies[primary]).items():
-                    self._point_pubs[topic].publish(point)
+                for topic, position in conversions.publishable_points(
+                        result.bodies[primary]).items():
+                    self._point_pubs[topic].publish(conversions.point_payload(prefix, position))
                     self._diagnostics.count_output(topic)
         # Built only while someone listens: they cost more than the core's last step.
         skeletons = settings.publish_skeleton and self._skeleton_pub.get_subscription_count() > 0
         statuses = settings.publish_status and self._status_pub.get_subscription_count() > 0
         for body in result.bodies:
             if skeletons:
-                self._skeleton_pub.publish(conversions.skeleton_message(
-                    header, body, raws[body.body_id]))
+                self._skeleton_pub.publish(conversions.skeleton_payload(
+                    prefix, body, raws[body.body_id]))
                 self._diagnostics.count_output('skeleton_corrected')
             if statuses:
-                self._status_pub.publish(conversions.status_message(header, body))
+                self._status_pub.publish(conversions.status_payload(prefix, body))
                 self._diagnostics.count_output(STATUS_TOPIC)
         if settings.publish_markers and self._marker_pub.get_subscription_count() > 0:
             self._marker_pub.publish(conversions.marker_array(header, result, raws,
@@ -306,6 +329,14 @@ class CorrectorNode(Node):
         self._diagnostics_pub.publish(build_diagnostic_array(
             self.get_clock().now().to_msg(), f'{self.get_fully_qualified_name()}: hand correction',
             self._frame_id, level, message, values))
+
+    def _decode(self, decode: Any, raw: bytes, what: str) -> Any:
+        """``decode(raw)``, or None (counted, logged) for bytes that are no such message."""
+        try:
+            return decode(raw)
+        except Exception as error:  # noqa: BLE001 - whatever the deserializer raises
+            self._problem(f'undecodable_{what}', f'{what} message ignored: {error}')
+            return None
 
     def _drop(self, code: str, text: str) -> None:
         self._diagnostics.count_drop(code)
@@ -384,6 +415,9 @@ def main(args: Optional[list[str]] = None) -> int:
 
         signal.signal(signal.SIGINT, request_stop)
         signal.signal(signal.SIGTERM, request_stop)
+        # Everything built so far lives as long as the node: keep it out of the cyclic
+        # collector, whose full passes over it stalled a frame for about 30 ms.
+        gc.freeze()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set():

@@ -125,6 +125,12 @@ class StampSynchronizer:
         self._depths: dict[int, tuple[Any, int]] = {}
         self._body_indexes: dict[int, tuple[Any, int]] = {}
         self._released: collections.OrderedDict[int, _Released] = collections.OrderedDict()
+        # Indexes of ``_released``, so no message scans it: how many remembered frames used
+        # each depth (and body index) stamp, and the most recent frames in release order.
+        self._released_depths: collections.Counter = collections.Counter()
+        self._released_indexes: collections.Counter = collections.Counter()
+        self._recent: collections.deque[_Released] = collections.deque(
+            maxlen=payload_memory + 1)
         self._payload_memory = payload_memory
         self._released_memory = released_memory
         self._expected_bodies: Optional[int] = None
@@ -149,6 +155,9 @@ class StampSynchronizer:
         self._depths.clear()
         self._body_indexes.clear()
         self._released.clear()
+        self._released_depths.clear()
+        self._released_indexes.clear()
+        self._recent.clear()
         self._expected_bodies = None
         self._last_released_ns = None
 
@@ -266,12 +275,17 @@ class StampSynchronizer:
         out_of_order = self._last_released_ns is not None and stamp_ns < self._last_released_ns
         self._last_released_ns = stamp_ns
         self._expected_bodies = len(group.skeletons)
-        self._released[stamp_ns] = _Released(depth_stamp, depth, body_index,
-                                             set(group.skeletons), index_stamp)
+        released = _Released(depth_stamp, depth, body_index, set(group.skeletons), index_stamp)
+        self._released[stamp_ns] = released
+        self._released_depths[depth_stamp] += 1
+        self._released_indexes[index_stamp] += 1
+        self._recent.append(released)
         while len(self._released) > self._released_memory:
-            self._released.popitem(last=False)
+            _, forgotten = self._released.popitem(last=False)
+            self._forget(self._released_depths, forgotten.depth_stamp_ns)
+            self._forget(self._released_indexes, forgotten.body_index_stamp_ns)
         if len(self._released) > self._payload_memory:
-            stale = list(self._released.values())[-self._payload_memory - 1]
+            stale = self._recent[0]
             stale.depth = stale.body_index = None
         return self._frame(stamp_ns, depth_stamp, depth, group.skeletons, body_index,
                            out_of_order=out_of_order, timed_out=timed_out)
@@ -292,10 +306,16 @@ class StampSynchronizer:
         return min(candidates, key=lambda s: (abs(s - stamp_ns), s)) if candidates else None
 
     def _released_depth_stamp(self, stamp_ns: int) -> bool:
-        return any(item.depth_stamp_ns == stamp_ns for item in self._released.values())
+        return stamp_ns in self._released_depths
 
     def _released_index_stamp(self, stamp_ns: int) -> bool:
-        return any(item.body_index_stamp_ns == stamp_ns for item in self._released.values())
+        return stamp_ns in self._released_indexes
+
+    @staticmethod
+    def _forget(counter: collections.Counter, stamp_ns: Optional[int]) -> None:
+        counter[stamp_ns] -= 1
+        if counter[stamp_ns] <= 0:
+            del counter[stamp_ns]
 
     def _evict(self, buffer: dict[int, Any], reason: str) -> None:
         while len(buffer) > self.max_pending:

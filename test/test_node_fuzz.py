@@ -27,7 +27,7 @@ import rclpy
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import CameraInfo, Image
 
 from kinhand_msgs.msg import Skeleton
@@ -73,6 +73,7 @@ KINDS = {
     'zero_k': ('problem bad_camera_info', 'CameraInfo ignored'),
     'frame_id_mismatch': ('dropped frame_id_mismatch', 'frame_id'),
     'body_id_churn': ('problem body_id_churn', 'body_id_churn'),
+    'truncated_skeleton': ('problem undecodable_skeleton', 'skeleton message ignored'),
 }
 N_GOOD = 2 + GOOD_PER_KIND * len(KINDS)
 
@@ -256,6 +257,11 @@ def inject(stream: Stream, kind: str) -> None:
             publish('depth/image_raw', stream.bad_depth(stamp))
             publish('skeleton', stream.bad_body(stamp))
             stream.settle(0.01)
+    elif kind == 'truncated_skeleton':
+        # Bytes that are no Skeleton at all: a serialized one cut short.
+        for stamp in between[:2]:
+            publish('depth/image_raw', stream.bad_depth(stamp))
+            publish('skeleton', serialize_message(stream.bad_body(stamp))[:40])
     else:
         raise AssertionError(kind)
 

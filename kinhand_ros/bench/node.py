@@ -5,10 +5,15 @@ user runs it. This process publishes pre-serialized frames (``bench.messages``) 
 contract's input topics, re-stamped for every frame, and subscribes to the outputs raw (only
 the header stamp is read), so both sides of the measurement stay cheap. Latency is from just
 before a frame's last skeleton is published to the receipt of each of its PointStamped
-outputs. A frame is lost when no ``skeleton_corrected`` with its stamp comes back.
+outputs (``latency``, taken in this process's callback; ``latency_dds`` is the same to the
+moment this process's DDS layer received the output, before its executor dispatched it).
+This process's receiving side stays lean (no parameter services, one wait for outputs that
+arrived together) so that its own executor adds as little as it can to the figure. A frame
+is lost when no ``skeleton_corrected`` with its stamp comes back.
 """
 
 import argparse
+import gc
 import json
 import os
 import subprocess
@@ -62,13 +67,17 @@ class NodeHarness:
         self.node = None
         self.executor = None
         self.publish_time: dict[int, float] = {}
+        # The same instant on the system clock, which DDS receive timestamps are on.
+        self.publish_system_ns: dict[int, int] = {}
         self.completed: dict[int, float] = {}
         self.latency_s: dict[int, list[float]] = defaultdict(list)
+        self.dds_latency_s: dict[int, list[float]] = defaultdict(list)
         self.diagnostics: dict[str, str] = {}
         self.last_output = time.monotonic()
         self.node_stderr = ''
         self.node_returncode: Optional[int] = None
         self._next_stamp_ns = START_STAMP_NS
+        self._callbacks = 0
 
     def __enter__(self) -> 'NodeHarness':
         self.process = start_node(self.ros_args, self.params_file)
@@ -96,7 +105,10 @@ class NodeHarness:
             self.node_stderr = stderr[-4000:]
 
     def _connect(self) -> None:
-        self.node = rclpy.create_node('kinhand_bench', context=self.context)
+        # No parameter services: fewer entities in every wait of this process's executor,
+        # whose time would otherwise count into each received output's latency.
+        self.node = rclpy.create_node('kinhand_bench', context=self.context,
+                                      start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -123,20 +135,25 @@ class NodeHarness:
         return (all(pub.get_subscription_count() > 0 for pub in self.publishers.values())
                 and all(sub.get_publisher_count() > 0 for sub in self.subscriptions))
 
-    def _on_point(self, raw: bytes) -> None:
+    def _on_point(self, raw: bytes, info: dict) -> None:
         received = time.monotonic()
+        self._callbacks += 1
         stamp = stamp_of(raw)
         published = self.publish_time.get(stamp)
         if published is not None:
             self.latency_s[stamp].append(received - published)
+            self.dds_latency_s[stamp].append(
+                (info['received_timestamp'] - self.publish_system_ns[stamp]) / 1e9)
         self.last_output = received
 
     def _on_frame(self, raw: bytes) -> None:
         received = time.monotonic()
+        self._callbacks += 1
         self.completed.setdefault(stamp_of(raw), received)
         self.last_output = received
 
     def _on_diagnostics(self, message: DiagnosticArray) -> None:
+        self._callbacks += 1
         for status in message.status:
             self.diagnostics = {item.key: item.value for item in status.values}
 
@@ -152,6 +169,7 @@ class NodeHarness:
         messages = frame.stamped(stamp_ns)
         for index, (topic, raw) in enumerate(messages):
             if index == len(messages) - 1:
+                self.publish_system_ns[stamp_ns] = time.time_ns()
                 self.publish_time[stamp_ns] = time.monotonic()
             self.publishers[topic].publish(raw)
         return stamp_ns
@@ -167,7 +185,18 @@ class NodeHarness:
             if remaining <= 0:
                 return False
             self.executor.spin_once(timeout_sec=min(remaining, 0.05))
+            self._handle_ready(condition)
         return True
+
+    def _handle_ready(self, condition: Callable[[], bool]) -> None:
+        # rclpy starts a new wait whenever spin_once's timeout changes, so the outputs that
+        # arrived together would each wait for a wait set of their own; a zero timeout
+        # handles them from one wait.
+        while not condition():
+            handled = self._callbacks
+            self.executor.spin_once(timeout_sec=0)
+            if self._callbacks == handled:
+                return
 
     def drain(self, quiet_s: float = 0.5, limit_s: float = 10.0) -> None:
         """Handle callbacks until no output came for ``quiet_s`` (at most ``limit_s``)."""
@@ -189,7 +218,9 @@ def paced_run(harness: NodeHarness, frames: Sequence[SerializedFrame], count: in
 
     Returns:
         ``rate_hz``; ``achieved_hz`` (the publishing rate reached); ``frames``; ``lost``
-        (published frames without output); ``latency`` summary (ms) over every PointStamped;
+        (published frames without output); ``latency`` summary (ms) over every PointStamped,
+        to its callback here; ``latency_dds`` the same to its DDS receive timestamp (before
+        this process's executor dispatched it; system clock);
         ``node_cpu`` (node CPU seconds over wall seconds, 1.0 = one core busy) and
         ``bench_cpu`` (the same for this publishing process).
     """
@@ -211,11 +242,13 @@ def paced_run(harness: NodeHarness, frames: Sequence[SerializedFrame], count: in
     node_cpu = (cpu_seconds(harness.pid) - cpu_node) / wall
     bench_cpu = (time.process_time() - cpu_bench) / wall
     latency = [value for stamp in stamps for value in harness.latency_s.get(stamp, [])]
+    latency_dds = [value for stamp in stamps for value in harness.dds_latency_s.get(stamp, [])]
     lost = sum(stamp not in harness.completed for stamp in stamps)
     harness.drain(0.3)
     achieved = (count - 1) / published_s if count > 1 and published_s > 0 else float(rate_hz)
     return {'rate_hz': float(rate_hz), 'achieved_hz': achieved,
             'frames': count, 'lost': int(lost), 'latency': summarize(latency),
+            'latency_dds': summarize(latency_dds),
             'node_cpu': float(node_cpu), 'bench_cpu': float(bench_cpu)}
 
 
@@ -306,7 +339,9 @@ def memory_benchmark(frames: Sequence[SerializedFrame], checkpoints: Sequence[in
                 tables[str(index + 1)] = _table_entries(harness.diagnostics)
                 # Keep the bookkeeping of this process small over a long run.
                 harness.publish_time.clear()
+                harness.publish_system_ns.clear()
                 harness.latency_s.clear()
+                harness.dds_latency_s.clear()
                 harness.completed.clear()
         elapsed = time.monotonic() - started
     first, last = str(checkpoints[0]), str(checkpoints[-1])
@@ -358,6 +393,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--out', type=Path, required=True)
     args = parser.parse_args(argv)
     clip = [serialize_frame(frame) for frame in paper_frames(args.frames)]
+    # The clip and the rendering live to the end: out of the cyclic collector's full
+    # passes, which would otherwise stall a receipt now and then.
+    gc.freeze()
     ladder = [float(rate) for rate in args.ladder.split(',') if rate]
     figures = {'transport': os.environ.get(PROFILE_ENV) and 'large_shm' or 'default'}
     figures['latency'] = node_benchmark(

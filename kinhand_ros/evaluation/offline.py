@@ -19,10 +19,10 @@ from typing import Any, Callable, Iterator, Optional
 
 import numpy as np
 import yaml
-from rclpy.serialization import serialize_message
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader
 
 from kinhand_ros import conversions
+from kinhand_ros.bag_io import BagWriter, read_messages
 from kinhand_ros.bag_types import typestore
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.corrector import HandCorrector
@@ -97,22 +97,35 @@ def load_params(path: Optional[Path]) -> tuple[CorrectorConfig, NodeConfig]:
 
 
 class OfflineCorrector:
-    """Turns a time-ordered stream of decoded input messages into output messages."""
+    """Turns a time-ordered stream of decoded input messages into serialized outputs."""
 
     def __init__(self, corrector_config: CorrectorConfig, node_config: NodeConfig,
-                 topics: Topics, result: OfflineResult) -> None:
+                 topics: Topics, result: OfflineResult, serialize_outputs: bool = True) -> None:
+        """Create the corrector.
+
+        Args:
+            corrector_config: the core's settings.
+            node_config: the node's settings that apply offline.
+            topics: the input topic names and the output namespace.
+            result: filled as frames are corrected.
+            serialize_outputs: return the output messages; False only fills ``result``.
+        """
         self.corrector = HandCorrector(corrector_config)
         self.node_config = node_config
         self.topics = topics
         self.result = result
+        self.serialize_outputs = serialize_outputs
         self.intrinsics = node_config.default_intrinsics()
         self.sync = StampSynchronizer(
             tolerance_ns=int(node_config.sync_tolerance_s * 1e9),
             max_wait_ns=int(node_config.sync_max_wait_s * 1e9),
             max_pending=node_config.sync_buffer_frames, expect_body_index=False)
 
-    def add(self, topic: str, message: Any, now_ns: int) -> list[tuple[str, Any]]:
-        """Add one input message; return the output (topic, message) pairs it completes."""
+    def add(self, topic: str, message: Any, now_ns: int) -> list[tuple[str, bytes]]:
+        """Add one input message; return the (topic, CDR) outputs of the frames it completes.
+
+        The list is empty when ``serialize_outputs`` is False (``result`` is filled either way).
+        """
         frames = []
         stamp = conversions.stamp_to_ns(message.header.stamp) if hasattr(
             message, 'header') else 0
@@ -130,14 +143,14 @@ class OfflineCorrector:
         frames += self.sync.poll(now_ns)
         return [output for frame in frames for output in self._correct(frame)]
 
-    def finish(self) -> list[tuple[str, Any]]:
+    def finish(self) -> list[tuple[str, bytes]]:
         """Settle every frame still waiting; return its outputs."""
         outputs = [output for frame in self.sync.poll(END_OF_TIME_NS)
                    for output in self._correct(frame)]
         self.result.problems.update(self.sync.drops)
         return outputs
 
-    def _correct(self, synced) -> Iterator[tuple[str, Any]]:
+    def _correct(self, synced) -> Iterator[tuple[str, bytes]]:
         try:
             decoded = conversions.frame_from_messages(
                 synced.stamp_ns, synced.depth, synced.skeletons, synced.body_index,
@@ -150,23 +163,31 @@ class OfflineCorrector:
         frame_result = self.corrector.process(decoded.frame)
         self.result.core_time_s += time.perf_counter() - started
         self.result.frames += 1
-        header = conversions.make_header(
-            synced.stamp_ns, self.node_config.output_frame_id or decoded.frame_id)
+        header = None
+        if self.serialize_outputs:
+            # Serialized directly (conversions' payloads): building the rclpy messages and
+            # serializing them cost 0.3 ms per frame, a fifth of everything but the core.
+            header = conversions.cdr_header(conversions.make_header(
+                synced.stamp_ns, self.node_config.output_frame_id or decoded.frame_id))
         bodies = list(decoded.frame.skeletons)
         primary = conversions.select_primary_body(bodies, self.node_config.primary_body)
+        skeletons = self.result.skeletons[synced.stamp_ns]
         for body_result in frame_result.bodies:
-            raw = decoded.raws[int(body_result.body_id)]
-            self.result.skeletons[synced.stamp_ns][int(body_result.body_id)] = (
-                conversions.finite_positions(body_result, raw))
-            yield self.topics.output('skeleton_corrected'), conversions.skeleton_message(
-                header, body_result, raw)
-            yield self.topics.output('skeleton_corrected/status'), conversions.status_message(
-                header, body_result)
-            if primary is not None and int(body_result.body_id) == bodies[primary].body_id:
-                for name, point in conversions.point_messages(header, body_result).items():
-                    self.result.points[name][synced.stamp_ns] = np.array(
-                        [point.point.x, point.point.y, point.point.z])
-                    yield self.topics.output(name), point
+            body_id = int(body_result.body_id)
+            raw = decoded.raws[body_id]
+            positions = skeletons[body_id] = conversions.finite_positions(body_result, raw)
+            if header is not None:
+                yield self.topics.output('skeleton_corrected'), conversions.skeleton_payload(
+                    header, body_result, raw)
+                yield (self.topics.output('skeleton_corrected/status'),
+                       conversions.status_payload(header, body_result))
+            if primary is None or body_id != bodies[primary].body_id:
+                continue
+            for name, position in conversions.publishable_points(body_result).items():
+                self.result.points[name][synced.stamp_ns] = np.array(
+                    [float(position[0]), float(position[1]), float(position[2])])
+                if header is not None:
+                    yield self.topics.output(name), conversions.point_payload(header, position)
 
 
 OUTPUT_TYPES = {
@@ -202,13 +223,14 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
     started = time.perf_counter()
     result = OfflineResult()
     offline = OfflineCorrector(corrector_config or CorrectorConfig(),
-                               node_config or NodeConfig(), topics, result)
+                               node_config or NodeConfig(), topics, result,
+                               serialize_outputs=out_path is not None)
     inputs = {topics.depth, topics.camera_info, topics.skeleton, topics.body_index}
     store = typestore()
     with Reader(in_path) as reader:
         writer = None
         if out_path is not None:
-            writer = Writer(out_path, version=9, storage_plugin=StoragePlugin.MCAP)
+            writer = BagWriter(out_path, version=9)
             writer.open()
         try:
             copies, outputs = {}, {}
@@ -221,11 +243,13 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
                     outputs[topics.output(name)] = writer.add_connection(
                         topics.output(name), msgtype, typestore=store)
             # rosbags decodes images straight into numpy arrays, much faster than rclpy; the
-            # conversions module reads either kind of message.
+            # conversions module reads either kind of message. read_messages hands out views
+            # of the bag's chunks, so neither the decoding nor the copy into the output bag
+            # copies the images (conversions makes the core's own copy).
             wanted = {connection.id for connection in reader.connections
                       if connection.topic in inputs}
             last_time = 0
-            for connection, log_time, raw in reader.messages():
+            for connection, log_time, raw in read_messages(reader):
                 last_time = log_time
                 if connection.id in copies:
                     writer.write(copies[connection.id], log_time, raw)
@@ -235,12 +259,12 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
                 before = result.frames
                 for topic, output in offline.add(connection.topic, message, log_time):
                     if writer is not None:
-                        writer.write(outputs[topic], log_time, serialize_message(output))
+                        writer.write(outputs[topic], log_time, output)
                 if progress is not None and result.frames != before:
                     progress(result.frames)
             for topic, output in offline.finish():
                 if writer is not None:
-                    writer.write(outputs[topic], last_time, serialize_message(output))
+                    writer.write(outputs[topic], last_time, output)
         finally:
             if writer is not None:
                 writer.close()

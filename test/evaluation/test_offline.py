@@ -7,6 +7,7 @@ from rosbags.rosbag2 import Reader
 
 from geometry_msgs.msg import PointStamped
 from kinhand_msgs.msg import CorrectionStatus, Skeleton
+from kinhand_ros import conversions
 from kinhand_ros.core.corrector import HandCorrector
 from kinhand_ros.evaluation.offline import correct_bag, load_params, main
 from kinhand_ros.sim.bag import fixture_bag, read_frames, read_truth
@@ -46,6 +47,33 @@ def test_the_corrected_bag_holds_the_inputs_and_one_output_per_frame_and_body(tm
         stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
         assert stamp in stamps
         assert message.header.frame_id == 'kinect2_ir_optical_frame'
+
+
+def test_the_corrected_bag_copies_the_inputs_byte_for_byte_in_order(tmp_path):
+    bag = fixture_bag('crossing_short')
+    correct_bag(bag, tmp_path / 'out')
+    with Reader(bag) as reader:
+        inputs = [(c.topic, c.msgtype, time, raw) for c, time, raw in reader.messages()]
+    with Reader(tmp_path / 'out') as reader:
+        copied = [(c.topic, c.msgtype, time, raw) for c, time, raw in reader.messages()
+                  if not c.topic.startswith(('/hand_', '/wrist_', '/skeleton_corrected'))]
+    assert len(inputs) > 100
+    assert copied == inputs
+
+
+def test_the_results_are_the_same_with_and_without_an_output_bag(tmp_path):
+    bag = fixture_bag('two_bodies_short')
+    written, computed = correct_bag(bag, tmp_path / 'out'), correct_bag(bag, None)
+    assert written.frames == computed.frames > 0
+    assert written.problems == computed.problems
+    for mine, theirs in ((written.points, computed.points),
+                         (written.skeletons, computed.skeletons)):
+        assert mine.keys() == theirs.keys()
+        for key in mine:
+            assert mine[key].keys() == theirs[key].keys()
+            for inner in mine[key]:
+                assert np.array_equal(mine[key][inner], theirs[key][inner])
+    assert sum(len(points) for points in computed.points.values()) > written.frames
 
 
 def test_offline_gives_what_the_core_gives_frame_by_frame(tmp_path):
