@@ -71,7 +71,14 @@ class CorrectorNode(Node):
         self._settings = self._read(NodeConfig, self._node_names)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        started = time.monotonic()
         self._corrector = HandCorrector(self._core_config)
+        loaded_s = time.monotonic() - started
+        if loaded_s > 5.0:
+            # numba compiled the kernels: the first start after installing (later ones load
+            # them from numba's cache in about a second).
+            self.get_logger().info(f"compiled the core's kernels in {loaded_s:.0f} s "
+                                   '(once after installing; cached for later starts)')
         self._sync = StampSynchronizer()
         self._diagnostics = CorrectorDiagnostics(self._settings.diagnostics_window_s)
         self._throttle = WarningThrottle(self._settings.warn_throttle_s)
