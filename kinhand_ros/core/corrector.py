@@ -20,7 +20,7 @@ from kinhand_ros.core.body_region import (BodyRegion, Roi, body_roi, extract_bod
                                           usable_joints)
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import (Capsule, HandQuery, HandSearch, HandSegment,
-                                            find_hands)
+                                            find_hand_in)
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
@@ -227,26 +227,13 @@ class HandCorrector:
         index_of = {}
         if frame.body_index_ids:
             index_of = {body_id: index for index, body_id in frame.body_index_ids.items()}
-        # Every body's arms are prepared first, then every hand is searched at once, then
-        # every arm is finished: the hand search's numpy calls are paid once per frame.
-        works: list = []
+        results = []
         for order, skeleton in enumerate(frame.skeletons):
             if problem or order >= self._config.max_bodies:
-                works.append(self._passed_on(skeleton, problem or 'too_many_bodies'))
+                results.append(self._passed_on(skeleton, problem or 'too_many_bodies'))
                 continue
-            works.append(self._begin_body(frame, skeleton, stamp_s,
-                                          index_of.get(skeleton.body_id)))
-        started = time.perf_counter()
-        arm_works = [arm for work in works if isinstance(work, _BodyWork)
-                     for arm in work.arms.values()]
-        queries = [arm.query for arm in arm_works if arm.query is not None]
-        segments = iter(find_hands(queries, frame.intrinsics))
-        for arm in arm_works:
-            if arm.query is not None:
-                arm.segment = next(segments)
-        results = [self._end_body(work) if isinstance(work, _BodyWork) else work
-                   for work in works]
-        self._timings['arms'] += time.perf_counter() - started
+            results.append(self._process_body(frame, skeleton, stamp_s,
+                                              index_of.get(skeleton.body_id)))
         if saved is not None:
             self._bodies = saved
         total = time.perf_counter() - start
@@ -315,12 +302,8 @@ class HandCorrector:
         return BodyResult(skeleton.body_id, skeleton.positions.copy(), skeleton.states.copy(),
                           methods, arms)
 
-    def _begin_body(self, frame: Frame, skeleton: BodySkeleton, stamp_s: float,
-                    index_value: Optional[int]):
-        """Steps 1-3 of one body, and its arms' hand searches to run: a ``_BodyWork``.
-
-        Returns the finished ``BodyResult`` instead when the body cannot be corrected.
-        """
+    def _process_body(self, frame: Frame, skeleton: BodySkeleton, stamp_s: float,
+                      index_value: Optional[int]) -> BodyResult:
         config = self._config
         body = self._bodies.pop(skeleton.body_id, None) or self._new_body(stamp_s)
         # Re-inserted, so the dict runs from the least to the most recently seen body.
@@ -348,32 +331,35 @@ class HandCorrector:
         arms_started = time.perf_counter()
         axes = kinematics.body_axes(skeleton.positions)
         thighs = _thigh_capsules(skeleton, usable, config.thigh_radius_m)
-        arms = {side: self._begin_arm(body.arms[side], chain, skeleton, usable, axes, region,
-                                      split, frame.intrinsics, stamp_s, thighs)
-                for side, chain in ARMS.items()}
-        done = time.perf_counter()
-        self._timings['region'] += split_started - started
-        self._timings['split'] += arms_started - split_started
-        self._timings['arms'] += done - arms_started
-        return _BodyWork(skeleton, arms)
-
-    def _end_body(self, work: '_BodyWork') -> BodyResult:
-        """The body's result once its hands have been searched."""
-        skeleton = work.skeleton
         positions = skeleton.positions.copy()
         methods = np.zeros(JOINT_COUNT, dtype=np.uint8)      # PASSED_THROUGH
         arms = {}
-        for side, arm in work.arms.items():
-            result = arm.result if arm.result is not None else self._end_arm(arm)
+        for side, chain in ARMS.items():
+            result = self._process_arm(body.arms[side], chain, skeleton, usable, axes, region,
+                                       split, frame.intrinsics, stamp_s, thighs)
             arms[side] = result
-            chain = arm.chain
             for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
                 methods[joint] = estimate.method
                 if estimate.method != _FAILED:
                     positions[joint] = estimate.position
+        done = time.perf_counter()
+        self._timings['region'] += split_started - started
+        self._timings['split'] += arms_started - split_started
+        self._timings['arms'] += done - arms_started
         return BodyResult(skeleton.body_id, positions, skeleton.states.copy(), methods, arms)
 
-    # Per arm -----------------------------------------------------------------------------
+    def _process_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+                     usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
+                     intrinsics: Intrinsics, stamp_s: float,
+                     exclude: tuple[Capsule, ...]) -> ArmResult:
+        """Steps 3 and 4 of one arm."""
+        work = self._begin_arm(state, chain, skeleton, usable, axes, region, split, intrinsics,
+                               stamp_s, exclude)
+        if work.result is not None:
+            return work.result
+        if work.query is not None:
+            work.segment = find_hand_in(work.query, intrinsics)
+        return self._end_arm(work)
 
     def _begin_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                    usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
@@ -584,7 +570,7 @@ class HandCorrector:
 
 @dataclass
 class _ArmWork:
-    """One arm between its preparation and its hand: what ``_end_arm`` needs.
+    """One arm between step 3 and its hand search: what ``_end_arm`` needs.
 
     ``result`` is set instead when the arm was settled without a hand search.
     """
@@ -604,14 +590,6 @@ class _ArmWork:
     reason: str = ''
     segment: Optional[HandSegment] = None
     result: Optional[ArmResult] = None
-
-
-@dataclass
-class _BodyWork:
-    """One body between its preparation and its hands."""
-
-    skeleton: BodySkeleton
-    arms: dict[Side, _ArmWork]
 
 
 def _tracker(skeleton: BodySkeleton, joint: int, usable: np.ndarray,

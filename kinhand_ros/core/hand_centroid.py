@@ -239,17 +239,8 @@ def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int]
     Returns:
         The hand segment (empty when no pixel is left).
     """
-    return find_hands([HandQuery(depth, candidates, offset, search, starts, front)],
-                      intrinsics)[0]
-
-
-def find_hands(queries: Sequence[HandQuery], intrinsics: Intrinsics) -> list[HandSegment]:
-    """``find_hand`` for several arms: every arm of every body of a frame.
-
-    Returns:
-        One segment per query, in order.
-    """
-    return [_find_one(query, intrinsics) for query in queries]
+    return find_hand_in(HandQuery(depth, candidates, offset, search, starts, front),
+                        intrinsics)
 
 
 _NO_FRONT = np.zeros((0, 0), dtype=np.bool_)
@@ -273,7 +264,8 @@ def warm_up() -> None:
               depth > 0)
 
 
-def _find_one(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
+def find_hand_in(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
+    """``find_hand`` of the arguments held by ``query``."""
     search = query.search
     basis = np.array(_forearm_basis(search.axis), dtype=np.float64)
     starts = np.array([np.asarray(start, dtype=np.float64) for start in query.starts],
