@@ -294,3 +294,20 @@ def test_every_skeleton_is_released_once_under_any_interleaving(seed, frames, wi
             assert frame.body_index == ('index', frame.stamp_ns)
     assert not any(sync.drops.values())
     assert sync.pending() == {'skeleton': 0, 'depth': 0, 'body_index': 0}
+
+
+def test_a_recording_replayed_again_and_again_is_released_again_with_bounded_memory():
+    # A recording longer than the remembered stamps: each replay releases it again.
+    sync = StampSynchronizer(released_memory=30)
+    released = 0
+    for replay in range(4):
+        now = replay * 1000 * FRAME_NS
+        for index in range(40):
+            stamp = index * FRAME_NS
+            released += len(sync.add_depth(stamp, depth(stamp), now_ns=now + stamp))
+            released += len(sync.add_skeleton(stamp, 3, skeleton(stamp, 3), now_ns=now + stamp))
+        released += len(sync.poll(now_ns=now + 10_000 * FRAME_NS))
+        # The duplicate checks' indexes hold no more stamps than the frames remembered.
+        assert len(sync._released_depths) <= len(sync._released) <= 30
+        assert len(sync._released_indexes) <= len(sync._released)
+    assert released == 4 * 40
