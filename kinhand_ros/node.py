@@ -52,6 +52,13 @@ STATUS_TOPIC = 'skeleton_corrected/status'
 SYNC_POLL_PERIOD_S = 0.02
 
 
+def _sensor_qos(depth: int) -> QoSProfile:
+    """The contract's input QoS (sensor data: best effort, volatile, keep last) of ``depth``."""
+    return QoSProfile(depth=depth, reliability=qos_profile_sensor_data.reliability,
+                      durability=qos_profile_sensor_data.durability,
+                      history=qos_profile_sensor_data.history)
+
+
 class CorrectorNode(Node):
     """Corrects the hands and wrists of every skeleton from the depth image."""
 
@@ -93,22 +100,15 @@ class CorrectorNode(Node):
         self._points_stamps: collections.deque[int] = collections.deque(maxlen=16)
         self._load_state()
 
-        sensor_qos = QoSProfile(depth=self._settings.input_queue_depth,
-                                reliability=qos_profile_sensor_data.reliability,
-                                durability=qos_profile_sensor_data.durability,
-                                history=qos_profile_sensor_data.history)
+        sensor_qos = _sensor_qos(self._settings.input_queue_depth)
         # Every input is taken serialized and decoded by conversions (cheaper than rclpy's
         # per-field conversion).
         self.create_subscription(Image, 'depth/image_raw', self._on_depth, sensor_qos,
                                  raw=True)
         self.create_subscription(CameraInfo, 'depth/camera_info', self._on_camera_info,
                                  sensor_qos, raw=True)
-        skeleton_qos = QoSProfile(depth=self._settings.skeleton_queue_depth,
-                                  reliability=qos_profile_sensor_data.reliability,
-                                  durability=qos_profile_sensor_data.durability,
-                                  history=qos_profile_sensor_data.history)
-        self.create_subscription(Skeleton, 'skeleton', self._on_skeleton, skeleton_qos,
-                                 raw=True)
+        self.create_subscription(Skeleton, 'skeleton', self._on_skeleton,
+                                 _sensor_qos(self._settings.skeleton_queue_depth), raw=True)
         self._body_index_sub = self.create_subscription(
             Image, 'body_index/image_raw', self._on_body_index, sensor_qos, raw=True)
 

@@ -4,7 +4,6 @@ import dataclasses
 from typing import Iterator, Sequence
 
 import cv2
-import numpy as np
 
 from kinhand_ros.core.types import Frame, Intrinsics
 from kinhand_ros.sim import SCENES, SceneConfig, generate

@@ -18,7 +18,6 @@ from typing import Optional, Sequence
 import numba
 import numpy as np
 
-from kinhand_ros.core.medians import median
 from kinhand_ros.core.types import Intrinsics
 
 
@@ -28,6 +27,8 @@ _KERNEL_STEPS = np.array([2.5, 1.75, 1.25, 1.0, 1.0])
 # A flying pixel may lie this far beyond the hand's kept pixels along the forearm (rounding
 # only: one in the column of the hand's last pixel lies no farther along than that pixel).
 _FLYING_MARGIN_M = 1e-6
+# The hand's depth is the mean of its pixels' depths within this of their median.
+_HAND_INLIER_M = 0.08
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,7 @@ def binary_centroid(mask: np.ndarray) -> Optional[tuple[float, float, int]]:
     return float(cols.mean()), float(rows.mean()), int(rows.size)
 
 
-def robust_depth(depths: np.ndarray, inlier_m: float = 0.08) -> Optional[float]:
+def robust_depth(depths: np.ndarray, inlier_m: float = _HAND_INLIER_M) -> Optional[float]:
     """The hand's depth: the mean of the depths within ``inlier_m`` of their median.
 
     Flying pixels at the hand's silhouette lie between the hand and what is behind it, far
@@ -81,14 +82,7 @@ def robust_depth(depths: np.ndarray, inlier_m: float = 0.08) -> Optional[float]:
     depths = depths[np.isfinite(depths) & (depths > 0)]
     if depths.size == 0:
         return None
-    return _robust_valid_depth(depths, inlier_m)
-
-
-def _robust_valid_depth(depths: np.ndarray, inlier_m: float = 0.08) -> float:
-    """``robust_depth`` of depths known to be finite and positive (at least one)."""
-    middle = median(depths)
-    inliers = depths[np.abs(depths - middle) <= inlier_m]
-    return float(inliers.mean()) if inliers.size else middle
+    return float(_robust_depth_of(depths.astype(np.float64), float(inlier_m)))
 
 
 def centroid_position(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray,
@@ -127,9 +121,7 @@ class Capsule:
 def inside_capsules(points: np.ndarray, capsules: tuple[Capsule, ...]) -> np.ndarray:
     """(n,) bool: the points (n, 3) lying inside any of ``capsules``."""
     points = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
-    table = _capsule_table(capsules)
-    return np.array([_in_capsules(x, y, z, table) for x, y, z in points.tolist()],
-                    dtype=bool)
+    return _inside_each(points, _capsule_table(capsules))
 
 
 def _capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
@@ -141,6 +133,16 @@ def _capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
         rows.append([*start.tolist(), *segment.tolist(), max(float(segment @ segment), 1e-12),
                      capsule.radius_m ** 2])
     return np.array(rows, dtype=np.float64).reshape(len(rows), 8)
+
+
+@numba.njit(cache=True, nogil=True)
+def _inside_each(points: np.ndarray, capsules: np.ndarray) -> np.ndarray:
+    """``_in_capsules`` of every row of ``points`` (n, 3)."""
+    inside = np.zeros(points.shape[0], np.bool_)
+    for index in range(points.shape[0]):
+        inside[index] = _in_capsules(points[index, 0], points[index, 1], points[index, 2],
+                                     capsules)
+    return inside
 
 
 @numba.njit(cache=True, nogil=True)
@@ -432,7 +434,7 @@ def _hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
         if hand[index]:
             hand_pixels[filled] = kept[index]
             filled += 1
-    hand_depth = _robust_depth_of(pixel_z[hand_pixels])
+    hand_depth = _robust_depth_of(pixel_z[hand_pixels], _HAND_INLIER_M)
     flying = np.empty(0, np.int64)
     if recover:
         flying = _flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y,
@@ -452,13 +454,13 @@ def _hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
 
 
 @numba.njit(cache=True, nogil=True)
-def _robust_depth_of(depths: np.ndarray) -> float:
-    """``_robust_valid_depth`` compiled: the mean of the depths within 8 cm of their median."""
+def _robust_depth_of(depths: np.ndarray, inlier_m: float) -> float:
+    """``robust_depth`` of depths known to be finite and positive (at least one)."""
     middle = np.median(depths)
     total = 0.0
     inliers = 0
     for value in depths:
-        if abs(value - middle) <= 0.08:
+        if abs(value - middle) <= inlier_m:
             total += value
             inliers += 1
     return total / inliers if inliers else middle

@@ -175,7 +175,7 @@ class OfflineCorrector:
         for body_result in frame_result.bodies:
             body_id = int(body_result.body_id)
             raw = decoded.raws[body_id]
-            positions = skeletons[body_id] = conversions.finite_positions(body_result, raw)
+            skeletons[body_id] = conversions.finite_positions(body_result, raw)
             if header is not None:
                 yield self.topics.output('skeleton_corrected'), conversions.skeleton_payload(
                     header, body_result, raw)

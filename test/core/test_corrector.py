@@ -8,7 +8,7 @@ import pytest
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.corrector import HandCorrector
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
-from kinhand_ros.core.types import BodySkeleton, Frame, Intrinsics, Method
+from kinhand_ros.core.types import BodySkeleton, Intrinsics, Method
 from kinhand_ros.sim import SCENES, generate
 
 

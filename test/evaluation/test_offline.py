@@ -7,7 +7,6 @@ from rosbags.rosbag2 import Reader
 
 from geometry_msgs.msg import PointStamped
 from kinhand_msgs.msg import CorrectionStatus, Skeleton
-from kinhand_ros import conversions
 from kinhand_ros.core.corrector import HandCorrector
 from kinhand_ros.evaluation.offline import correct_bag, load_params, main
 from kinhand_ros.sim.bag import fixture_bag, read_frames, read_truth
