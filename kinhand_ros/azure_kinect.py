@@ -19,7 +19,7 @@ image comes from somewhere else under another name for the same optical frame.
 Confidence. The upstream driver publishes no per-joint confidence: it colours the markers by
 body (``BODY_COLOUR_PALETTE[body_id % 8]``). Some forks encode the K4ABT confidence level in
 the colour instead (red NONE, blue LOW, green MEDIUM or HIGH; the recording in
-``shared/data/azure_kinect_body_tracking`` is one). Confidence maps to tracking states as
+``test/data/azure_kinect_body_tracking`` is one). Confidence maps to tracking states as
 NONE -> NOT_TRACKED, LOW -> INFERRED (K4ABT's LOW is a predicted, likely occluded joint),
 MEDIUM and HIGH -> TRACKED. Where no confidence is encoded, every reported joint is assumed
 TRACKED: the driver publishes only bodies K4ABT tracks, and nothing marks one joint weaker
@@ -127,7 +127,7 @@ K = K4abtJoint
 # is the weakest state of its sources; a joint with a missing source is NOT_TRACKED at the
 # origin. Every Kinect v2 joint has a sensible source in K4ABT; K4ABT's NOSE, EYE_*, EAR_*
 # have no Kinect v2 counterpart and are dropped. The spine proportions quoted are medians
-# over the recording in shared/data/azure_kinect_body_tracking.
+# over the recording in test/data/azure_kinect_body_tracking.
 JOINT_TABLE: tuple[tuple[Joint, tuple[tuple[K4abtJoint, float], ...]], ...] = (
     # Direct: both are the pelvis centre, the root of either skeleton.
     (Joint.SPINE_BASE, ((K.PELVIS, 1.0),)),

@@ -16,8 +16,9 @@ from kinhand_ros.conversions import marker_frame_from_msg
 from kinhand_ros.core.config import validate_value
 from kinhand_ros.core.joints import JOINT_COUNT, Joint, TrackingState
 
-RECORDING = (pathlib.Path(__file__).resolve().parents[1].parent / 'shared' / 'data'
-             / 'azure_kinect_body_tracking' / 'body_tracking_data.bag')
+# A copy of ../shared/data/azure_kinect_body_tracking (MIT licence, see its README).
+RECORDING = (pathlib.Path(__file__).resolve().parent / 'data' / 'azure_kinect_body_tracking'
+             / 'body_tracking_data.bag')
 
 BLUE = (0.0, 0.0, 1.0, 1.0)
 GREEN = (0.0, 1.0, 0.0, 1.0)

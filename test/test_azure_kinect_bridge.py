@@ -31,8 +31,8 @@ from kinhand_ros.tools.replay_azure import (DEPTH_MODES, read_marker_arrays, to_
                                             to_ros2_marker_array)
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-RECORDING = (REPO.parent / 'shared' / 'data' / 'azure_kinect_body_tracking'
-             / 'body_tracking_data.bag')
+# A copy of ../shared/data/azure_kinect_body_tracking (MIT licence, see its README).
+RECORDING = REPO / 'test' / 'data' / 'azure_kinect_body_tracking' / 'body_tracking_data.bag'
 NAMESPACE = '/azure_test'
 DISCOVERY_TIMEOUT_S = 30.0
 REPLY_TIMEOUT_S = 10.0

@@ -2,7 +2,7 @@
 
 Publishes the recording's ``visualization_msgs/MarkerArray`` messages on
 ``body_tracking_data`` (remappable) at the recorded pace times ``--rate``. The recording in
-``shared/data/azure_kinect_body_tracking`` has no depth image, so ``--synthetic-depth`` adds
+``test/data/azure_kinect_body_tracking`` has no depth image, so ``--synthetic-depth`` adds
 what the driver would send beside the markers, rendered from the skeletons: a
 ``depth/image_raw`` (512x512, or 320x288 with ``--depth-mode NFOV_2X2BINNED``; ``32FC1``
 metres or ``16UC1`` millimetres), its ``depth/camera_info``, and with ``--body-index`` a
