@@ -36,7 +36,8 @@ def quick_run(tmp_path_factory):
 
 
 def test_every_section_is_measured(quick_run):
-    for section in ('machine', 'core', 'bodies', 'pixels', 'node', 'offline'):
+    for section in ('machine', 'core', 'core_paced', 'bodies', 'bodies_paced', 'pixels', 'node',
+                    'offline'):
         assert section in quick_run, section
     assert set(quick_run['bodies']) == {str(count) for count in BODY_COUNTS}
     assert set(quick_run['pixels']) == {f'{w}x{h}' for w, h in PIXEL_SIZES}
@@ -68,7 +69,16 @@ def test_the_quick_run_really_ran(quick_run):
     core = quick_run['core']
     assert core['core']['n'] == QUICK.core_frames - QUICK.core_warmup
     assert core['core']['median_ms'] > 0 and core['median_blur']['median_ms'] > 0
-    assert quick_run['bodies']['6']['bodies'] == 6.0
+    paced = quick_run['core_paced']
+    assert paced['core']['n'] == QUICK.core_frames - QUICK.core_warmup
+    assert paced['control']['after_idle_us'] > 0 and paced['control']['warm_us'] > 0
+    six, one = quick_run['bodies']['6'], quick_run['bodies']['1']
+    assert six['bodies'] == 6.0
+    # One body is the per-frame part plus one body; six are the per-frame part plus six.
+    assert six['frame_part_ms'] + six['per_extra_body_ms'] == pytest.approx(
+        one['core']['median_ms'])
+    assert six['frame_part_ms'] + 6 * six['per_extra_body_ms'] == pytest.approx(
+        six['core']['median_ms'])
     assert quick_run['pixels']['1024x1024']['pixels'] == 1024 * 1024
     node = quick_run['node']['large_shm']
     at_30 = node['latency']['at_30hz']

@@ -24,13 +24,16 @@ STEPS = ('region', 'split', 'arms')
 
 
 def time_core(frames: Sequence[Frame], warmup: int,
-              transform: Optional[Callable[[Frame], Frame]] = None) -> dict:
+              transform: Optional[Callable[[Frame], Frame]] = None,
+              idle_s: float = 0.0) -> dict:
     """Time the core on ``frames[warmup:]`` after processing ``frames[:warmup]``.
 
     Args:
         frames: a clip of one scene, in order.
         warmup: frames processed before timing starts (tables built, caches warm).
         transform: applied to every frame before it is processed (outside the timing).
+        idle_s: the process sleeps this long before each timed call (core and medianBlur
+            alike), as between the frames of a camera; 0 times them back to back.
 
     Returns:
         ``core`` and ``median_blur`` wall-time summaries (ms), ``ratio`` (median core /
@@ -51,10 +54,12 @@ def time_core(frames: Sequence[Frame], warmup: int,
     pixels = 0
     for frame in clip[warmup:]:
         frame = transform(frame)
+        _idle(idle_s)
         cpu, started = time.process_time(), time.perf_counter()
         corrector.process(frame)
         core_s.append(time.perf_counter() - started)
         core_cpu_s.append(time.process_time() - cpu)
+        _idle(idle_s)
         cpu, started = time.process_time(), time.perf_counter()
         cv2.medianBlur(frame.depth, FLOOR_KERNEL)
         blur_s.append(time.perf_counter() - started)
@@ -78,20 +83,61 @@ def time_core(frames: Sequence[Frame], warmup: int,
         'table_entries': float(np.median(sizes)) if sizes else 0.0}
 
 
-def body_scaling(clips: dict[int, Sequence[Frame]], warmup: int) -> dict:
+def _idle(seconds: float) -> None:
+    if seconds > 0:
+        time.sleep(seconds)
+
+
+def idle_slowdown(idle_s: float, repeats: int) -> dict:
+    """The machine's wake-up cost: one tiny numpy call after ``idle_s`` of sleep and warm.
+
+    An idle CPU comes back slow (lower clock, caches and TLBs emptied by whatever ran
+    meanwhile; on a virtual machine, the host): the first instructions after a sleep cost
+    many times their warm price. The call is ``np.isfinite`` of a skeleton-sized array.
+
+    Returns:
+        ``warm_us`` and ``after_idle_us`` (medians) and their ``ratio``.
+    """
+    skeleton = np.ones((25, 3))
+    warm, after_idle = [], []
+    for _ in range(repeats):
+        _idle(idle_s)
+        started = time.perf_counter()
+        np.isfinite(skeleton)
+        middle = time.perf_counter()
+        np.isfinite(skeleton)
+        after_idle.append(middle - started)
+        warm.append(time.perf_counter() - middle)
+    figures = {'warm_us': float(np.median(warm) * 1e6),
+               'after_idle_us': float(np.median(after_idle) * 1e6)}
+    figures['ratio'] = figures['after_idle_us'] / figures['warm_us']
+    return figures
+
+
+def body_scaling(clips: dict[int, Sequence[Frame]], warmup: int, idle_s: float = 0.0) -> dict:
     """Core time per frame for each body count, and its ratio to one body.
 
     Args:
         clips: body count -> a clip of a scene with that many people (must include 1).
         warmup: frames processed before timing.
+        idle_s: idle before each timed call (see ``time_core``).
 
     Returns:
-        body count (as a string key) -> ``time_core`` figures plus ``vs_one_body``.
+        body count (as a string key) -> ``time_core`` figures plus ``vs_one_body``, and for
+        more bodies than the reference, ``per_extra_body_ms`` (the median's growth per body
+        added) and ``frame_part_ms`` (the reference's median less one such body: the part
+        paid once per frame, however many bodies).
     """
-    results = {str(count): time_core(frames, warmup) for count, frames in sorted(clips.items())}
-    reference = results[str(min(clips))]['core']['median_ms']
-    for figures in results.values():
+    results = {str(count): time_core(frames, warmup, idle_s=idle_s)
+               for count, frames in sorted(clips.items())}
+    fewest = min(clips)
+    reference = results[str(fewest)]['core']['median_ms']
+    for count, figures in results.items():
         figures['vs_one_body'] = figures['core']['median_ms'] / reference
+        if int(count) > fewest:
+            extra = (figures['core']['median_ms'] - reference) / (int(count) - fewest)
+            figures['per_extra_body_ms'] = extra
+            figures['frame_part_ms'] = reference - extra
     return results
 
 

@@ -14,6 +14,7 @@ LATENCY_P99_MS = 10.0
 OFFLINE_FPS = 300.0
 # "RSS does not grow": growth from the first to the last checkpoint within this share.
 RSS_GROWTH_PERCENT = 5.0
+FRAME_PERIOD_MS = 1000.0 / 30.0
 
 
 def _ms(value: float) -> str:
@@ -41,15 +42,39 @@ def rows(figures: dict) -> list[tuple[str, str, str, str]]:
         table.append(('core steps (median): region / split / arms',
                       ' / '.join(_ms(steps[name]) for name in ('region', 'split', 'arms')),
                       '', ''))
+    paced = figures.get('core_paced')
+    if paced:
+        control = paced['control']
+        table.append(('core per frame after 1/30 s idle, as at 30 Hz (median / p99)',
+                      f'{_ms(paced["core"]["median_ms"])} / {_ms(paced["core"]["p99_ms"])}, '
+                      f'medianBlur {_ms(paced["median_blur"]["median_ms"])} '
+                      f'({paced["ratio"]:.1f}x)', '', ''))
+        table.append(('the machine waking: one tiny numpy call after 1/30 s idle vs warm',
+                      f'{control["after_idle_us"]:.0f} us vs {control["warm_us"]:.1f} us', '',
+                      ''))
     bodies = figures.get('bodies') or {}
     for count, item in bodies.items():
         target, verdict = '', ''
         if count == '6':
             target = f'<= {SIX_BODY_RATIO}x'
             verdict = _verdict(item['vs_one_body'] <= SIX_BODY_RATIO)
-        table.append((f'{count} bodies ({item["bodies"]:.1f} reported), median / p99',
+        noun = 'body' if count == '1' else 'bodies'
+        table.append((f'{count} {noun} ({item["bodies"]:.1f} reported), median / p99',
                       f'{_ms(item["core"]["median_ms"])} / {_ms(item["core"]["p99_ms"])}, '
                       f'{item["vs_one_body"]:.2f}x one body', target, verdict))
+    six = bodies.get('6') or {}
+    if 'per_extra_body_ms' in six:
+        table.append(('6 bodies: per extra body / per-frame part',
+                      f'{_ms(six["per_extra_body_ms"])} / {_ms(six["frame_part_ms"])}', '', ''))
+        table.append(('6 bodies: share of the 30 Hz frame period',
+                      f'{100.0 * six["core"]["median_ms"] / FRAME_PERIOD_MS:.0f}%', '', ''))
+    paced_bodies = figures.get('bodies_paced') or {}
+    if paced_bodies:
+        value = ' / '.join(_ms(item['core']['median_ms']) for item in paced_bodies.values())
+        if '6' in paced_bodies:
+            value += f', 6 = {paced_bodies["6"]["vs_one_body"]:.2f}x one body'
+        table.append((f'{" / ".join(paced_bodies)} bodies after 1/30 s idle (median)', value,
+                      '', ''))
     pixels = figures.get('pixels') or {}
     for size, item in pixels.items():
         ok = item['linearity'] <= LINEARITY_TOLERANCE if item['pixel_ratio'] > 1 else None

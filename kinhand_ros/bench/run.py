@@ -13,6 +13,8 @@ PIXEL_SIZES = ((512, 424), (640, 576), (1024, 1024))
 BODY_COUNTS = (1, 2, 6)
 TRANSPORTS = ('default', 'large_shm')
 SECTIONS = ('core', 'bodies', 'pixels', 'node', 'offline')
+# The idle between two frames of a 30 Hz camera, for the paced core figure.
+IDLE_S = 1.0 / 30.0
 
 
 @dataclass(frozen=True)
@@ -33,6 +35,7 @@ class Plan:
         memory: RSS checkpoints (frames since the node started).
         transports: DDS transports the node runs over ('default', 'large_shm').
         offline_frames: frames of the offline bag.
+        control_repeats: tiny numpy calls timed after idle and warm (the wake-up cost).
     """
 
     core_frames: int = 330
@@ -48,11 +51,13 @@ class Plan:
     memory: tuple[int, ...] = tuple(range(1000, 10001, 1000))
     transports: tuple[str, ...] = TRANSPORTS
     offline_frames: int = 600
+    control_repeats: int = 150
 
 
 QUICK = Plan(core_frames=6, core_warmup=2, crowd_frames=4, crowd_warmup=1, node_frames=6,
              node_warmup=3, node_sustained=6, ladder=(60,), step_s=0.1, min_step_frames=6,
-             memory=(8, 16), transports=('large_shm',), offline_frames=6)
+             memory=(8, 16), transports=('large_shm',), offline_frames=6,
+             control_repeats=4)
 
 
 def _node_arguments(plan: Plan, memory: bool) -> list[str]:
@@ -83,6 +88,9 @@ def run(plan: Plan, sections: tuple[str, ...] = SECTIONS,
     if 'core' in sections:
         log('core per frame against the medianBlur floor')
         figures['core'] = core.time_core(paper, plan.core_warmup)
+        log('core per frame paced like a 30 Hz camera (each call after 1/30 s idle)')
+        figures['core_paced'] = core.time_core(paper, plan.core_warmup, idle_s=IDLE_S)
+        figures['core_paced']['control'] = core.idle_slowdown(IDLE_S, plan.control_repeats)
     if 'bodies' in sections:
         clips = {}
         for count in BODY_COUNTS:
@@ -90,6 +98,8 @@ def run(plan: Plan, sections: tuple[str, ...] = SECTIONS,
             clips[count] = frames.crowd_frames(count, plan.crowd_frames)
         log('core scaling with the body count')
         figures['bodies'] = core.body_scaling(clips, plan.crowd_warmup)
+        log('core scaling with the body count, paced like a 30 Hz camera')
+        figures['bodies_paced'] = core.body_scaling(clips, plan.crowd_warmup, idle_s=IDLE_S)
     if 'pixels' in sections:
         log('core scaling with the depth size')
         figures['pixels'] = core.pixel_scaling(paper, PIXEL_SIZES, plan.core_warmup)

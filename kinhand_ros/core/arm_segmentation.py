@@ -282,6 +282,35 @@ def arm_region(candidates: np.ndarray, seeds: np.ndarray) -> np.ndarray:
                          np.ascontiguousarray(seeds, dtype=np.int64).reshape(-1, 2))
 
 
+def arm_front(mask: np.ndarray, depth: np.ndarray, threshold_m: float,
+              seeds: np.ndarray) -> np.ndarray:
+    """Region B of one arm: ``arm_region`` of the body pixels nearer than the threshold.
+
+    Args:
+        mask: (h, w) bool body pixels of the arm's crop.
+        depth: (h, w) float32 median-filtered depth of the crop, metres.
+        threshold_m: Otsu's split (compared in float32, as numpy compares it).
+        seeds: (n, 2) int (row, column) pixels on the elbow and forearm; those outside the
+            crop are ignored.
+
+    Returns:
+        (h, w) bool: the connected components of region B touching a seed.
+    """
+    return _front_connected_to(mask, depth, np.float32(threshold_m),
+                               np.ascontiguousarray(seeds, dtype=np.int64).reshape(-1, 2))
+
+
+@numba.njit(cache=True, nogil=True)
+def _front_connected_to(mask: np.ndarray, depth: np.ndarray, threshold: np.float32,
+                        seeds: np.ndarray) -> np.ndarray:
+    height, width = mask.shape
+    candidates = np.zeros((height, width), np.bool_)
+    for row in range(height):
+        for col in range(width):
+            candidates[row, col] = mask[row, col] and depth[row, col] < threshold
+    return _connected_to(candidates, seeds)
+
+
 @numba.njit(cache=True, nogil=True)
 def _connected_to(candidates: np.ndarray, seeds: np.ndarray) -> np.ndarray:
     """The 8-connected components of ``candidates`` holding a seed: a flood fill from each."""
@@ -316,3 +345,6 @@ def warm_up() -> None:
     counts, _ = block_histogram(pyramid_blocks(depth, mask, 4, 2, 0.03), 0.02)
     otsu_threshold(remove_dominant_depth(counts, 1)[0])
     arm_region(mask, np.zeros((1, 2), dtype=np.int64))
+    wide = np.ones((10, 10), dtype=bool)
+    arm_front(wide[1:9, 1:9], np.full((10, 10), 1.0, np.float32)[1:9, 1:9], 2.0,
+              np.zeros((1, 2), dtype=np.int64))

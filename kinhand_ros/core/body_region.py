@@ -225,19 +225,20 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
         raw = np.clip(raw, 0, 65535).astype(np.uint16)
     source = 'depth_band'
     mask = None
+    bounds = None
     if body_index is not None and body_index.shape == depth.shape:
         index_crop = body_index[rows, cols]
         if index_value is None:
             seeds = joint_pixels(skeleton, _SEED_JOINTS, intrinsics, roi, usable)
             index_value = match_body_index(index_crop, seeds)
         if index_value is not None:
-            mask = index_crop == index_value
+            mask, *bounds = _index_mask(index_crop, int(index_value))
             source = 'body_index'
     if mask is None:
         mask = _depth_band_mask(raw, skeleton, intrinsics, roi, band_m, depth_unit_m)
     # Only a box around the body (and the filter's reach around it) is worked on: the crop
     # is wider than the body (it reaches around the elbows) and is zero elsewhere.
-    left, top, width, height = cv2.boundingRect(mask.view(np.uint8))
+    left, top, width, height = bounds or cv2.boundingRect(mask.view(np.uint8))
     if width == 0 or height == 0:
         empty = np.zeros(mask.shape, dtype=np.float32)
         return BodyRegion(roi, mask, empty, source, empty.copy(), Roi(0, 0, 0, 0))
@@ -253,6 +254,26 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     metres, raw_metres = _to_metres(filtered, masked, mask, box[0], box[1],
                                     np.float32(depth_unit_m))
     return BodyRegion(roi, mask, metres, source, raw_metres, Roi(top, left, bottom, right))
+
+
+@numba.njit(cache=True, nogil=True)
+def _index_mask(index_crop: np.ndarray, value: int) -> tuple[np.ndarray, int, int, int, int]:
+    """The pixels of ``index_crop`` equal to ``value``, and their bounding rectangle as
+    ``cv2.boundingRect`` gives it: (mask, left, top, width, height), all 0 when none."""
+    height, width = index_crop.shape
+    mask = np.zeros((height, width), np.bool_)
+    top, left, bottom, right = height, width, -1, -1
+    for row in range(height):
+        for col in range(width):
+            if index_crop[row, col] == value:
+                mask[row, col] = True
+                top = min(top, row)
+                bottom = max(bottom, row)
+                left = min(left, col)
+                right = max(right, col)
+    if bottom < 0:
+        return mask, 0, 0, 0, 0
+    return mask, left, top, right - left + 1, bottom - top + 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -298,4 +319,6 @@ def warm_up() -> None:
         raw = np.ones((4, 4), dtype=dtype)
         mask = np.ones((4, 4), dtype=bool)
         masked = _masked_box(raw, mask, 0, 0, 4, 4)
+        index = np.zeros((6, 6), dtype=np.uint8)
+        _index_mask(index[1:5, 1:5], 0)  # a crop of the image: not contiguous
         _to_metres(masked, masked, mask, 0, 0, np.float32(0.001))

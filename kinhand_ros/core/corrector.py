@@ -14,8 +14,9 @@ from typing import Optional
 
 import numpy as np
 
-from kinhand_ros.core import arm_segmentation, body_region, hand_centroid, kinematics
-from kinhand_ros.core.arm_segmentation import ArmSplit, arm_region, split_arm_depth
+from kinhand_ros.core import (arm_segmentation, body_region, hand_centroid, kinematics,
+                              swing_table)
+from kinhand_ros.core.arm_segmentation import ArmSplit, arm_front, split_arm_depth
 from kinhand_ros.core.body_region import (BodyRegion, Roi, body_roi, extract_body_region,
                                           usable_joints)
 from kinhand_ros.core.config import CorrectorConfig
@@ -105,6 +106,7 @@ def warm_up() -> None:
     body_region.warm_up()
     arm_segmentation.warm_up()
     hand_centroid.warm_up()
+    swing_table.warm_up()
 
 
 class HandCorrector:
@@ -552,8 +554,8 @@ class HandCorrector:
                             config.hand_refine_radius_m, config.hand_depth_m, recover_flying=True)
         front = None
         if split.threshold_m is not None:
-            seeds = _segment_seeds(pixels[1 + len(reach):], offset, mask.shape)
-            front = arm_region(mask & (depth < split.threshold_m), seeds)
+            seeds = _segment_seeds(pixels[1 + len(reach):], offset)
+            front = arm_front(mask, depth, split.threshold_m, seeds)
         return HandQuery(raw, mask, offset, search, starts, front), ''
 
     def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray) -> str:
@@ -662,12 +664,7 @@ def _arm_crop(body: Roi, intrinsics: Intrinsics, points: np.ndarray, pixels: np.
     return None if crop.is_empty() else crop
 
 
-def _segment_seeds(pixels: np.ndarray, offset: tuple[int, int],
-                   shape: tuple[int, int]) -> np.ndarray:
-    """The seed pixels along the forearm (their projections ``pixels``) in crop (row, column)
-    coordinates, those inside the crop."""
-    height, width = shape
-    seeds = [(row, col) for col, row in (np.rint(pixels).astype(np.int64)
-                                         - (offset[1], offset[0])).tolist()
-             if 0 <= row < height and 0 <= col < width]
-    return np.array(seeds, dtype=np.int64).reshape(-1, 2)
+def _segment_seeds(pixels: np.ndarray, offset: tuple[int, int]) -> np.ndarray:
+    """(n, 2) int (row, column) crop coordinates of the seed pixels along the forearm, from
+    their projections ``pixels`` (u, v); some may lie outside the crop."""
+    return np.rint(pixels[:, ::-1]).astype(np.int64) - offset

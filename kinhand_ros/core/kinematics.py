@@ -15,13 +15,12 @@ plane the arm swings in.
 """
 
 import math
-from collections import deque
 from typing import Optional
 
 import numpy as np
 
 from kinhand_ros.core.joints import Joint
-from kinhand_ros.core.medians import median
+from kinhand_ros.core.medians import RecentValues
 
 _EPS = 1e-9
 # A forearm length sample outside this range (metres) is a tracking error, not an arm.
@@ -177,8 +176,7 @@ class ForearmLengthEstimator:
             capacity: the number of most recent samples kept.
         """
         self.min_samples = min_samples
-        self._samples: deque[float] = deque(maxlen=capacity)
-        self._length: Optional[float] = None
+        self._samples = RecentValues(capacity)
 
     def add(self, elbow: np.ndarray, wrist: np.ndarray) -> bool:
         """Add one TRACKED frame; returns False when the sample was rejected."""
@@ -188,7 +186,6 @@ class ForearmLengthEstimator:
         if not math.isfinite(length) or not low <= length <= high:
             return False
         self._samples.append(length)
-        self._length = None
         return True
 
     @property
@@ -200,9 +197,7 @@ class ForearmLengthEstimator:
         """The median length, or None before ``min_samples`` samples were seen."""
         if len(self._samples) < self.min_samples:
             return None
-        if self._length is None:
-            self._length = median(np.fromiter(self._samples, dtype=np.float64))
-        return self._length
+        return self._samples.median()
 
     def to_dict(self) -> dict:
         """The samples as a plain dict."""
@@ -211,7 +206,6 @@ class ForearmLengthEstimator:
     def load_dict(self, state: dict) -> None:
         """Restore samples saved by ``to_dict`` (implausible values are dropped)."""
         self._samples.clear()
-        self._length = None
         for value in state.get('samples', []):
             value = float(value)
             if np.isfinite(value) and FOREARM_PLAUSIBLE_M[0] <= value <= FOREARM_PLAUSIBLE_M[1]:

@@ -1,23 +1,13 @@
-"""Medians of small arrays without ``np.median``'s per-call overhead.
+"""Medians of recent values without ``np.median``'s per-call overhead.
 
-The core takes medians of a few dozen to a few hundred values many times per frame (hand
-depths, learned offsets, forearm lengths); ``np.partition`` gives the same values several
-times faster there.
+The core takes medians of a few dozen to a hundred values several times per arm and frame
+(forearm lengths, learned hand and tracker offsets, hand sizes); ``np.partition`` over a
+ring buffer gives the same values several times faster there.
 """
 
 from typing import Iterator, Optional
 
 import numpy as np
-
-
-def median(values: np.ndarray) -> float:
-    """``np.median`` of a non-empty 1-D array (the mean of the two middle values if even)."""
-    size = values.size
-    middle = size // 2
-    if size % 2:
-        return float(np.partition(values, middle)[middle])
-    low, high = np.partition(values, (middle - 1, middle))[middle - 1:middle + 1]
-    return float((low + high) / 2.0)
 
 
 def column_medians(values: np.ndarray) -> np.ndarray:
@@ -49,6 +39,12 @@ class RecentValues:
         self._rows[self._next] = value
         self._next = (self._next + 1) % len(self._rows)
         self._count = min(self._count + 1, len(self._rows))
+        self._medians = None
+
+    def clear(self) -> None:
+        """Forget every value."""
+        self._count = 0
+        self._next = 0
         self._medians = None
 
     def __len__(self) -> int:

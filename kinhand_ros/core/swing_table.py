@@ -15,7 +15,13 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Optional
 
+import numba
 import numpy as np
+
+
+# Expiry is checked again this long before the oldest entry could reach max_age_s, so a
+# rounding difference never keeps an expired entry.
+_EXPIRY_MARGIN_S = 1e-3
 
 
 class SwingHalf(IntEnum):
@@ -72,6 +78,10 @@ class SwingTable:
         self._local = np.zeros(shape + (3,))
         self._stamp = np.full(shape, -np.inf)
         self._restored = False
+        # No entry can be older than max_age_s before this time (a lower bound: updates
+        # only make entries younger), so most frames skip the expiry scan.
+        self._expiry_s = -np.inf
+        self._max_age_seen = self.max_age_s
 
     def _bin(self, alpha: float) -> int:
         wrapped = (alpha + np.pi) % (2.0 * np.pi)
@@ -102,6 +112,7 @@ class SwingTable:
         self._local[index] = mixed / max(math.sqrt(float(mixed.dot(mixed))), 1e-9)
         self._count[index] = count
         self._stamp[index] = stamp_s
+        self._expiry_s = min(self._expiry_s, stamp_s + self.max_age_s - _EXPIRY_MARGIN_S)
 
     def expire(self, stamp_s: float) -> None:
         """Drop entries older than ``max_age_s`` at time ``stamp_s``."""
@@ -109,8 +120,12 @@ class SwingTable:
         if self._restored:
             self._stamp[np.isnan(self._stamp)] = stamp_s
             self._restored = False
-        old = (stamp_s - self._stamp) > self.max_age_s
-        self._count[old] = 0
+            self._expiry_s = -np.inf
+        if stamp_s <= self._expiry_s and self._max_age_seen == self.max_age_s:
+            return
+        self._expiry_s = _expire(self._count, self._stamp, float(stamp_s),
+                                 float(self.max_age_s))
+        self._max_age_seen = self.max_age_s
 
     def size(self) -> int:
         """The number of filled entries (both halves)."""
@@ -136,14 +151,11 @@ class SwingTable:
         return None
 
     def _lookup_half(self, alpha: float, half: SwingHalf) -> Optional[SwingEntry]:
-        filled = np.flatnonzero(self._count[half] > 0)
-        if filled.size == 0:
+        low, high = _bracket(self._count[half], self._alpha[half], alpha)
+        low = low if low >= 0 else None
+        high = high if high >= 0 else None
+        if low is None and high is None:
             return None
-        alphas = self._alpha[half, filled]
-        below = alphas <= alpha
-        above = ~below
-        low = filled[below][np.argmax(alphas[below])] if below.any() else None
-        high = filled[above][np.argmin(alphas[above])] if above.any() else None
         if low is not None and high is not None:
             gap = self._alpha[half, high] - self._alpha[half, low]
             if gap <= self.max_gap:
@@ -203,3 +215,42 @@ class SwingTable:
             self._local[index] = local / norm
             self._stamp[index] = np.nan
             self._restored = True
+
+
+@numba.njit(cache=True, nogil=True)
+def _expire(count: np.ndarray, stamp: np.ndarray, stamp_s: float, max_age_s: float) -> float:
+    """Zero the counts of entries older than ``max_age_s``; returns when the next may expire."""
+    earliest = np.inf
+    for half in range(count.shape[0]):
+        for index in range(count.shape[1]):
+            if stamp_s - stamp[half, index] > max_age_s:
+                count[half, index] = 0
+            elif count[half, index] > 0 and stamp[half, index] < earliest:
+                earliest = stamp[half, index]
+    return earliest + max_age_s - _EXPIRY_MARGIN_S
+
+
+@numba.njit(cache=True, nogil=True)
+def _bracket(count: np.ndarray, alphas: np.ndarray, alpha: float) -> tuple[int, int]:
+    """The filled bins nearest ``alpha`` from below (alpha included) and above; -1 if none.
+
+    Ties go to the lowest bin, as ``np.argmax`` / ``np.argmin`` over the filled bins would.
+    """
+    low, high = -1, -1
+    for index in range(count.size):
+        if count[index] <= 0:
+            continue
+        value = alphas[index]
+        if value <= alpha:
+            if low < 0 or value > alphas[low]:
+                low = index
+        elif high < 0 or value < alphas[high]:
+            high = index
+    return low, high
+
+
+def warm_up() -> None:
+    """Compile this module's kernels (or load them from numba's cache)."""
+    table = SwingTable(4)
+    table.update(0.1, SwingHalf.FORWARD, 0.2, np.array([1.0, 0.0, 0.0]), 0.0)
+    table.lookup(0.15, SwingHalf.FORWARD, 0.1)

@@ -175,3 +175,18 @@ def test_arm_region_equals_opencvs_connected_components_touching_the_seeds():
         expected = np.isin(labels, sorted(touched)) & candidates
         np.testing.assert_array_equal(seg.arm_region(candidates, seeds), expected,
                                       err_msg=f'trial {trial}')
+
+
+def test_arm_front_is_the_arm_region_of_the_body_pixels_in_front_of_the_threshold():
+    rng = np.random.default_rng(8)
+    for trial in range(20):
+        # A crop of a larger image (not contiguous), as the corrector passes it.
+        depth = rng.uniform(1.0, 3.0, (40, 50)).astype(np.float32)[3:33, 4:45]
+        mask = (rng.random((40, 50)) < 0.8)[3:33, 4:45]
+        # A threshold that a float32 depth equals after rounding, in a few trials.
+        threshold = float(depth[5, 5]) + (1e-9 if trial % 2 else 0.0)
+        seeds = np.stack([rng.integers(-2, 32, 6), rng.integers(-2, 43, 6)], axis=1)
+        expected = seg.arm_region(mask & (depth < threshold), seeds)
+        np.testing.assert_array_equal(seg.arm_front(mask, depth, threshold, seeds), expected,
+                                      err_msg=f'trial {trial}')
+    assert not seg.arm_front(mask, depth, 2.0, np.zeros((0, 2), dtype=np.int64)).any()

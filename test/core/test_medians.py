@@ -5,20 +5,6 @@ import numpy as np
 from kinhand_ros.core import medians
 
 
-def test_median_equals_numpy_for_odd_and_even_sizes():
-    rng = np.random.default_rng(3)
-    for size in (1, 2, 3, 4, 7, 10, 121):
-        values = rng.normal(size=size)
-        assert medians.median(values) == np.median(values)
-    assert medians.median(np.array([4.0, 1.0, 3.0, 2.0])) == 2.5
-
-
-def test_median_leaves_its_input_in_order():
-    values = np.array([3.0, 1.0, 2.0])
-    medians.median(values)
-    np.testing.assert_array_equal(values, [3.0, 1.0, 2.0])
-
-
 def test_column_medians_equal_numpy():
     rng = np.random.default_rng(4)
     for rows in (1, 2, 5, 60):
@@ -42,3 +28,17 @@ def test_recent_values_keep_the_newest_in_order_and_their_medians():
         scalars.append(value)
     assert list(scalars) == [1.0, 3.0, 2.0, 9.0]
     assert scalars.median() == np.median([1.0, 3.0, 2.0, 9.0])
+
+
+def test_recent_values_medians_equal_numpy_for_odd_and_even_counts_and_after_clear():
+    rng = np.random.default_rng(3)
+    history = medians.RecentValues(121)
+    for size in range(1, 200):
+        history.append(rng.normal())
+        held = np.array(list(history))
+        assert len(held) == min(size, 121)
+        assert history.median() == np.median(held)
+    history.clear()
+    assert len(history) == 0 and list(history) == []
+    history.append(2.5)
+    assert history.median() == 2.5

@@ -80,6 +80,10 @@ def test_old_entries_are_forgotten():
     assert table.lookup(0.0, SwingHalf.FORWARD, 4.0) is not None
     assert table.lookup(0.0, SwingHalf.FORWARD, 6.0) is None
     assert table.size() == 0
+    table.update(0.0, SwingHalf.FORWARD, 0.3, local_at(0), 10.0)
+    assert table.lookup(0.0, SwingHalf.FORWARD, 11.0) is not None
+    table.max_age_s = 0.5  # shortened at run time, as set_config does
+    assert table.lookup(0.0, SwingHalf.FORWARD, 11.01) is None
 
 
 def test_save_and_load_round_trip():
@@ -100,3 +104,52 @@ def test_rejects_non_finite_samples():
     table.update(0.1, SwingHalf.FORWARD, 0.1, np.array([np.nan, 0, 0]), 0.0)
     assert table.size() == 0
     assert table.lookup(np.nan, SwingHalf.FORWARD, 0.0) is None
+
+
+def reference_lookup(table: SwingTable, alpha: float, half: SwingHalf, stamp_s: float):
+    """The lookup done the plain way: expire every entry, argmax/argmin over filled bins."""
+    count = table._count.copy()
+    count[(stamp_s - table._stamp) > table.max_age_s] = 0
+    for candidate in (half, SwingHalf(1 - int(half))):
+        filled = np.flatnonzero(count[candidate] > 0)
+        if filled.size == 0:
+            continue
+        alphas = table._alpha[candidate, filled]
+        below = alphas <= alpha
+        low = filled[below][np.argmax(alphas[below])] if below.any() else None
+        high = filled[~below][np.argmin(alphas[~below])] if (~below).any() else None
+        if low is not None and high is not None:
+            gap = table._alpha[candidate, high] - table._alpha[candidate, low]
+            if gap <= table.max_gap:
+                return candidate, (low, high)
+        distances = [(abs(table._alpha[candidate, i] - alpha), i)
+                     for i in (low, high) if i is not None]
+        distance, nearest = min(distances)
+        if distance <= table.max_extrapolation:
+            return candidate, (nearest,)
+    return None
+
+
+def test_lookups_and_expiry_match_a_plain_scan_over_a_long_random_run():
+    rng = np.random.default_rng(4)
+    table = SwingTable(bins=36, max_age_s=2.0, max_gap_deg=30.0, max_extrapolation_deg=12.0)
+    stamp_s = 0.0
+    for step in range(3000):
+        stamp_s += rng.choice([0.033, 0.033, 0.5, 1.9, 2.0, -0.2])
+        if step == 1500:
+            table.max_age_s = 0.5  # changed at run time, as set_config does
+        alpha = rng.uniform(-np.pi, np.pi)
+        half = SwingHalf(int(rng.integers(2)))
+        if rng.random() < 0.4:
+            table.update(alpha, half, rng.uniform(-1, 1), local_at(rng.uniform(0, 90)), stamp_s)
+        want = reference_lookup(table, alpha, half, stamp_s)
+        entry = table.lookup(alpha, half, stamp_s)
+        assert (entry is None) == (want is None), step
+        if entry is not None:
+            assert entry.half == want[0] and entry.interpolated == (len(want[1]) == 2), step
+            bins = want[1]
+            beta = (table._beta[want[0], bins[0]] if len(bins) == 1 else None)
+            if beta is not None:
+                assert entry.beta == beta, step
+        expired = (stamp_s - table._stamp) > table.max_age_s
+        assert not table._count[expired].any(), step
