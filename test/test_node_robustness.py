@@ -5,6 +5,8 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import rclpy
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import CameraInfo, Image
 
@@ -19,6 +21,10 @@ BURST_START_NS = 1_800_000_000_000_000_000
 GOOD_START_NS = BURST_START_NS + 10 * 1_000_000_000
 PERIOD_NS = 33_333_333
 GOOD_FRAMES = 10
+# The good frames are replayed with a sync wait longer than replay()'s resend interval, so a
+# body index lost in transport is sent again before its frame is released without it (as in
+# test_node_replay); the burst keeps the default wait, which its timeout cases rely on.
+GOOD_SYNC_WAIT_S = 3.0
 
 
 def template():
@@ -194,6 +200,11 @@ def session(tmp_path_factory, good_stream):
         assert deliver(client, [('depth/camera_info', base['depth/camera_info'])],
                        lambda: node.output().count('intrinsics from CameraInfo')
                        > intrinsics_logged)
+        wait = Parameter(name='sync_max_wait_s', value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=GOOD_SYNC_WAIT_S))
+        response = client.call(SetParameters, 'corrector/set_parameters',
+                               SetParameters.Request(parameters=[wait]))
+        assert response is not None and response.results[0].successful, node.output()
         replay(client, good_stream)
         client.spin_for(0.6)  # one more diagnostics report
         exit_code = node.interrupt()
