@@ -296,13 +296,14 @@ def arm_front(mask: np.ndarray, depth: np.ndarray, threshold_m: float,
     Returns:
         (h, w) bool: the connected components of region B touching a seed.
     """
-    return _front_connected_to(mask, depth, np.float32(threshold_m),
-                               np.ascontiguousarray(seeds, dtype=np.int64).reshape(-1, 2))
+    return front_connected_to(mask, depth, np.float32(threshold_m),
+                              np.ascontiguousarray(seeds, dtype=np.int64).reshape(-1, 2))
 
 
 @numba.njit(cache=True, nogil=True)
-def _front_connected_to(mask: np.ndarray, depth: np.ndarray, threshold: np.float32,
-                        seeds: np.ndarray) -> np.ndarray:
+def front_connected_to(mask: np.ndarray, depth: np.ndarray, threshold: np.float32,
+                       seeds: np.ndarray) -> np.ndarray:
+    """``arm_front`` compiled, for the compiled hand search (threshold already float32)."""
     height, width = mask.shape
     candidates = np.zeros((height, width), np.bool_)
     for row in range(height):

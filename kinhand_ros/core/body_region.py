@@ -19,6 +19,7 @@ from kinhand_ros.core.joints import ARMS, SPINE_JOINTS, Joint, TrackingState
 from kinhand_ros.core.types import BodySkeleton, Intrinsics
 
 NO_BODY = 255
+_ELBOWS = np.array([chain.elbow for chain in ARMS.values()], dtype=np.int64)
 # Joints whose pixels should lie on the body's own surface (seeds for matching and labels).
 _SEED_JOINTS = SPINE_JOINTS + (Joint.SHOULDER_LEFT, Joint.SHOULDER_RIGHT,
                                Joint.HIP_LEFT, Joint.HIP_RIGHT)
@@ -74,9 +75,18 @@ class BodyRegion:
 
 def usable_joints(skeleton: BodySkeleton) -> np.ndarray:
     """(25,) bool: joints that are tracked or inferred, finite and in front of the camera."""
-    positions = skeleton.positions
-    return (np.all(np.isfinite(positions), axis=1) & (positions[:, 2] > 0.1)
-            & (skeleton.states >= TrackingState.INFERRED))
+    return _usable(np.ascontiguousarray(skeleton.positions, dtype=np.float64),
+                   np.ascontiguousarray(skeleton.states), int(TrackingState.INFERRED))
+
+
+@numba.njit(cache=True, nogil=True)
+def _usable(positions: np.ndarray, states: np.ndarray, inferred: int) -> np.ndarray:
+    usable = np.zeros(positions.shape[0], np.bool_)
+    for joint in range(positions.shape[0]):
+        x, y, z = positions[joint, 0], positions[joint, 1], positions[joint, 2]
+        usable[joint] = (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and z > 0.1
+                         and states[joint] >= inferred)
+    return usable
 
 
 def body_roi(skeleton: BodySkeleton, intrinsics: Intrinsics, margin_m: float,
@@ -95,28 +105,44 @@ def body_roi(skeleton: BodySkeleton, intrinsics: Intrinsics, margin_m: float,
     """
     if usable is None:
         usable = usable_joints(skeleton)
-    if not usable.any():
-        return None
-    elbows = [chain.elbow for chain in ARMS.values() if usable[chain.elbow]]
-    points = np.concatenate([skeleton.positions[usable], skeleton.positions[elbows]])
-    radii = np.full(len(points), margin_m)
-    radii[len(points) - len(elbows):] = reach_m
-    z = points[:, 2]
-    u = intrinsics.fx * points[:, 0] / z + intrinsics.cx
-    v = intrinsics.fy * points[:, 1] / z + intrinsics.cy
-    radius_px = radii * intrinsics.fx / z
-    width, height = intrinsics.width, intrinsics.height
-
-    def bounded(value: float, limit: int) -> float:
-        # Far outside the image is as good as just outside (and keeps infinities out).
-        return min(max(value, -2.0), limit + 2.0)
-    left = math.floor(bounded(float((u - radius_px).min()), width))
-    right = math.ceil(bounded(float((u + radius_px).max()), width)) + 1
-    top = math.floor(bounded(float((v - radius_px).min()), height))
-    bottom = math.ceil(bounded(float((v + radius_px).max()), height)) + 1
-    roi = Roi(min(max(top, 0), height), min(max(left, 0), width),
-              min(max(bottom, 0), height), min(max(right, 0), width))
+    top, left, bottom, right = _roi_of(
+        np.ascontiguousarray(skeleton.positions, dtype=np.float64), usable, _ELBOWS,
+        intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy, intrinsics.width,
+        intrinsics.height, float(margin_m), float(reach_m))
+    roi = Roi(top, left, bottom, right)
     return None if roi.is_empty() else roi
+
+
+@numba.njit(cache=True, nogil=True)
+def _roi_of(positions: np.ndarray, usable: np.ndarray, elbows: np.ndarray, fx: float,
+            fy: float, cx: float, cy: float, width: int, height: int, margin_m: float,
+            reach_m: float) -> tuple[int, int, int, int]:
+    """``body_roi`` compiled: (top, left, bottom, right), empty when no joint is usable."""
+    low_u, high_u, low_v, high_v = np.inf, -np.inf, np.inf, -np.inf
+    count = 0
+    for pass_index in range(2):
+        # The usable joints with the margin, then the usable elbows again with the reach.
+        joints = np.arange(positions.shape[0]) if pass_index == 0 else elbows
+        radius_m = margin_m if pass_index == 0 else reach_m
+        for joint in joints:
+            if not usable[joint]:
+                continue
+            count += 1
+            z = positions[joint, 2]
+            u = fx * positions[joint, 0] / z + cx
+            v = fy * positions[joint, 1] / z + cy
+            radius = radius_m * fx / z
+            low_u, high_u = min(low_u, u - radius), max(high_u, u + radius)
+            low_v, high_v = min(low_v, v - radius), max(high_v, v + radius)
+    if count == 0:
+        return 0, 0, 0, 0
+    # Far outside the image is as good as just outside (and keeps infinities out).
+    left = int(math.floor(min(max(low_u, -2.0), width + 2.0)))
+    right = int(math.ceil(min(max(high_u, -2.0), width + 2.0))) + 1
+    top = int(math.floor(min(max(low_v, -2.0), height + 2.0)))
+    bottom = int(math.ceil(min(max(high_v, -2.0), height + 2.0))) + 1
+    return (min(max(top, 0), height), min(max(left, 0), width), min(max(bottom, 0), height),
+            min(max(right, 0), width))
 
 
 def joint_pixels(skeleton: BodySkeleton, joints: tuple[int, ...], intrinsics: Intrinsics,
@@ -320,5 +346,7 @@ def warm_up() -> None:
         mask = np.ones((4, 4), dtype=bool)
         masked = _masked_box(raw, mask, 0, 0, 4, 4)
         index = np.zeros((6, 6), dtype=np.uint8)
+        skeleton = BodySkeleton(1, np.ones((25, 3)), np.full(25, 2, dtype=np.uint8))
+        body_roi(skeleton, Intrinsics(100.0, 100.0, 2.0, 2.0, 4, 4), 0.1, 0.3)
         _index_mask(index[1:5, 1:5], 0)  # a crop of the image: not contiguous
         _to_metres(masked, masked, mask, 0, 0, np.float32(0.001))

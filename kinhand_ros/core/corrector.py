@@ -16,12 +16,11 @@ import numpy as np
 
 from kinhand_ros.core import (arm_segmentation, body_region, hand_centroid, kinematics,
                               swing_table)
-from kinhand_ros.core.arm_segmentation import ArmSplit, arm_front, split_arm_depth
-from kinhand_ros.core.body_region import (BodyRegion, Roi, body_roi, extract_body_region,
-                                          usable_joints)
+from kinhand_ros.core.arm_segmentation import ArmSplit, split_arm_depth
+from kinhand_ros.core.body_region import BodyRegion, body_roi, extract_body_region, usable_joints
 from kinhand_ros.core.config import CorrectorConfig
-from kinhand_ros.core.hand_centroid import (Capsule, HandQuery, HandSearch, HandSegment,
-                                            find_hand_in)
+from kinhand_ros.core.hand_centroid import (ArmHand, Capsule, HandSegment, capsule_table,
+                                            find_arm_hand, search_settings)
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
@@ -33,6 +32,7 @@ STATE_VERSION = 1
 _ALPHA_RATE_SMOOTHING = 0.5
 _ALPHA_RATE_DEADBAND = np.radians(0.3)
 _HAND_OFFSET_RANGE_M = (0.0, 0.25)
+# Region B's seeds, between the elbow (0) and the kinematic hand (1).
 _SEED_FRACTIONS = np.linspace(0.35, 1.0, 8)
 # Margin of the hand's crop around the capsule and the guesses, in final kernel radii.
 _KERNEL_REACH = 3.5
@@ -122,6 +122,7 @@ class HandCorrector:
         if reason:
             raise ValueError(reason)
         self._config = config
+        self._search = self._search_settings(config)
         self._pending: Optional[CorrectorConfig] = None
         self._bodies: dict[int, BodyState] = {}
         self._last_stamp_s: Optional[float] = None
@@ -244,9 +245,17 @@ class HandCorrector:
 
     # Per body ----------------------------------------------------------------------------
 
+    @staticmethod
+    def _search_settings(config: CorrectorConfig) -> np.ndarray:
+        return search_settings(config.hand_length_m, config.hand_radius_m, config.hand_kernel_m,
+                               config.wrist_cut_m, config.hand_refine_radius_m,
+                               config.hand_depth_m, True,
+                               float(config.hand_kernel_m * _KERNEL_REACH), _SEED_FRACTIONS)
+
     def _apply_config(self, config: CorrectorConfig) -> None:
         rebuild = (config.swing_table_bins != self._config.swing_table_bins)
         self._config = config
+        self._search = self._search_settings(config)
         for body in self._bodies.values():
             for arm in body.arms.values():
                 if rebuild:
@@ -332,7 +341,7 @@ class HandCorrector:
                                 (box.top, box.left, box.bottom, box.right) if box else None)
         arms_started = time.perf_counter()
         axes = kinematics.body_axes(skeleton.positions)
-        thighs = _thigh_capsules(skeleton, usable, config.thigh_radius_m)
+        thighs = capsule_table(_thigh_capsules(skeleton, usable, config.thigh_radius_m))
         positions = skeleton.positions.copy()
         methods = np.zeros(JOINT_COUNT, dtype=np.uint8)      # PASSED_THROUGH
         arms = {}
@@ -352,22 +361,18 @@ class HandCorrector:
 
     def _process_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                      usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
-                     intrinsics: Intrinsics, stamp_s: float,
-                     exclude: tuple[Capsule, ...]) -> ArmResult:
+                     intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray) -> ArmResult:
         """Steps 3 and 4 of one arm."""
         work = self._begin_arm(state, chain, skeleton, usable, axes, region, split, intrinsics,
                                stamp_s, exclude)
         if work.result is not None:
             return work.result
-        if work.query is not None:
-            work.segment = find_hand_in(work.query, intrinsics)
         return self._end_arm(work)
 
     def _begin_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                    usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
-                   intrinsics: Intrinsics, stamp_s: float,
-                   exclude: tuple[Capsule, ...]) -> '_ArmWork':
-        """Step 3 (the swing table, the wrist) and the arm's hand search to run."""
+                   intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray) -> '_ArmWork':
+        """Step 3 (the swing table, the wrist) and the arm's hand search (steps 2 and 4)."""
         config = self._config
         positions, states = skeleton.positions, skeleton.states
         shoulder, elbow = positions[chain.shoulder], positions[chain.elbow]
@@ -414,10 +419,14 @@ class HandCorrector:
         starts = [expected]
         if expected is kinematic_hand and usable[chain.hand]:
             starts.append(tracked_hand)
-        query, reason = self._hand_query(region, split, intrinsics, elbow, wrist, axis,
-                                         kinematic_hand, starts, exclude)
+        arm = ArmHand(elbow, wrist, axis, kinematic_hand, np.array(starts, dtype=np.float64),
+                      exclude, self._search)
+        segment = find_arm_hand(arm, region.mask, region.depth, region.raw_depth,
+                                (region.roi.top, region.roi.left), intrinsics,
+                                split.threshold_m)
+        reason = '' if segment is not None else 'hand_outside_image'
         return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
-                        axis, kinematic_hand, hand_tracked, all_tracked, query, reason)
+                        axis, kinematic_hand, hand_tracked, all_tracked, reason, segment)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
         """Step 4's outcome for one arm: the hand from its segment, or a fallback."""
@@ -519,45 +528,6 @@ class HandCorrector:
         return (elbow + forearm_length * upper_frame[0], _KINEMATICS,
                 'no_swing_entry_straight_arm')
 
-    def _hand_query(self, region: BodyRegion, split: ArmSplit, intrinsics: Intrinsics,
-                    elbow: np.ndarray, wrist: np.ndarray, axis: np.ndarray,
-                    kinematic_hand: np.ndarray, starts: list[np.ndarray],
-                    exclude: tuple[Capsule, ...] = ()) -> tuple[Optional[HandQuery], str]:
-        """Steps 2 (per arm) and 4: the arm's region, cut at the wrist, as a hand search.
-
-        Returns:
-            (query, '') or (None, the reason the hand cannot be looked for).
-        """
-        config = self._config
-        # The hand, the hand's crop (the capsule beyond the wrist and every guess) and the
-        # seeds along the forearm, projected at once.
-        reach = np.array([wrist, wrist + config.hand_length_m * axis] + starts)
-        seed_points = elbow + _SEED_FRACTIONS[:, None] * (kinematic_hand - elbow)
-        points = np.concatenate([kinematic_hand[None], reach, seed_points])
-        if not (points[:, 2] > 0.1).all():
-            return None, 'hand_outside_image'
-        pixels = _project(intrinsics, points)
-        hand_pixel = pixels[0]
-        if not (0 <= hand_pixel[0] < intrinsics.width and 0 <= hand_pixel[1] < intrinsics.height):
-            return None, 'hand_outside_image'
-        crop = _arm_crop(region.roi, intrinsics, reach, pixels[1:1 + len(reach)],
-                         float(config.hand_kernel_m * _KERNEL_REACH))
-        if crop is None:
-            return None, 'hand_outside_image'
-        rows, cols = crop.slices
-        mask = region.mask[rows, cols]
-        depth = region.depth[rows, cols]
-        raw = region.raw_depth[rows, cols]
-        offset = (region.roi.top + crop.top, region.roi.left + crop.left)
-        search = HandSearch(wrist, axis, config.hand_length_m, config.hand_radius_m,
-                            config.hand_kernel_m, exclude, config.wrist_cut_m,
-                            config.hand_refine_radius_m, config.hand_depth_m, recover_flying=True)
-        front = None
-        if split.threshold_m is not None:
-            seeds = _segment_seeds(pixels[1 + len(reach):], offset)
-            front = arm_front(mask, depth, split.threshold_m, seeds)
-        return HandQuery(raw, mask, offset, search, starts, front), ''
-
     def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray) -> str:
         """Why the hand segment cannot be used, or ''."""
         config = self._config
@@ -572,7 +542,7 @@ class HandCorrector:
 
 @dataclass
 class _ArmWork:
-    """One arm between step 3 and its hand search: what ``_end_arm`` needs.
+    """One arm after step 3 and its hand search: what ``_end_arm`` needs.
 
     ``result`` is set instead when the arm was settled without a hand search.
     """
@@ -588,7 +558,6 @@ class _ArmWork:
     kinematic_hand: Optional[np.ndarray] = None
     hand_tracked: bool = False
     all_tracked: bool = False
-    query: Optional[HandQuery] = None
     reason: str = ''
     segment: Optional[HandSegment] = None
     result: Optional[ArmResult] = None
@@ -634,37 +603,3 @@ def _frame_problem(frame: Frame) -> str:
 def _norm(vector: np.ndarray) -> float:
     """``np.linalg.norm`` of a 3-vector (the same arithmetic, without its overhead)."""
     return math.sqrt(float(vector.dot(vector)))
-
-
-def _project(intrinsics: Intrinsics, points: np.ndarray) -> np.ndarray:
-    """``Intrinsics.project`` of points known to lie in front of the camera."""
-    pixels = np.empty((len(points), 2))
-    pixels[:, 0] = intrinsics.fx * points[:, 0] / points[:, 2] + intrinsics.cx
-    pixels[:, 1] = intrinsics.fy * points[:, 1] / points[:, 2] + intrinsics.cy
-    return pixels
-
-
-def _arm_crop(body: Roi, intrinsics: Intrinsics, points: np.ndarray, pixels: np.ndarray,
-              radius_m: float) -> Optional[Roi]:
-    """The hand's crop inside the body crop, around ``points``, in body-crop coordinates.
-
-    ``pixels`` are the points' projections.
-    """
-    radius = radius_m * intrinsics.fx / float(points[:, 2].min())
-    low = pixels.min(axis=0) - radius
-    high = pixels.max(axis=0) + radius
-    if not (np.isfinite(low).all() and np.isfinite(high).all()):
-        return None
-    left = math.floor(max(float(low[0]), -1.0)) - body.left
-    right = math.ceil(min(float(high[0]), intrinsics.width + 1.0)) + 1 - body.left
-    top = math.floor(max(float(low[1]), -1.0)) - body.top
-    bottom = math.ceil(min(float(high[1]), intrinsics.height + 1.0)) + 1 - body.top
-    height, width = body.shape
-    crop = Roi(max(top, 0), max(left, 0), min(bottom, height), min(right, width))
-    return None if crop.is_empty() else crop
-
-
-def _segment_seeds(pixels: np.ndarray, offset: tuple[int, int]) -> np.ndarray:
-    """(n, 2) int (row, column) crop coordinates of the seed pixels along the forearm, from
-    their projections ``pixels`` (u, v); some may lie outside the crop."""
-    return np.rint(pixels[:, ::-1]).astype(np.int64) - offset

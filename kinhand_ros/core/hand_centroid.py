@@ -18,6 +18,7 @@ from typing import Optional, Sequence
 import numba
 import numpy as np
 
+from kinhand_ros.core.arm_segmentation import front_connected_to
 from kinhand_ros.core.types import Intrinsics
 
 
@@ -122,6 +123,11 @@ def inside_capsules(points: np.ndarray, capsules: tuple[Capsule, ...]) -> np.nda
     """(n,) bool: the points (n, 3) lying inside any of ``capsules``."""
     points = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
     return _inside_each(points, _capsule_table(capsules))
+
+
+def capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
+    """The capsules as the compiled searches take them (see ``ArmHand.exclude``)."""
+    return _capsule_table(capsules)
 
 
 def _capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
@@ -246,6 +252,173 @@ def find_hand(depth: np.ndarray, candidates: np.ndarray, offset: tuple[int, int]
 
 
 _NO_FRONT = np.zeros((0, 0), dtype=np.bool_)
+_NO_THRESHOLD = np.float32(np.nan)
+
+
+@dataclass(frozen=True)
+class ArmHand:
+    """One arm's hand search straight from its body region, as the corrector runs it.
+
+    Attributes:
+        elbow: (3,) the elbow.
+        wrist: (3,) where the arm is cut.
+        axis: (3,) unit direction of the forearm (elbow toward wrist).
+        kinematic_hand: (3,) the hand by forward kinematics: it must project into the image,
+            and the seeds of region B lie on the way to it from the elbow.
+        starts: (n, 3) guesses of the hand's centre.
+        exclude: ``capsule_table`` of the body parts whose pixels are never hand.
+        settings: ``search_settings`` of the search's constants.
+    """
+
+    elbow: np.ndarray
+    wrist: np.ndarray
+    axis: np.ndarray
+    kinematic_hand: np.ndarray
+    starts: np.ndarray
+    exclude: np.ndarray
+    settings: np.ndarray
+
+
+def search_settings(length_m: float, radius_m: float, kernel_m: float, cut_m: float,
+                    grow_radius_m: float, grow_depth_m: float, recover_flying: bool,
+                    crop_radius_m: float, seed_fractions: Sequence[float]) -> np.ndarray:
+    """The constants of ``find_arm_hand``, as one array (built once per configuration).
+
+    The first seven are those of ``HandSearch``; ``crop_radius_m`` is the margin of the
+    hand's crop around the capsule and the guesses; ``seed_fractions`` place region B's seeds
+    between the elbow (0) and the kinematic hand (1).
+    """
+    return np.array([length_m, radius_m, kernel_m, cut_m, grow_radius_m, grow_depth_m,
+                     1.0 if recover_flying else 0.0, crop_radius_m, *seed_fractions],
+                    dtype=np.float64)
+
+
+def find_arm_hand(arm: ArmHand, mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
+                  origin: tuple[int, int], intrinsics: Intrinsics,
+                  threshold_m: Optional[float]) -> Optional[HandSegment]:
+    """Steps 2 (per arm) and 4 in one compiled call: the hand's crop of the body region, the
+    arm's region B in it, and ``find_hand`` there.
+
+    The crop holds the capsule beyond the wrist and every guess, with a margin; region B is
+    the body in front of ``threshold_m`` connected to seeds along the forearm (none without
+    a threshold). The same as building a ``HandQuery`` of that crop and calling
+    ``find_hand_in``, without the Python between the steps.
+
+    Args:
+        arm: the arm's geometry and the search's constants.
+        mask: (h, w) bool body pixels of the body's crop.
+        depth: (h, w) float32 median-filtered depth of the crop, metres (region B's).
+        raw_depth: (h, w) float32 unfiltered depth of the crop, metres (the hand's).
+        origin: (top, left) of the body's crop in the image.
+        intrinsics: the depth image's intrinsics.
+        threshold_m: Otsu's split of the body, or None.
+
+    Returns:
+        The hand segment, or None when the kinematic hand or the crop falls outside the image.
+    """
+    wrist = np.asarray(arm.wrist, dtype=np.float64)
+    axis = np.asarray(arm.axis, dtype=np.float64)
+    # numpy's dot, as find_hand_in takes it (a compiled sum would round differently).
+    wrist_along = float(wrist @ axis)
+    threshold = _NO_THRESHOLD if threshold_m is None else np.float32(threshold_m)
+    camera = np.array([intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy,
+                       float(intrinsics.width), float(intrinsics.height), float(origin[0]),
+                       float(origin[1]), wrist_along])
+    found, rows, cols, depths, hand_count, hand_depth, u0, v0 = _arm_hand_kernel(
+        mask, depth, raw_depth, camera, np.asarray(arm.elbow, dtype=np.float64), wrist, axis,
+        np.asarray(arm.kinematic_hand, dtype=np.float64), arm.starts, arm.exclude,
+        arm.settings, threshold, _KERNEL_STEPS)
+    if not found:
+        return None
+    if hand_count == 0:
+        return HandSegment(rows, cols, depths, (np.nan, np.nan), np.full(3, np.nan))
+    position = np.array([(u0 - intrinsics.cx) * hand_depth / intrinsics.fx,
+                         (v0 - intrinsics.cy) * hand_depth / intrinsics.fy, hand_depth])
+    return HandSegment(rows, cols, depths, (u0, v0), position)
+
+
+@numba.njit(cache=True, nogil=True)
+def _arm_hand_kernel(mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
+                     camera: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
+                     axis: np.ndarray, kinematic_hand: np.ndarray, starts: np.ndarray,
+                     exclude: np.ndarray, settings: np.ndarray, threshold: np.float32,
+                     kernel_steps: np.ndarray):
+    """``find_arm_hand`` compiled: (found, rows, cols, depth, hand count, hand depth, u0, v0)."""
+    fx, fy, cx, cy = camera[0], camera[1], camera[2], camera[3]
+    image_width, image_height, origin_top, origin_left = camera[4], camera[5], camera[6], camera[7]
+    length = settings[0]
+    crop_radius_m = settings[7]
+    fractions = settings[8:]
+    empty_rows = np.empty(0, np.int64)
+    nothing = (False, empty_rows, empty_rows, np.empty(0, np.float64), 0, np.nan, np.nan, np.nan)
+    # The points to project: the kinematic hand, the reach of the search (the wrist, the
+    # capsule's far end and every guess), the seeds of region B.
+    n_reach = 2 + starts.shape[0]
+    points = np.empty((1 + n_reach + fractions.size, 3))
+    for axis_index in range(3):
+        points[0, axis_index] = kinematic_hand[axis_index]
+        points[1, axis_index] = wrist[axis_index]
+        points[2, axis_index] = wrist[axis_index] + length * axis[axis_index]
+        for start in range(starts.shape[0]):
+            points[3 + start, axis_index] = starts[start, axis_index]
+        for seed in range(fractions.size):
+            points[1 + n_reach + seed, axis_index] = elbow[axis_index] + fractions[seed] * (
+                kinematic_hand[axis_index] - elbow[axis_index])
+    for point in range(points.shape[0]):
+        if not points[point, 2] > 0.1:
+            return nothing
+    pixels = np.empty((points.shape[0], 2))
+    for point in range(points.shape[0]):
+        pixels[point, 0] = fx * points[point, 0] / points[point, 2] + cx
+        pixels[point, 1] = fy * points[point, 1] / points[point, 2] + cy
+    if not (0 <= pixels[0, 0] < image_width and 0 <= pixels[0, 1] < image_height):
+        return nothing
+    # The hand's crop: around the reach's projections, a margin of the crop radius at the
+    # nearest of them, clipped to the body's crop.
+    nearest = points[1, 2]
+    low_u, low_v, high_u, high_v = pixels[1, 0], pixels[1, 1], pixels[1, 0], pixels[1, 1]
+    for point in range(1, 1 + n_reach):
+        nearest = min(nearest, points[point, 2])
+        if not (np.isfinite(pixels[point, 0]) and np.isfinite(pixels[point, 1])):
+            return nothing
+        low_u, high_u = min(low_u, pixels[point, 0]), max(high_u, pixels[point, 0])
+        low_v, high_v = min(low_v, pixels[point, 1]), max(high_v, pixels[point, 1])
+    radius = crop_radius_m * fx / nearest
+    low_u, high_u, low_v, high_v = low_u - radius, high_u + radius, low_v - radius, high_v + radius
+    if not (np.isfinite(low_u) and np.isfinite(high_u) and np.isfinite(low_v)
+            and np.isfinite(high_v)):
+        return nothing
+    body_height, body_width = mask.shape
+    left = max(int(math.floor(max(low_u, -1.0))) - int(origin_left), 0)
+    right = min(int(math.ceil(min(high_u, image_width + 1.0))) + 1 - int(origin_left), body_width)
+    top = max(int(math.floor(max(low_v, -1.0))) - int(origin_top), 0)
+    bottom = min(int(math.ceil(min(high_v, image_height + 1.0))) + 1 - int(origin_top),
+                 body_height)
+    if bottom <= top or right <= left:
+        return nothing
+    crop_mask = mask[top:bottom, left:right]
+    offset_top, offset_left = origin_top + top, origin_left + left
+    front = np.zeros((0, 0), np.bool_)
+    if not np.isnan(threshold):
+        seeds = np.empty((fractions.size, 2), np.int64)
+        for seed in range(fractions.size):
+            pixel = pixels[1 + n_reach + seed]
+            seeds[seed, 0] = np.int64(np.rint(pixel[1])) - np.int64(offset_top)
+            seeds[seed, 1] = np.int64(np.rint(pixel[0])) - np.int64(offset_left)
+        front = front_connected_to(crop_mask, depth[top:bottom, left:right], threshold, seeds)
+    basis = _basis_of(axis)
+    search = np.array([fx, fy, cx, cy, offset_top, offset_left, camera[8], settings[0],
+                       settings[1], settings[2], settings[3], settings[4], settings[5],
+                       settings[6]])
+    rows, cols, depths, hand_count, hand_depth = _hand_kernel(
+        raw_depth[top:bottom, left:right], crop_mask, front, basis, wrist, starts, exclude,
+        search, kernel_steps)
+    if hand_count == 0:
+        return True, rows, cols, depths, hand_count, hand_depth, np.nan, np.nan
+    # Integer sums are exact: the same as the means.
+    u0 = float(cols.sum()) / cols.size + offset_left
+    v0 = float(rows.sum()) / rows.size + offset_top
+    return True, rows, cols, depths, hand_count, hand_depth, u0, v0
 
 
 def warm_up() -> None:
@@ -264,6 +437,11 @@ def warm_up() -> None:
                         (Capsule(np.zeros(3), axis, 0.01),), 0.0, 0.04, 0.03, True)
     find_hand(depth, depth > 0, (0, 0), intrinsics, search, [np.array([0.0, 0.0, 1.0])],
               depth > 0)
+    settings = search_settings(0.2, 0.1, 0.02, 0.0, 0.04, 0.03, True, 0.07, (0.5, 1.0))
+    arm = ArmHand(np.array([-0.05, 0.0, 1.0]), search.wrist, axis, np.array([0.0, 0.0, 1.0]),
+                  np.array([[0.0, 0.0, 1.0]]), capsule_table(search.exclude), settings)
+    for threshold in (None, 1.1):
+        find_arm_hand(arm, depth > 0, depth, depth, (0, 0), intrinsics, threshold)
 
 
 def find_hand_in(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
@@ -527,6 +705,29 @@ def _flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y, pixel
         found[found_count] = pixel
         found_count += 1
     return found[:found_count]
+
+
+@numba.njit(cache=True, nogil=True)
+def _basis_of(axis: np.ndarray) -> np.ndarray:
+    """``_forearm_basis`` compiled (the same arithmetic), as a (3, 3) array."""
+    basis = np.empty((3, 3))
+    x, y, z = axis[0], axis[1], axis[2]
+    basis[0, 0], basis[0, 1], basis[0, 2] = x, y, z
+    norm = math.sqrt(x * x + y * y + z * z)
+    x, y, z = x / norm, y / norm, z / norm
+    if abs(x) <= abs(y) and abs(x) <= abs(z):
+        first_x, first_y, first_z = 0.0, z, -y
+    elif abs(y) <= abs(z):
+        first_x, first_y, first_z = -z, 0.0, x
+    else:
+        first_x, first_y, first_z = y, -x, 0.0
+    length = math.sqrt(first_x ** 2 + first_y ** 2 + first_z ** 2)
+    first_x, first_y, first_z = first_x / length, first_y / length, first_z / length
+    basis[1, 0], basis[1, 1], basis[1, 2] = first_x, first_y, first_z
+    basis[2, 0] = y * first_z - z * first_y
+    basis[2, 1] = z * first_x - x * first_z
+    basis[2, 2] = x * first_y - y * first_x
+    return basis
 
 
 def _forearm_basis(axis: np.ndarray) -> list[list[float]]:

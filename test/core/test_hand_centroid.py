@@ -214,3 +214,83 @@ def test_flying_pixels_at_the_hands_edge_count_for_the_centroid_but_a_surface_be
     assert found[True].centroid == pytest.approx((x0, y0))
     # The depth is the hand's own, not the flying pixels'.
     np.testing.assert_allclose(found[True].position, INTRINSICS.back_project(x0, y0, 1.0))
+
+
+def reference_arm_hand(arm: 'hc.ArmHand', mask, depth, raw, origin, intrinsics, threshold_m):
+    """``find_arm_hand`` the long way: the crop, region B and ``find_hand_in`` step by step."""
+    from kinhand_ros.core.arm_segmentation import arm_region
+    settings = arm.settings
+    length, crop_radius, fractions = settings[0], settings[7], settings[8:]
+    reach = np.array([arm.wrist, arm.wrist + length * arm.axis] + list(arm.starts))
+    seeds_3d = arm.elbow + fractions[:, None] * (arm.kinematic_hand - arm.elbow)
+    points = np.concatenate([arm.kinematic_hand[None], reach, seeds_3d])
+    if not (points[:, 2] > 0.1).all():
+        return None
+    pixels = np.stack([intrinsics.fx * points[:, 0] / points[:, 2] + intrinsics.cx,
+                       intrinsics.fy * points[:, 1] / points[:, 2] + intrinsics.cy], axis=1)
+    if not (0 <= pixels[0, 0] < intrinsics.width and 0 <= pixels[0, 1] < intrinsics.height):
+        return None
+    radius = crop_radius * intrinsics.fx / float(reach[:, 2].min())
+    low = pixels[1:1 + len(reach)].min(axis=0) - radius
+    high = pixels[1:1 + len(reach)].max(axis=0) + radius
+    left = max(int(np.floor(max(low[0], -1.0))) - origin[1], 0)
+    right = min(int(np.ceil(min(high[0], intrinsics.width + 1.0))) + 1 - origin[1], mask.shape[1])
+    top = max(int(np.floor(max(low[1], -1.0))) - origin[0], 0)
+    bottom = min(int(np.ceil(min(high[1], intrinsics.height + 1.0))) + 1 - origin[0],
+                 mask.shape[0])
+    if bottom <= top or right <= left:
+        return None
+    crop = (slice(top, bottom), slice(left, right))
+    offset = (origin[0] + top, origin[1] + left)
+    front = None
+    if threshold_m is not None:
+        seeds = np.rint(pixels[1 + len(reach):, ::-1]).astype(np.int64) - offset
+        front = arm_region(mask[crop] & (depth[crop] < threshold_m), seeds)
+    search = hc.HandSearch(arm.wrist, arm.axis, length, settings[1], settings[2],
+                           EXCLUDED, settings[3], settings[4], settings[5], bool(settings[6]))
+    return hc.find_hand_in(hc.HandQuery(raw[crop], mask[crop], offset, search,
+                                        list(arm.starts), front), intrinsics)
+
+
+# A thigh capsule across part of the arm bar's end.
+EXCLUDED = (hc.Capsule(np.array([0.28, -0.2, 1.9]), np.array([0.28, -0.05, 1.9]), 0.015),)
+
+
+def test_find_arm_hand_equals_the_crop_region_b_and_find_hand_in_step_by_step():
+    rng = np.random.default_rng(12)
+    intrinsics = Intrinsics(fx=365.0, fy=365.0, cx=100.0, cy=80.0, width=200, height=160)
+    # A body region: a torso plane at 2.1 m and an arm bar in front of it, with holes.
+    depth = np.zeros((120, 150), dtype=np.float32)
+    depth[10:110, 30:90] = 2.1
+    depth[40:52, 60:140] = rng.uniform(1.85, 1.95, (12, 80))
+    depth[rng.random(depth.shape) < 0.05] = 0.0
+    mask = depth > 0
+    raw = depth + rng.normal(0.0, 0.003, depth.shape).astype(np.float32) * mask
+    origin = (15, 20)
+    settings = hc.search_settings(0.19, 0.08, 0.025, 0.01, 0.04, 0.03, True, 0.0875,
+                                  np.linspace(0.35, 1.0, 8))
+    table = hc.capsule_table(EXCLUDED)
+    found = 0
+    for trial in range(150):
+        # The arm bar spans x -0.1..0.31 m, y -0.13..-0.07 m at 1.9 m.
+        elbow = np.array([0.0, -0.1, 1.9]) + rng.normal(0, 0.02, 3)
+        axis = np.array([1.0, 0.0, 0.0]) + rng.normal(0, 0.2, 3)
+        axis /= np.linalg.norm(axis)
+        wrist = elbow + 0.2 * axis
+        kinematic_hand = wrist + 0.08 * axis + rng.normal(0, 0.01, 3)
+        if trial % 10 == 0:
+            kinematic_hand = kinematic_hand + np.array([5.0, 0.0, 0.0])  # out of the image
+        starts = kinematic_hand[None] + rng.normal(0, 0.02, (1 + trial % 2, 3))
+        arm = hc.ArmHand(elbow, wrist, axis, kinematic_hand, starts, table, settings)
+        threshold = None if trial % 3 == 0 else 2.0 + (trial % 5) * 0.01
+        want = reference_arm_hand(arm, mask, depth, raw, origin, intrinsics, threshold)
+        got = hc.find_arm_hand(arm, mask, depth, raw, origin, intrinsics, threshold)
+        assert (got is None) == (want is None), trial
+        if got is None:
+            continue
+        found += got.count > 0
+        for name in ('rows', 'cols', 'depth', 'position'):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name),
+                                          err_msg=f'{name}, trial {trial}')
+        np.testing.assert_array_equal(got.centroid, want.centroid)
+    assert found > 50
