@@ -330,6 +330,12 @@ def find_arm_hand(arm: ArmHand, mask: np.ndarray, depth: np.ndarray, raw_depth: 
         arm.settings, threshold, _KERNEL_STEPS)
     if not found:
         return None
+    return _segment(rows, cols, depths, hand_count, hand_depth, u0, v0, intrinsics)
+
+
+def _segment(rows: np.ndarray, cols: np.ndarray, depths: np.ndarray, hand_count: int,
+             hand_depth: float, u0: float, v0: float, intrinsics: Intrinsics) -> HandSegment:
+    """The segment of a hand kernel's pixels, its centroid back-projected (empty: NaN)."""
     if hand_count == 0:
         return HandSegment(rows, cols, depths, (np.nan, np.nan), np.full(3, np.nan))
     position = np.array([(u0 - intrinsics.cx) * hand_depth / intrinsics.fx,
@@ -463,14 +469,12 @@ def find_hand_in(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
         np.ascontiguousarray(query.depth, dtype=np.float32),
         np.ascontiguousarray(query.candidates, dtype=np.bool_), front, basis, wrist, starts,
         _capsule_table(search.exclude), settings, _KERNEL_STEPS)
-    if hand_count == 0:
-        return HandSegment(rows, cols, depth, (np.nan, np.nan), np.full(3, np.nan))
-    # Integer sums are exact: the same as the means, without their overhead.
-    u0 = float(cols.sum()) / cols.size + query.offset[1]
-    v0 = float(rows.sum()) / rows.size + query.offset[0]
-    position = np.array([(u0 - intrinsics.cx) * hand_depth / intrinsics.fx,
-                         (v0 - intrinsics.cy) * hand_depth / intrinsics.fy, hand_depth])
-    return HandSegment(rows, cols, depth, (u0, v0), position)
+    u0 = v0 = np.nan
+    if hand_count:
+        # Integer sums are exact: the same as the means, without their overhead.
+        u0 = float(cols.sum()) / cols.size + query.offset[1]
+        v0 = float(rows.sum()) / rows.size + query.offset[0]
+    return _segment(rows, cols, depth, hand_count, hand_depth, u0, v0, intrinsics)
 
 
 @numba.njit(cache=True, nogil=True)
