@@ -23,6 +23,7 @@ _ELBOWS = np.array([chain.elbow for chain in ARMS.values()], dtype=np.int64)
 # Joints whose pixels should lie on the body's own surface (seeds for matching and labels).
 _SEED_JOINTS = SPINE_JOINTS + (Joint.SHOULDER_LEFT, Joint.SHOULDER_RIGHT,
                                Joint.HIP_LEFT, Joint.HIP_RIGHT)
+_SEED_JOINT_ARRAY = np.array(_SEED_JOINTS, dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -178,6 +179,28 @@ def match_body_index(body_index_crop: np.ndarray, seeds: np.ndarray) -> Optional
     return int(np.bincount(values).argmax())
 
 
+@numba.njit(cache=True, nogil=True)
+def _matched_index(index_crop: np.ndarray, positions: np.ndarray, usable: np.ndarray,
+                   joints: np.ndarray, fx: float, fy: float, cx: float, cy: float, top: int,
+                   left: int) -> int:
+    """``match_body_index`` of the ``joint_pixels`` of ``joints``, compiled; -1 for None."""
+    height, width = index_crop.shape
+    counts = np.zeros(256, np.int64)
+    for joint in joints:
+        if not usable[joint]:
+            continue
+        z = positions[joint, 2]
+        row = np.int64(np.rint(fy * positions[joint, 1] / z + cy)) - top
+        col = np.int64(np.rint(fx * positions[joint, 0] / z + cx)) - left
+        if 0 <= row < height and 0 <= col < width and index_crop[row, col] != NO_BODY:
+            counts[index_crop[row, col]] += 1
+    best = -1
+    for value in range(256):
+        if counts[value] > 0 and (best < 0 or counts[value] > counts[best]):
+            best = value
+    return best
+
+
 def _median(depth: np.ndarray, kernel: int) -> np.ndarray:
     """Median filter of a crop (uint16 or float32); exact for every odd kernel size."""
     if kernel <= 1:
@@ -255,8 +278,12 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     if body_index is not None and body_index.shape == depth.shape:
         index_crop = body_index[rows, cols]
         if index_value is None:
-            seeds = joint_pixels(skeleton, _SEED_JOINTS, intrinsics, roi, usable)
-            index_value = match_body_index(index_crop, seeds)
+            if usable is None:
+                usable = usable_joints(skeleton)
+            matched = _matched_index(index_crop, np.ascontiguousarray(
+                skeleton.positions, dtype=np.float64), usable, _SEED_JOINT_ARRAY, intrinsics.fx,
+                intrinsics.fy, intrinsics.cx, intrinsics.cy, roi.top, roi.left)
+            index_value = matched if matched >= 0 else None
         if index_value is not None:
             mask, *bounds = _index_mask(index_crop, int(index_value))
             source = 'body_index'
@@ -348,5 +375,7 @@ def warm_up() -> None:
         index = np.zeros((6, 6), dtype=np.uint8)
         skeleton = BodySkeleton(1, np.ones((25, 3)), np.full(25, 2, dtype=np.uint8))
         body_roi(skeleton, Intrinsics(100.0, 100.0, 2.0, 2.0, 4, 4), 0.1, 0.3)
+        _matched_index(index[1:5, 1:5], skeleton.positions, usable_joints(skeleton),
+                       _SEED_JOINT_ARRAY, 100.0, 100.0, 2.0, 2.0, 0, 0)
         _index_mask(index[1:5, 1:5], 0)  # a crop of the image: not contiguous
         _to_metres(masked, masked, mask, 0, 0, np.float32(0.001))

@@ -74,6 +74,69 @@ def test_body_index_value_is_matched_from_the_skeleton():
     assert br.match_body_index(np.full((120, 160), 255, np.uint8), seeds) is None
 
 
+def reference_roi(skeleton, intrinsics, margin_m, reach_m):
+    """``body_roi`` in numpy, as it was written before it was compiled."""
+    positions = skeleton.positions
+    usable = (np.all(np.isfinite(positions), axis=1) & (positions[:, 2] > 0.1)
+              & (skeleton.states >= 1))
+    if not usable.any():
+        return None
+    elbows = [joint for joint in (Joint.ELBOW_LEFT, Joint.ELBOW_RIGHT) if usable[joint]]
+    points = np.concatenate([positions[usable], positions[elbows]])
+    radii = np.full(len(points), margin_m)
+    radii[len(points) - len(elbows):] = reach_m
+    z = points[:, 2]
+    u = intrinsics.fx * points[:, 0] / z + intrinsics.cx
+    v = intrinsics.fy * points[:, 1] / z + intrinsics.cy
+    radius = radii * intrinsics.fx / z
+    width, height = intrinsics.width, intrinsics.height
+
+    def bounded(value, limit):
+        return min(max(value, -2.0), limit + 2.0)
+    left = int(np.floor(bounded(float((u - radius).min()), width)))
+    right = int(np.ceil(bounded(float((u + radius).max()), width))) + 1
+    top = int(np.floor(bounded(float((v - radius).min()), height)))
+    bottom = int(np.ceil(bounded(float((v + radius).max()), height))) + 1
+    roi = br.Roi(min(max(top, 0), height), min(max(left, 0), width),
+                 min(max(bottom, 0), height), min(max(right, 0), width))
+    return None if roi.is_empty() else roi
+
+
+def test_the_compiled_roi_and_usable_joints_equal_numpy():
+    rng = np.random.default_rng(10)
+    for trial in range(300):
+        positions = skeleton_at(rng.uniform(0.5, 5.0)).positions
+        positions = positions + rng.normal(0, 0.2 + trial % 3, positions.shape)
+        positions[rng.random(25) < 0.05, rng.integers(0, 3)] = np.nan
+        states = rng.choice([0, 1, 2], size=25, p=[0.3, 0.3, 0.4]).astype(np.uint8)
+        skeleton = BodySkeleton(5, positions, states)
+        usable = br.usable_joints(skeleton)
+        np.testing.assert_array_equal(
+            usable, np.all(np.isfinite(positions), axis=1) & (positions[:, 2] > 0.1)
+            & (states >= 1))
+        assert br.body_roi(skeleton, INTRINSICS, 0.1, 0.55) == reference_roi(
+            skeleton, INTRINSICS, 0.1, 0.55), trial
+
+
+def test_the_compiled_match_equals_joint_pixels_and_match_body_index():
+    rng = np.random.default_rng(9)
+    for trial in range(200):
+        index = rng.choice([0, 1, 2, 255], size=(140, 180), p=[0.2, 0.2, 0.1, 0.5]).astype(
+            np.uint8)
+        skeleton = skeleton_at(rng.uniform(1.0, 4.0))
+        positions = skeleton.positions + rng.normal(0, 0.3, skeleton.positions.shape)
+        states = rng.choice([0, 1, 2], size=25).astype(np.uint8)
+        skeleton = BodySkeleton(5, positions, states)
+        roi = br.Roi(int(rng.integers(0, 30)), int(rng.integers(0, 30)), 120, 160)
+        crop = index[roi.top:roi.bottom, roi.left:roi.right]
+        usable = br.usable_joints(skeleton)
+        want = br.match_body_index(crop, br.joint_pixels(skeleton, br._SEED_JOINTS, INTRINSICS,
+                                                         roi, usable))
+        got = br._matched_index(crop, positions, usable, br._SEED_JOINT_ARRAY, INTRINSICS.fx,
+                                INTRINSICS.fy, INTRINSICS.cx, INTRINSICS.cy, roi.top, roi.left)
+        assert (None if got < 0 else got) == want, trial
+
+
 def test_float_depth_with_nan_is_accepted():
     depth, index = scene()
     metres = depth.astype(np.float32) * 0.001
