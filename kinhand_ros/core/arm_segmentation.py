@@ -249,21 +249,35 @@ def split_arm_depth(depth: np.ndarray, mask: np.ndarray, block_size: int, levels
     # grid, is segmented.
     cell = block_size * 2 ** (levels - 1)
     top, left = box[0] - box[0] % cell, box[1] - box[1] % cell
-    inner = (slice(top, box[2]), slice(left, box[3]))
-    blocks = pyramid_blocks(depth[inner], mask[inner], block_size, levels, tolerance_m)
-    blocks = BlockDepths(blocks.depth, blocks.block_size, (top, left))
-    counts, start = block_histogram(blocks, bin_m)
-    remaining, peak = remove_dominant_depth(counts, int(round(torso_half_width_m / bin_m)))
+    half_width = int(round(torso_half_width_m / bin_m))
+    # The blocks, H_d, the torso's removal and Otsu in one compiled call: the same as
+    # pyramid_blocks, block_histogram, remove_dominant_depth and otsu_threshold in turn.
+    block_depth, start, peak, threshold = _split(
+        depth[top:box[2], left:box[3]], mask[top:box[2], left:box[3]], int(block_size),
+        int(levels), np.float32(tolerance_m), np.float32(bin_m), half_width)
+    blocks = BlockDepths(block_depth, block_size, (top, left))
     if peak < 0:
         return ArmSplit(None, None, blocks)
-    half_width = int(round(torso_half_width_m / bin_m))
+    start = float(start)
     torso = start + (peak + 0.5) * bin_m
-    threshold = otsu_threshold(remaining)
-    if threshold is None:
+    if threshold < 0:
         return ArmSplit(None, torso, blocks)
     # Region B lies in front of the body: never let it reach into the removed torso depth.
     torso_front = start + max(peak - half_width, 0) * bin_m
     return ArmSplit(min(start + (threshold + 1) * bin_m, torso_front), torso, blocks)
+
+
+@numba.njit(cache=True, nogil=True)
+def _split(depth: np.ndarray, mask: np.ndarray, block_size: int, levels: int,
+           tolerance: np.float32, bin_m: np.float32,
+           half_width: int) -> tuple[np.ndarray, np.float32, int, int]:
+    """(block depths, H_d's start, the dominant bin or -1, Otsu's bin or -1)."""
+    block_depth = _block_depths(depth, mask, block_size, levels, tolerance)
+    counts, start = _histogram(block_depth, bin_m)
+    remaining, peak = _remove_dominant(counts, half_width)
+    if peak < 0:
+        return block_depth, start, -1, -1
+    return block_depth, start, peak, _otsu(remaining.astype(np.float64))
 
 
 def arm_region(candidates: np.ndarray, seeds: np.ndarray) -> np.ndarray:
@@ -346,6 +360,9 @@ def warm_up() -> None:
     counts, _ = block_histogram(pyramid_blocks(depth, mask, 4, 2, 0.03), 0.02)
     otsu_threshold(remove_dominant_depth(counts, 1)[0])
     arm_region(mask, np.zeros((1, 2), dtype=np.int64))
+    wide_depth = np.full((10, 10), 2.0, dtype=np.float32)
+    split_arm_depth(wide_depth[1:9, 1:9], np.ones((10, 10), dtype=bool)[1:9, 1:9], 4, 2, 0.03,
+                    0.02, 0.06)
     wide = np.ones((10, 10), dtype=bool)
     arm_front(wide[1:9, 1:9], np.full((10, 10), 1.0, np.float32)[1:9, 1:9], 2.0,
               np.zeros((1, 2), dtype=np.int64))
