@@ -66,10 +66,13 @@ if [ "$(cat install/.kinhand-build 2>/dev/null)" != "$want" ]; then
   echo "$want" > install/.kinhand-build
 fi
 # 4. The core's numba kernels, compiled into numba's on-disk cache (__pycache__ beside the
-#    sources) so no test or node pays for it; numba notices a changed source and recompiles.
+#    sources) so no test or node pays for it. numba notices a changed source file but not a
+#    changed callee in another file (a kernel calling vector3.dot), so any change to the core
+#    empties the cache first.
 want=$(checksum requirements.txt kinhand_ros/core/*.py)
 if [ "$(cat install/.kinhand-kernels 2>/dev/null)" != "$want" ]; then
   echo "setup: compiling the core's kernels (about half a minute the first time)"
+  find kinhand_ros -name '*.nbi' -delete -o -name '*.nbc' -delete
   "$venv/bin/python" -c 'from kinhand_ros.core.corrector import warm_up; warm_up()'
   echo "$want" > install/.kinhand-kernels
 fi

@@ -107,6 +107,7 @@ def warm_up() -> None:
     arm_segmentation.warm_up()
     hand_centroid.warm_up()
     swing_table.warm_up()
+    kinematics.warm_up()
 
 
 class HandCorrector:

@@ -17,12 +17,16 @@ plane the arm swings in.
 import math
 from typing import Optional
 
+import numba
 import numpy as np
 
+from kinhand_ros.core import vector3
 from kinhand_ros.core.joints import Joint
 from kinhand_ros.core.medians import RecentValues
 
 _EPS = 1e-9
+_SHOULDER_LEFT, _SHOULDER_RIGHT = int(Joint.SHOULDER_LEFT), int(Joint.SHOULDER_RIGHT)
+_SPINE_BASE, _SPINE_SHOULDER = int(Joint.SPINE_BASE), int(Joint.SPINE_SHOULDER)
 # A forearm length sample outside this range (metres) is a tracking error, not an arm.
 FOREARM_PLAUSIBLE_M = (0.12, 0.45)
 
@@ -91,17 +95,27 @@ def body_axes(positions: np.ndarray) -> np.ndarray:
     Returns:
         (3, 3) orthonormal rows (lateral, down, forward).
     """
-    lateral = unit(positions[Joint.SHOULDER_LEFT] - positions[Joint.SHOULDER_RIGHT])
-    if lateral is None:
+    return _body_axes(np.ascontiguousarray(positions, dtype=np.float64))
+
+
+@numba.njit(cache=True, nogil=True)
+def _body_axes(positions: np.ndarray) -> np.ndarray:
+    found, lateral = vector3.unit(positions[_SHOULDER_LEFT] - positions[_SHOULDER_RIGHT])
+    if not found:
         lateral = np.array([1.0, 0.0, 0.0])
-    down = positions[Joint.SPINE_BASE] - positions[Joint.SPINE_SHOULDER]
-    down = unit(down - np.dot(down, lateral) * lateral) if np.all(np.isfinite(down)) else None
-    if down is None:
-        down = unit(np.array([0.0, 1.0, 0.0]) - lateral[1] * lateral)
-        if down is None:
+    down = positions[_SPINE_BASE] - positions[_SPINE_SHOULDER]
+    found = False
+    if np.isfinite(down[0]) and np.isfinite(down[1]) and np.isfinite(down[2]):
+        found, down = vector3.unit(down - vector3.dot(down, lateral) * lateral)
+    if not found:
+        found, down = vector3.unit(np.array([0.0, 1.0, 0.0]) - lateral[1] * lateral)
+        if not found:
             down = np.array([0.0, 0.0, 1.0])
-    forward = cross(down, lateral)
-    return np.array([lateral, down, forward])
+    axes = np.empty((3, 3))
+    axes[0] = lateral
+    axes[1] = down
+    axes[2] = vector3.cross(down, lateral)
+    return axes
 
 
 def upper_arm_angle(shoulder: np.ndarray, elbow: np.ndarray, axes: np.ndarray) -> float:
@@ -109,8 +123,17 @@ def upper_arm_angle(shoulder: np.ndarray, elbow: np.ndarray, axes: np.ndarray) -
 
     Equals ``paper_upper_arm_angle`` for a person facing the camera upright.
     """
+    forward, down = _upper_arm_components(np.asarray(shoulder, dtype=np.float64),
+                                          np.asarray(elbow, dtype=np.float64), axes)
+    # numpy's arctan2, not libm's: they differ in the last bit.
+    return float(np.arctan2(forward, down))
+
+
+@numba.njit(cache=True, nogil=True)
+def _upper_arm_components(shoulder: np.ndarray, elbow: np.ndarray,
+                          axes: np.ndarray) -> tuple[float, float]:
     upper = elbow - shoulder
-    return float(np.arctan2(np.dot(upper, axes[2]), np.dot(upper, axes[1])))
+    return vector3.dot(upper, axes[2]), vector3.dot(upper, axes[1])
 
 
 def upper_arm_frame(shoulder: np.ndarray, elbow: np.ndarray,
@@ -120,15 +143,27 @@ def upper_arm_frame(shoulder: np.ndarray, elbow: np.ndarray,
     Rows: along the upper arm (shoulder to elbow), the body's lateral axis made orthogonal
     to it, and their cross product. None when the upper arm is degenerate.
     """
-    along = unit(elbow - shoulder)
-    if along is None:
-        return None
-    side = unit(axes[0] - np.dot(axes[0], along) * along)
-    if side is None:
-        side = unit(axes[2] - np.dot(axes[2], along) * along)
-        if side is None:
-            return None
-    return np.array([along, side, cross(along, side)])
+    found, frame = _upper_arm_frame(np.asarray(shoulder, dtype=np.float64),
+                                    np.asarray(elbow, dtype=np.float64), axes)
+    return frame if found else None
+
+
+@numba.njit(cache=True, nogil=True)
+def _upper_arm_frame(shoulder: np.ndarray, elbow: np.ndarray,
+                     axes: np.ndarray) -> tuple[bool, np.ndarray]:
+    frame = np.empty((3, 3))
+    found, along = vector3.unit(elbow - shoulder)
+    if not found:
+        return False, frame
+    found, side = vector3.unit(axes[0] - vector3.dot(axes[0], along) * along)
+    if not found:
+        found, side = vector3.unit(axes[2] - vector3.dot(axes[2], along) * along)
+        if not found:
+            return False, frame
+    frame[0] = along
+    frame[1] = side
+    frame[2] = vector3.cross(along, side)
+    return True, frame
 
 
 def forearm_local(frame: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> Optional[np.ndarray]:
@@ -210,3 +245,12 @@ class ForearmLengthEstimator:
             value = float(value)
             if np.isfinite(value) and FOREARM_PLAUSIBLE_M[0] <= value <= FOREARM_PLAUSIBLE_M[1]:
                 self._samples.append(value)
+
+
+def warm_up() -> None:
+    """Compile this step's kernels (or load them from numba's cache)."""
+    positions = np.zeros((25, 3))
+    positions[:, 2] = 2.0
+    axes = body_axes(positions)
+    upper_arm_frame(positions[0], positions[1] + 0.1, axes)
+    upper_arm_angle(positions[0], positions[1] + 0.1, axes)

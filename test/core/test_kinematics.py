@@ -121,3 +121,53 @@ def test_forearm_length_is_robust_to_outliers():
     restored = kinematics.ForearmLengthEstimator(min_samples=5)
     restored.load_dict(estimator.to_dict())
     assert restored.length() == pytest.approx(0.25)
+
+
+def numpy_body_axes(positions):
+    """``body_axes`` as written in numpy before it was compiled."""
+    lateral = kinematics.unit(positions[Joint.SHOULDER_LEFT] - positions[Joint.SHOULDER_RIGHT])
+    if lateral is None:
+        lateral = np.array([1.0, 0.0, 0.0])
+    down = positions[Joint.SPINE_BASE] - positions[Joint.SPINE_SHOULDER]
+    down = kinematics.unit(down - np.dot(down, lateral) * lateral) if np.all(
+        np.isfinite(down)) else None
+    if down is None:
+        down = kinematics.unit(np.array([0.0, 1.0, 0.0]) - lateral[1] * lateral)
+        if down is None:
+            down = np.array([0.0, 0.0, 1.0])
+    return np.array([lateral, down, kinematics.cross(down, lateral)])
+
+
+def numpy_upper_arm_frame(shoulder, elbow, axes):
+    along = kinematics.unit(elbow - shoulder)
+    if along is None:
+        return None
+    side = kinematics.unit(axes[0] - np.dot(axes[0], along) * along)
+    if side is None:
+        side = kinematics.unit(axes[2] - np.dot(axes[2], along) * along)
+        if side is None:
+            return None
+    return np.array([along, side, kinematics.cross(along, side)])
+
+
+def test_the_compiled_axes_frame_and_angle_equal_their_numpy_versions():
+    rng = np.random.default_rng(6)
+    for trial in range(2000):
+        positions = rng.normal(size=(25, 3)) + (0.0, 0.0, 3.0)
+        if trial % 7 == 0:
+            positions[Joint.SHOULDER_LEFT] = positions[Joint.SHOULDER_RIGHT]   # degenerate
+        if trial % 11 == 0:
+            positions[Joint.SPINE_BASE, 1] = np.nan
+        axes = kinematics.body_axes(positions)
+        np.testing.assert_allclose(axes, numpy_body_axes(positions), rtol=0, atol=1e-14)
+        shoulder, elbow = positions[Joint.SHOULDER_LEFT], positions[Joint.ELBOW_LEFT]
+        if trial % 13 == 0:
+            elbow = shoulder.copy()
+        frame, want = kinematics.upper_arm_frame(shoulder, elbow, axes), numpy_upper_arm_frame(
+            shoulder, elbow, axes)
+        assert (frame is None) == (want is None), trial
+        if frame is not None:
+            np.testing.assert_allclose(frame, want, rtol=0, atol=1e-14)
+        upper = elbow - shoulder
+        assert abs(kinematics.upper_arm_angle(shoulder, elbow, axes) - float(np.arctan2(
+            np.dot(upper, axes[2]), np.dot(upper, axes[1])))) <= 1e-14

@@ -1,0 +1,57 @@
+"""3-vector arithmetic for the compiled steps, rounded as numpy rounds it here.
+
+numpy's dot of two 3-vectors (OpenBLAS's ddot) is a chain of fused multiply-adds from zero,
+fma(x2, y2, fma(x1, y1, fma(x0, y0, 0))), not the plain sum of products (which also differs
+in the sign of a zero); ``dot`` is that chain, so a compiled step gives the numpy code's
+results bit for bit.
+"""
+
+import math
+
+import numba
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.core.extending import intrinsic
+
+_EPS = 1e-9
+
+
+@intrinsic
+def fma(typing_context, first, second, third):
+    """first * second + third rounded once (LLVM's fma: the hardware's, or libm's)."""
+    signature = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, arguments):
+        double = ir.DoubleType()
+        function = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(double, [double] * 3), 'llvm.fma.f64')
+        return builder.call(function, arguments)
+    return signature, codegen
+
+
+@numba.njit(cache=True, nogil=True)
+def dot(first: np.ndarray, second: np.ndarray) -> float:
+    """``first.dot(second)`` of two 3-vectors, with numpy's rounding."""
+    return fma(first[2], second[2], fma(first[1], second[1], fma(first[0], second[0], 0.0)))
+
+
+@numba.njit(cache=True, nogil=True)
+def unit(vector: np.ndarray) -> tuple[bool, np.ndarray]:
+    """``kinematics.unit`` compiled: (True, vector / |vector|), or (False, vector) when it is
+    degenerate or not finite."""
+    norm = math.sqrt(dot(vector, vector))
+    if not math.isfinite(norm) or norm < _EPS:
+        return False, vector
+    return True, vector / norm
+
+
+@numba.njit(cache=True, nogil=True)
+def cross(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """The cross product of two 3-vectors (products then differences, no fused rounding)."""
+    result = np.empty(3)
+    result[0] = first[1] * second[2] - first[2] * second[1]
+    result[1] = first[2] * second[0] - first[0] * second[2]
+    result[2] = first[0] * second[1] - first[1] * second[0]
+    return result

@@ -1,0 +1,42 @@
+"""Tests of kinhand_ros.core.vector3: numpy's rounding of 3-vector products, compiled."""
+
+from fractions import Fraction
+
+import numpy as np
+
+from kinhand_ros.core import kinematics, vector3
+
+
+def exact_fma(first: float, second: float, third: float) -> float:
+    return float(Fraction(first) * Fraction(second) + Fraction(third))
+
+
+def test_dot_is_a_fused_multiply_add_chain_and_within_an_ulp_of_numpy():
+    rng = np.random.default_rng(1)
+    for _ in range(2000):
+        first, second = rng.normal(size=3), rng.normal(size=3)
+        chain = exact_fma(first[2], second[2], exact_fma(first[1], second[1], exact_fma(
+            first[0], second[0], 0.0)))
+        assert vector3.dot(first, second) == chain
+        # numpy's own dot is this chain with OpenBLAS's kernels; any BLAS is within an ulp.
+        assert abs(vector3.dot(first, second) - float(first.dot(second))) <= 2 * np.spacing(
+            abs(chain) + 1.0)
+
+
+def test_the_dot_of_zeros_is_a_positive_zero_as_numpys():
+    zero = vector3.dot(np.zeros(3), np.array([-0.5, -0.25, -0.75]))
+    assert zero == 0.0 and np.copysign(1.0, zero) == 1.0
+    assert np.copysign(1.0, float(np.zeros(3).dot(np.array([-0.5, -0.25, -0.75])))) == 1.0
+
+
+def test_unit_and_cross_agree_with_the_numpy_versions():
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        vector, other = rng.normal(size=3), rng.normal(size=3)
+        found, direction = vector3.unit(vector)
+        assert found
+        np.testing.assert_allclose(direction, kinematics.unit(vector), rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(vector3.cross(vector, other),
+                                      kinematics.cross(vector, other))
+    for degenerate in (np.zeros(3), np.array([np.nan, 0.0, 0.0]), np.array([np.inf, 1, 0])):
+        assert not vector3.unit(degenerate)[0]
