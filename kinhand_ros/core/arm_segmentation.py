@@ -296,28 +296,22 @@ def arm_region(candidates: np.ndarray, seeds: np.ndarray) -> np.ndarray:
                          np.ascontiguousarray(seeds, dtype=np.int64).reshape(-1, 2))
 
 
-def arm_front(mask: np.ndarray, depth: np.ndarray, threshold_m: float,
-              seeds: np.ndarray) -> np.ndarray:
-    """Region B of one arm: ``arm_region`` of the body pixels nearer than the threshold.
+@numba.njit(cache=True, nogil=True)
+def front_connected_to(mask: np.ndarray, depth: np.ndarray, threshold: np.float32,
+                       seeds: np.ndarray) -> np.ndarray:
+    """Region B of one arm: ``arm_region`` of the body pixels nearer than ``threshold``.
 
     Args:
         mask: (h, w) bool body pixels of the arm's crop.
         depth: (h, w) float32 median-filtered depth of the crop, metres.
-        threshold_m: Otsu's split (compared in float32, as numpy compares it).
+        threshold: Otsu's split, as float32 (numpy compares a float32 depth with a float
+            threshold in float32).
         seeds: (n, 2) int (row, column) pixels on the elbow and forearm; those outside the
             crop are ignored.
 
     Returns:
         (h, w) bool: the connected components of region B touching a seed.
     """
-    return front_connected_to(mask, depth, np.float32(threshold_m),
-                              np.ascontiguousarray(seeds, dtype=np.int64).reshape(-1, 2))
-
-
-@numba.njit(cache=True, nogil=True)
-def front_connected_to(mask: np.ndarray, depth: np.ndarray, threshold: np.float32,
-                       seeds: np.ndarray) -> np.ndarray:
-    """``arm_front`` compiled, for the compiled hand search (threshold already float32)."""
     height, width = mask.shape
     candidates = np.zeros((height, width), np.bool_)
     for row in range(height):
@@ -354,15 +348,12 @@ def _connected_to(candidates: np.ndarray, seeds: np.ndarray) -> np.ndarray:
 
 
 def warm_up() -> None:
-    """Compile this step's kernels (or load them from numba's cache)."""
-    depth = np.full((8, 8), 2.0, dtype=np.float32)
-    mask = np.ones((8, 8), dtype=bool)
-    counts, _ = block_histogram(pyramid_blocks(depth, mask, 4, 2, 0.03), 0.02)
-    otsu_threshold(remove_dominant_depth(counts, 1)[0])
-    arm_region(mask, np.zeros((1, 2), dtype=np.int64))
-    wide_depth = np.full((10, 10), 2.0, dtype=np.float32)
-    split_arm_depth(wide_depth[1:9, 1:9], np.ones((10, 10), dtype=bool)[1:9, 1:9], 4, 2, 0.03,
-                    0.02, 0.06)
-    wide = np.ones((10, 10), dtype=bool)
-    arm_front(wide[1:9, 1:9], np.full((10, 10), 1.0, np.float32)[1:9, 1:9], 2.0,
-              np.zeros((1, 2), dtype=np.int64))
+    """Compile the kernels a frame uses (or load them from numba's cache).
+
+    ``split_arm_depth`` takes views of the body's box: strided, or contiguous when the box
+    spans whole rows; numba compiles each layout apart, and both are compiled here.
+    """
+    depth = np.full((10, 10), 2.0, dtype=np.float32)
+    mask = np.ones((10, 10), dtype=bool)
+    for box in ((1, 1, 9, 9), (1, 0, 9, 10)):
+        split_arm_depth(depth, mask, 4, 2, 0.03, 0.02, 0.06, box)

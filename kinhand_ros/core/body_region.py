@@ -168,22 +168,28 @@ def joint_pixels(skeleton: BodySkeleton, joints: tuple[int, ...], intrinsics: In
     return np.stack([rows[inside], cols[inside]], axis=1)
 
 
-def match_body_index(body_index_crop: np.ndarray, seeds: np.ndarray) -> Optional[int]:
-    """The body index value under most of the seed pixels (None when all are background)."""
-    if len(seeds) == 0:
-        return None
-    values = body_index_crop[seeds[:, 0], seeds[:, 1]]
-    values = values[values != NO_BODY]
-    if values.size == 0:
-        return None
-    return int(np.bincount(values).argmax())
+def match_body_index(body_index_crop: np.ndarray, skeleton: BodySkeleton,
+                     intrinsics: Intrinsics, roi: Roi,
+                     usable: Optional[np.ndarray] = None) -> Optional[int]:
+    """The body index value under most of the skeleton's seed joints (spine, shoulders,
+    hips) in the crop ``roi``; None when all of them show background.
+
+    ``usable`` is ``usable_joints(skeleton)`` when already known.
+    """
+    if usable is None:
+        usable = usable_joints(skeleton)
+    matched = _matched_index(body_index_crop, np.ascontiguousarray(
+        skeleton.positions, dtype=np.float64), usable, _SEED_JOINT_ARRAY, intrinsics.fx,
+        intrinsics.fy, intrinsics.cx, intrinsics.cy, roi.top, roi.left)
+    return matched if matched >= 0 else None
 
 
 @numba.njit(cache=True, nogil=True)
 def _matched_index(index_crop: np.ndarray, positions: np.ndarray, usable: np.ndarray,
                    joints: np.ndarray, fx: float, fy: float, cx: float, cy: float, top: int,
                    left: int) -> int:
-    """``match_body_index`` of the ``joint_pixels`` of ``joints``, compiled; -1 for None."""
+    """The most frequent body index value under the ``joint_pixels`` of ``joints`` (the
+    lowest value of a tie); -1 when all show background."""
     height, width = index_crop.shape
     counts = np.zeros(256, np.int64)
     for joint in joints:
@@ -278,12 +284,7 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     if body_index is not None and body_index.shape == depth.shape:
         index_crop = body_index[rows, cols]
         if index_value is None:
-            if usable is None:
-                usable = usable_joints(skeleton)
-            matched = _matched_index(index_crop, np.ascontiguousarray(
-                skeleton.positions, dtype=np.float64), usable, _SEED_JOINT_ARRAY, intrinsics.fx,
-                intrinsics.fy, intrinsics.cx, intrinsics.cy, roi.top, roi.left)
-            index_value = matched if matched >= 0 else None
+            index_value = match_body_index(index_crop, skeleton, intrinsics, roi, usable)
         if index_value is not None:
             mask, *bounds = _index_mask(index_crop, int(index_value))
             source = 'body_index'
@@ -367,15 +368,22 @@ def _to_metres(filtered: np.ndarray, masked: np.ndarray, mask: np.ndarray, top: 
 
 
 def warm_up() -> None:
-    """Compile this step's kernels (or load them from numba's cache) for every depth type."""
-    for dtype in (np.uint16, np.float32):
-        raw = np.ones((4, 4), dtype=dtype)
-        mask = np.ones((4, 4), dtype=bool)
+    """Compile this step's kernels (or load them from numba's cache) for every depth type.
+
+    The crops of the image are strided views, or contiguous when a crop spans whole rows:
+    numba compiles each layout apart, and both are compiled here, not during a frame.
+    """
+    skeleton = BodySkeleton(1, np.ones((25, 3)), np.full(25, 2, dtype=np.uint8))
+    body_roi(skeleton, Intrinsics(100.0, 100.0, 2.0, 2.0, 4, 4), 0.1, 0.3)
+    usable = usable_joints(skeleton)
+    image_index = np.zeros((6, 6), dtype=np.uint8)
+    for index in (image_index, image_index[1:5, 1:5]):
+        _matched_index(index, skeleton.positions, usable, _SEED_JOINT_ARRAY, 100.0, 100.0,
+                       2.0, 2.0, 0, 0)
+        _index_mask(index, 0)
+    image = np.ones((6, 6), dtype=np.uint16)
+    # A float depth is converted into a new (contiguous) array before masking.
+    for raw in (image, image[1:5, 1:5], np.ones((4, 4), dtype=np.float32)):
+        mask = np.ones(raw.shape, dtype=bool)
         masked = _masked_box(raw, mask, 0, 0, 4, 4)
-        index = np.zeros((6, 6), dtype=np.uint8)
-        skeleton = BodySkeleton(1, np.ones((25, 3)), np.full(25, 2, dtype=np.uint8))
-        body_roi(skeleton, Intrinsics(100.0, 100.0, 2.0, 2.0, 4, 4), 0.1, 0.3)
-        _matched_index(index[1:5, 1:5], skeleton.positions, usable_joints(skeleton),
-                       _SEED_JOINT_ARRAY, 100.0, 100.0, 2.0, 2.0, 0, 0)
-        _index_mask(index[1:5, 1:5], 0)  # a crop of the image: not contiguous
         _to_metres(masked, masked, mask, 0, 0, np.float32(0.001))

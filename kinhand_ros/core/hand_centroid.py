@@ -428,7 +428,7 @@ def _arm_hand_kernel(mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
 
 
 def warm_up() -> None:
-    """Compile the hand kernels (or load them from numba's on-disk cache) now.
+    """Compile the hand kernel a frame uses (or load it from numba's on-disk cache) now.
 
     The first call in a process takes about a second with the cache, ten without (the first
     run after installing); later calls cost microseconds. The corrector calls it when it is
@@ -439,13 +439,10 @@ def warm_up() -> None:
     depth[0, 1] = 1.2
     intrinsics = Intrinsics(100.0, 100.0, 2.0, 1.0, 4, 3)
     axis = np.array([1.0, 0.0, 0.0])
-    search = HandSearch(np.array([-0.02, 0.0, 1.0]), axis, 0.2, 0.1, 0.02,
-                        (Capsule(np.zeros(3), axis, 0.01),), 0.0, 0.04, 0.03, True)
-    find_hand(depth, depth > 0, (0, 0), intrinsics, search, [np.array([0.0, 0.0, 1.0])],
-              depth > 0)
     settings = search_settings(0.2, 0.1, 0.02, 0.0, 0.04, 0.03, True, 0.07, (0.5, 1.0))
-    arm = ArmHand(np.array([-0.05, 0.0, 1.0]), search.wrist, axis, np.array([0.0, 0.0, 1.0]),
-                  np.array([[0.0, 0.0, 1.0]]), capsule_table(search.exclude), settings)
+    exclude = capsule_table((Capsule(np.zeros(3), axis, 0.01),))
+    arm = ArmHand(np.array([-0.05, 0.0, 1.0]), np.array([-0.02, 0.0, 1.0]), axis,
+                  np.array([0.0, 0.0, 1.0]), np.array([[0.0, 0.0, 1.0]]), exclude, settings)
     for threshold in (None, 1.1):
         find_arm_hand(arm, depth > 0, depth, depth, (0, 0), intrinsics, threshold)
 
@@ -453,7 +450,7 @@ def warm_up() -> None:
 def find_hand_in(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
     """``find_hand`` of the arguments held by ``query``."""
     search = query.search
-    basis = np.array(_forearm_basis(search.axis), dtype=np.float64)
+    basis = _basis_of(np.asarray(search.axis, dtype=np.float64))
     starts = np.array([np.asarray(start, dtype=np.float64) for start in query.starts],
                       dtype=np.float64).reshape(-1, 3)
     front = _NO_FRONT if query.front is None else np.ascontiguousarray(query.front,
@@ -713,7 +710,9 @@ def _flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y, pixel
 
 @numba.njit(cache=True, nogil=True)
 def _basis_of(axis: np.ndarray) -> np.ndarray:
-    """``_forearm_basis`` compiled (the same arithmetic), as a (3, 3) array."""
+    """(3, 3) rows: the forearm's direction as given, and two unit vectors across it,
+    orthogonal to it and each other (crossed with the coordinate axis least aligned with
+    the forearm)."""
     basis = np.empty((3, 3))
     x, y, z = axis[0], axis[1], axis[2]
     basis[0, 0], basis[0, 1], basis[0, 2] = x, y, z
@@ -732,26 +731,5 @@ def _basis_of(axis: np.ndarray) -> np.ndarray:
     basis[2, 1] = z * first_x - x * first_z
     basis[2, 2] = x * first_y - y * first_x
     return basis
-
-
-def _forearm_basis(axis: np.ndarray) -> list[list[float]]:
-    """[axis, first, second]: the forearm's direction as given and two unit vectors across
-    it, orthogonal to it and each other."""
-    given = np.asarray(axis, dtype=np.float64).tolist()
-    x, y, z = given
-    norm = math.sqrt(x * x + y * y + z * z)
-    x, y, z = x / norm, y / norm, z / norm
-    # Crossed with the coordinate axis least aligned with the forearm.
-    if abs(x) <= abs(y) and abs(x) <= abs(z):
-        first = (0.0, z, -y)
-    elif abs(y) <= abs(z):
-        first = (-z, 0.0, x)
-    else:
-        first = (y, -x, 0.0)
-    length = math.sqrt(first[0] ** 2 + first[1] ** 2 + first[2] ** 2)
-    first = [v / length for v in first]
-    second = [y * first[2] - z * first[1], z * first[0] - x * first[2],
-              x * first[1] - y * first[0]]
-    return [given, first, second]
 
 

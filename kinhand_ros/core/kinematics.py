@@ -24,7 +24,6 @@ from kinhand_ros.core import vector3
 from kinhand_ros.core.joints import Joint
 from kinhand_ros.core.medians import RecentValues
 
-_EPS = 1e-9
 _SHOULDER_LEFT, _SHOULDER_RIGHT = int(Joint.SHOULDER_LEFT), int(Joint.SHOULDER_RIGHT)
 _SPINE_BASE, _SPINE_SHOULDER = int(Joint.SPINE_BASE), int(Joint.SPINE_SHOULDER)
 # A forearm length sample outside this range (metres) is a tracking error, not an arm.
@@ -33,18 +32,8 @@ FOREARM_PLAUSIBLE_M = (0.12, 0.45)
 
 def unit(vector: np.ndarray) -> Optional[np.ndarray]:
     """Return ``vector`` scaled to length 1, or None when it is degenerate or not finite."""
-    # The same arithmetic as np.linalg.norm, without its overhead on a 3-vector.
-    norm = math.sqrt(float(vector.dot(vector)))
-    if not math.isfinite(norm) or norm < _EPS:
-        return None
-    return vector / norm
-
-
-def cross(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """The cross product of two 3-vectors (np.cross without its overhead)."""
-    ax, ay, az = first.tolist()
-    bx, by, bz = second.tolist()
-    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+    found, direction = vector3.unit(np.ascontiguousarray(vector, dtype=np.float64))
+    return direction if found else None
 
 
 def paper_wrist(elbow: np.ndarray, alpha: float, beta: float,
@@ -254,3 +243,4 @@ def warm_up() -> None:
     axes = body_axes(positions)
     upper_arm_frame(positions[0], positions[1] + 0.1, axes)
     upper_arm_angle(positions[0], positions[1] + 0.1, axes)
+    unit(positions[1])

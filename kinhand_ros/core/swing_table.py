@@ -69,6 +69,17 @@ class SwingTable:
         self.min_rate = float(min_rate)
         self.clear()
 
+    @property
+    def max_age_s(self) -> float:
+        """Entries not updated for this long are ignored and dropped (settable at run time)."""
+        return self._max_age_s
+
+    @max_age_s.setter
+    def max_age_s(self, seconds: float) -> None:
+        self._max_age_s = float(seconds)
+        # A shorter age may expire entries before the time the last scan gave.
+        self._expiry_s = -np.inf
+
     def clear(self) -> None:
         """Forget every entry."""
         shape = (2, self.bins)
@@ -81,7 +92,6 @@ class SwingTable:
         # No entry can be older than max_age_s before this time (a lower bound: updates
         # only make entries younger), so most frames skip the expiry scan.
         self._expiry_s = -np.inf
-        self._max_age_seen = self.max_age_s
 
     def _bin(self, alpha: float) -> int:
         wrapped = (alpha + np.pi) % (2.0 * np.pi)
@@ -121,11 +131,9 @@ class SwingTable:
             self._stamp[np.isnan(self._stamp)] = stamp_s
             self._restored = False
             self._expiry_s = -np.inf
-        if stamp_s <= self._expiry_s and self._max_age_seen == self.max_age_s:
+        if stamp_s <= self._expiry_s:
             return
-        self._expiry_s = _expire(self._count, self._stamp, float(stamp_s),
-                                 float(self.max_age_s))
-        self._max_age_seen = self.max_age_s
+        self._expiry_s = _expire(self._count, self._stamp, float(stamp_s), self._max_age_s)
 
     def size(self) -> int:
         """The number of filled entries (both halves)."""

@@ -177,7 +177,7 @@ def test_arm_region_equals_opencvs_connected_components_touching_the_seeds():
                                       err_msg=f'trial {trial}')
 
 
-def test_arm_front_is_the_arm_region_of_the_body_pixels_in_front_of_the_threshold():
+def test_region_b_is_the_arm_region_of_the_body_pixels_in_front_of_the_threshold():
     rng = np.random.default_rng(8)
     for trial in range(20):
         # A crop of a larger image (not contiguous), as the corrector passes it.
@@ -187,6 +187,8 @@ def test_arm_front_is_the_arm_region_of_the_body_pixels_in_front_of_the_threshol
         threshold = float(depth[5, 5]) + (1e-9 if trial % 2 else 0.0)
         seeds = np.stack([rng.integers(-2, 32, 6), rng.integers(-2, 43, 6)], axis=1)
         expected = seg.arm_region(mask & (depth < threshold), seeds)
-        np.testing.assert_array_equal(seg.arm_front(mask, depth, threshold, seeds), expected,
-                                      err_msg=f'trial {trial}')
-    assert not seg.arm_front(mask, depth, 2.0, np.zeros((0, 2), dtype=np.int64)).any()
+        np.testing.assert_array_equal(
+            seg.front_connected_to(mask, depth, np.float32(threshold), seeds), expected,
+            err_msg=f'trial {trial}')
+    assert not seg.front_connected_to(mask, depth, np.float32(2.0),
+                                      np.zeros((0, 2), dtype=np.int64)).any()

@@ -69,9 +69,10 @@ def test_depth_band_region_keeps_the_connected_torso_only():
 
 def test_body_index_value_is_matched_from_the_skeleton():
     _, index = scene()
-    seeds = br.joint_pixels(skeleton_at(2.0), br._SEED_JOINTS, INTRINSICS, br.Roi(0, 0, 120, 160))
-    assert br.match_body_index(index, seeds) == 3
-    assert br.match_body_index(np.full((120, 160), 255, np.uint8), seeds) is None
+    roi = br.Roi(0, 0, 120, 160)
+    assert br.match_body_index(index, skeleton_at(2.0), INTRINSICS, roi) == 3
+    assert br.match_body_index(np.full((120, 160), 255, np.uint8), skeleton_at(2.0), INTRINSICS,
+                               roi) is None
 
 
 def reference_roi(skeleton, intrinsics, margin_m, reach_m):
@@ -118,7 +119,16 @@ def test_the_compiled_roi_and_usable_joints_equal_numpy():
             skeleton, INTRINSICS, 0.1, 0.55), trial
 
 
-def test_the_compiled_match_equals_joint_pixels_and_match_body_index():
+def reference_match(crop, seeds):
+    """The body index value under most seed pixels, with numpy (None for background only)."""
+    if len(seeds) == 0:
+        return None
+    values = crop[seeds[:, 0], seeds[:, 1]]
+    values = values[values != br.NO_BODY]
+    return int(np.bincount(values).argmax()) if values.size else None
+
+
+def test_the_compiled_match_equals_the_bincount_of_the_joint_pixels():
     rng = np.random.default_rng(9)
     for trial in range(200):
         index = rng.choice([0, 1, 2, 255], size=(140, 180), p=[0.2, 0.2, 0.1, 0.5]).astype(
@@ -130,11 +140,9 @@ def test_the_compiled_match_equals_joint_pixels_and_match_body_index():
         roi = br.Roi(int(rng.integers(0, 30)), int(rng.integers(0, 30)), 120, 160)
         crop = index[roi.top:roi.bottom, roi.left:roi.right]
         usable = br.usable_joints(skeleton)
-        want = br.match_body_index(crop, br.joint_pixels(skeleton, br._SEED_JOINTS, INTRINSICS,
-                                                         roi, usable))
-        got = br._matched_index(crop, positions, usable, br._SEED_JOINT_ARRAY, INTRINSICS.fx,
-                                INTRINSICS.fy, INTRINSICS.cx, INTRINSICS.cy, roi.top, roi.left)
-        assert (None if got < 0 else got) == want, trial
+        want = reference_match(crop, br.joint_pixels(skeleton, br._SEED_JOINTS, INTRINSICS, roi,
+                                                     usable))
+        assert br.match_body_index(crop, skeleton, INTRINSICS, roi, usable) == want, trial
 
 
 def test_float_depth_with_nan_is_accepted():

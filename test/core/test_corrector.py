@@ -271,3 +271,49 @@ def test_the_remembered_bodies_are_bounded_and_the_newest_are_kept(frames):
     remembered = {body_id for body_id, _ in corrector.table_sizes()}
     assert len(remembered) == MAX_REMEMBERED_BODIES
     assert remembered == set(range(505, 505 + MAX_REMEMBERED_BODIES))
+
+
+# Run in a fresh process, so that kernels compiled by other tests cannot hide one missing.
+_NO_COMPILE_AFTER_WARM_UP = '''
+import dataclasses, sys
+import numba, numpy as np
+from kinhand_ros.core import (arm_segmentation, body_region, corrector, hand_centroid,
+                              kinematics, swing_table, vector3)
+from kinhand_ros.core.body_region import Roi, extract_body_region
+from kinhand_ros.sim import SCENES, generate
+
+corrector.warm_up()
+modules = (arm_segmentation, body_region, hand_centroid, kinematics, swing_table, vector3)
+kernels = {f'{module.__name__}.{name}': item for module in modules
+           for name, item in vars(module).items() if isinstance(item, numba.core.registry.CPUDispatcher)}
+before = {name: len(kernel.signatures) for name, kernel in kernels.items()}
+frames = [sim.frame for sim in generate(SCENES['two_bodies'].replace(n_frames=8))]
+frame = frames[-1]
+skeleton = frame.skeletons[0]
+height, width = frame.depth.shape
+for depth in (frame.depth, frame.depth.astype(np.float32) * np.float32(0.001)):
+    unit = 0.001 if depth.dtype == np.uint16 else 1.0
+    # The whole image (contiguous crops) and a part of it (strided crops).
+    for roi in (Roi(0, 0, height, width), Roi(10, 20, height - 10, width - 20)):
+        for index_value in (None, frame.body_index_ids and next(iter(frame.body_index_ids))):
+            region = extract_body_region(depth, unit, skeleton, frame.intrinsics, roi, 5, 0.4,
+                                         frame.body_index, index_value)
+            box = region.box
+            arm_segmentation.split_arm_depth(region.depth, region.mask, 4, 3, 0.03, 0.02, 0.06,
+                                             (box.top, box.left, box.bottom, box.right))
+corrected = corrector.HandCorrector()
+for item in frames:
+    corrected.process(item)
+    corrected.process(dataclasses.replace(item, body_index_ids=None))
+grown = sorted(name for name, kernel in kernels.items() if len(kernel.signatures) > before[name])
+print(' '.join(grown))
+sys.exit(1 if grown else 0)
+'''
+
+
+def test_no_kernel_is_compiled_after_warm_up():
+    import subprocess
+    import sys
+    done = subprocess.run([sys.executable, '-c', _NO_COMPILE_AFTER_WARM_UP],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, f'compiled during frames: {done.stdout}{done.stderr[-2000:]}'

@@ -123,31 +123,37 @@ def test_forearm_length_is_robust_to_outliers():
     assert restored.length() == pytest.approx(0.25)
 
 
+def numpy_unit(vector):
+    """``unit`` as written in numpy before it was compiled."""
+    norm = float(np.sqrt(vector.dot(vector)))
+    return None if not np.isfinite(norm) or norm < 1e-9 else vector / norm
+
+
 def numpy_body_axes(positions):
     """``body_axes`` as written in numpy before it was compiled."""
-    lateral = kinematics.unit(positions[Joint.SHOULDER_LEFT] - positions[Joint.SHOULDER_RIGHT])
+    lateral = numpy_unit(positions[Joint.SHOULDER_LEFT] - positions[Joint.SHOULDER_RIGHT])
     if lateral is None:
         lateral = np.array([1.0, 0.0, 0.0])
     down = positions[Joint.SPINE_BASE] - positions[Joint.SPINE_SHOULDER]
-    down = kinematics.unit(down - np.dot(down, lateral) * lateral) if np.all(
+    down = numpy_unit(down - np.dot(down, lateral) * lateral) if np.all(
         np.isfinite(down)) else None
     if down is None:
-        down = kinematics.unit(np.array([0.0, 1.0, 0.0]) - lateral[1] * lateral)
+        down = numpy_unit(np.array([0.0, 1.0, 0.0]) - lateral[1] * lateral)
         if down is None:
             down = np.array([0.0, 0.0, 1.0])
-    return np.array([lateral, down, kinematics.cross(down, lateral)])
+    return np.array([lateral, down, np.cross(down, lateral)])
 
 
 def numpy_upper_arm_frame(shoulder, elbow, axes):
-    along = kinematics.unit(elbow - shoulder)
+    along = numpy_unit(elbow - shoulder)
     if along is None:
         return None
-    side = kinematics.unit(axes[0] - np.dot(axes[0], along) * along)
+    side = numpy_unit(axes[0] - np.dot(axes[0], along) * along)
     if side is None:
-        side = kinematics.unit(axes[2] - np.dot(axes[2], along) * along)
+        side = numpy_unit(axes[2] - np.dot(axes[2], along) * along)
         if side is None:
             return None
-    return np.array([along, side, kinematics.cross(along, side)])
+    return np.array([along, side, np.cross(along, side)])
 
 
 def test_the_compiled_axes_frame_and_angle_equal_their_numpy_versions():

@@ -35,8 +35,10 @@ def test_unit_and_cross_agree_with_the_numpy_versions():
         vector, other = rng.normal(size=3), rng.normal(size=3)
         found, direction = vector3.unit(vector)
         assert found
-        np.testing.assert_allclose(direction, kinematics.unit(vector), rtol=0, atol=1e-15)
-        np.testing.assert_array_equal(vector3.cross(vector, other),
-                                      kinematics.cross(vector, other))
+        np.testing.assert_allclose(direction, vector / np.sqrt(vector.dot(vector)), rtol=0,
+                                   atol=1e-15)
+        np.testing.assert_array_equal(kinematics.unit(vector), direction)
+        np.testing.assert_array_equal(vector3.cross(vector, other), np.cross(vector, other))
     for degenerate in (np.zeros(3), np.array([np.nan, 0.0, 0.0]), np.array([np.inf, 1, 0])):
         assert not vector3.unit(degenerate)[0]
+        assert kinematics.unit(degenerate) is None
