@@ -10,7 +10,7 @@ import dataclasses
 import json
 import struct
 from dataclasses import dataclass
-from typing import Any, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -320,6 +320,15 @@ def cdr_without_stamp(raw: bytes) -> Optional[bytes]:
     return raw[:4] + raw[12:]
 
 
+def _from_cdr(raw: bytes, message_type: Any, decode: Callable[['_CdrReader'], Any]) -> Any:
+    """``decode`` a plain-CDR message; any other encapsulation, or bytes the plain reader
+    cannot take, go to rclpy's deserializer (which raises on what it cannot read)."""
+    try:
+        return decode(_CdrReader(raw))
+    except (ValueError, TypeError, struct.error):
+        return deserialize_message(raw, message_type)
+
+
 def camera_info_from_cdr(raw: bytes) -> Any:
     """Decode the header, size and K of a serialized ``sensor_msgs/CameraInfo``.
 
@@ -327,8 +336,7 @@ def camera_info_from_cdr(raw: bytes) -> Any:
         A ``CdrCameraInfo`` (or, for an encapsulation other than plain CDR, the rclpy
         CameraInfo); either converts with ``camera_info_to_intrinsics``.
     """
-    try:
-        reader = _CdrReader(raw)
+    def decode(reader: _CdrReader) -> CdrCameraInfo:
         header = reader.header()
         height, width = reader.scalar('I', 4), reader.scalar('I', 4)
         reader.string()  # distortion_model
@@ -336,8 +344,7 @@ def camera_info_from_cdr(raw: bytes) -> Any:
             reader.scalar('d', 8)
         k = tuple(reader.scalar('d', 8) for _ in range(9))
         return CdrCameraInfo(header, height, width, k)
-    except (ValueError, struct.error):
-        return deserialize_message(raw, CameraInfo)
+    return _from_cdr(raw, CameraInfo, decode)
 
 
 def image_from_cdr(raw: bytes) -> Any:
@@ -347,16 +354,14 @@ def image_from_cdr(raw: bytes) -> Any:
         A ``CdrImage`` (or, for an encapsulation other than plain CDR, the rclpy Image);
         either converts with ``image_to_array``.
     """
-    try:
-        reader = _CdrReader(raw)
+    def decode(reader: _CdrReader) -> CdrImage:
         header = reader.header()
         height, width = reader.scalar('I', 4), reader.scalar('I', 4)
         encoding = reader.string()
         is_bigendian = reader.scalar('B', 1)
         step = reader.scalar('I', 4)
         return CdrImage(header, height, width, encoding, is_bigendian, step, reader.octets())
-    except (ValueError, struct.error):
-        return deserialize_message(raw, Image)
+    return _from_cdr(raw, Image, decode)
 
 
 def skeleton_from_cdr(raw: bytes) -> Any:
@@ -366,8 +371,7 @@ def skeleton_from_cdr(raw: bytes) -> Any:
         A ``CdrSkeleton`` (or, for an encapsulation other than plain CDR, the rclpy
         Skeleton); either converts with ``skeleton_to_body``.
     """
-    try:
-        reader = _CdrReader(raw)
+    def decode(reader: _CdrReader) -> CdrSkeleton:
         header = reader.header()
         body_id = reader.scalar('Q', 8)
         reader.align(8)
@@ -381,8 +385,7 @@ def skeleton_from_cdr(raw: bytes) -> Any:
         # Shared by every frame the synchronizer hands it to: never changed in place.
         positions.flags.writeable = states.flags.writeable = False
         return CdrSkeleton(header, body_id, positions, states)
-    except (ValueError, TypeError, struct.error):
-        return deserialize_message(raw, Skeleton)
+    return _from_cdr(raw, Skeleton, decode)
 
 
 # Skeletons in.
