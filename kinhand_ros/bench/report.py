@@ -5,6 +5,8 @@ import math
 from pathlib import Path
 from typing import Optional
 
+from kinhand_ros.bench.frames import FRAME_PERIOD_NS
+
 # The targets of issue 6.
 CORE_FLOOR_RATIO = 3.5
 SIX_BODY_RATIO = 2.5
@@ -14,7 +16,7 @@ LATENCY_P99_MS = 10.0
 OFFLINE_FPS = 300.0
 # "RSS does not grow": growth from the first to the last checkpoint within this share.
 RSS_GROWTH_PERCENT = 5.0
-FRAME_PERIOD_MS = 1000.0 / 30.0
+FRAME_PERIOD_MS = FRAME_PERIOD_NS * 1e-6
 
 
 def _ms(value: float) -> str:

@@ -14,7 +14,7 @@ BODY_COUNTS = (1, 2, 6)
 TRANSPORTS = ('default', 'large_shm')
 SECTIONS = ('core', 'bodies', 'pixels', 'node', 'offline')
 # The idle between two frames of a 30 Hz camera, for the paced core figure.
-IDLE_S = 1.0 / 30.0
+IDLE_S = frames.FRAME_PERIOD_NS * 1e-9
 
 
 @dataclass(frozen=True)
