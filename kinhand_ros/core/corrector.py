@@ -14,8 +14,11 @@ from typing import Optional
 
 import numpy as np
 
-from kinhand_ros.core import (arm_segmentation, body_region, hand_centroid, kinematics,
-                              swing_table)
+from kinhand_ros.core import (arm_segmentation, body_region, hand_centroid, hand_cut,
+                              kinematics, swing_table)
+from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm
+from kinhand_ros.core.hand_cut import HandCut, arm_points, cut_hand
+from kinhand_ros.core.hand_track import HandTrack
 from kinhand_ros.core.arm_segmentation import ArmSplit, split_arm_depth
 from kinhand_ros.core.body_region import BodyRegion, body_roi, extract_body_region, usable_joints
 from kinhand_ros.core.config import CorrectorConfig
@@ -37,6 +40,17 @@ _SEED_FRACTIONS = np.linspace(0.35, 1.0, 8)
 # Margin of the hand's crop around the capsule and the guesses, in final kernel radii.
 _KERNEL_REACH = 3.5
 _TRACKER_OFFSETS = 60
+_TABLE_ERRORS = 60
+# The swing table's wrist is used only while its error on TRACKED frames is below this.
+_TABLE_TRUST_M = 0.06
+# A swing-table bin is tested only against TRACKED frames at least this long after it learnt.
+_TABLE_TEST_AGE_S = 0.3
+# The paper's hand on real hands: the box beyond the wrist and the hand's depth band.
+_CUT_LENGTH_M = 0.20
+_CUT_RADIUS_M = 0.10
+_CUT_DEPTH_BAND_M = 0.06
+# A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
+_MIN_HAND_DIRECTION_M = 0.015
 # Along the forearm, the depth must disagree this many times the agreement tolerance.
 _ALONG_FACTOR = 2.0
 # A segment smaller than this share of the learned hand size shows only part of the hand.
@@ -78,6 +92,9 @@ class ArmState:
     previous_alpha: Optional[float] = None
     alpha_rate: float = 0.0
     half: SwingHalf = SwingHalf.FORWARD
+    track: HandTrack = field(default_factory=HandTrack)
+    # How far the swing table's wrist was from the TRACKED wrist, on TRACKED frames.
+    table_errors: RecentValues = field(default_factory=lambda: RecentValues(_TABLE_ERRORS))
 
 
 @dataclass
@@ -106,6 +123,7 @@ def warm_up() -> None:
     body_region.warm_up()
     arm_segmentation.warm_up()
     hand_centroid.warm_up()
+    hand_cut.warm_up()
     swing_table.warm_up()
     kinematics.warm_up()
 
@@ -394,6 +412,7 @@ class HandCorrector:
         if all_tracked and state.forearm.add(elbow, tracked_wrist):
             local = kinematics.forearm_local(upper_frame, elbow, tracked_wrist)
             if local is not None:
+                self._check_table(state, alpha, elbow, upper_frame, tracked_wrist, stamp_s)
                 beta = kinematics.paper_forearm_angle(shoulder, elbow, tracked_wrist)
                 state.table.update(alpha, state.half, beta, local, stamp_s)
         forearm_length = state.forearm.length() or config.default_forearm_m
@@ -407,6 +426,12 @@ class HandCorrector:
                        if len(state.hand_offsets) >= config.forearm_min_samples
                        else config.hand_offset_m)
         kinematic_hand = wrist + hand_offset * axis
+        depth_hand = self._depth_hand(state, chain, skeleton, usable, region, split, intrinsics,
+                                      stamp_s, exclude, forearm_length)
+        if depth_hand is not None:
+            return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
+                            depth_hand.end.direction, kinematic_hand, False, all_tracked,
+                            stamp_s=stamp_s, depth_hand=depth_hand)
 
         # Where to look for the hand beside the body: the tracker's hand when it is TRACKED
         # and plausible, else the kinematic hand.
@@ -427,9 +452,86 @@ class HandCorrector:
                                 split.threshold_m)
         reason = '' if segment is not None else 'hand_outside_image'
         return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
-                        axis, kinematic_hand, hand_tracked, all_tracked, reason, segment)
+                        axis, kinematic_hand, hand_tracked, all_tracked, reason, segment,
+                        stamp_s=stamp_s)
+
+    def _check_table(self, state: ArmState, alpha: float, elbow: np.ndarray,
+                     upper_frame: np.ndarray, tracked_wrist: np.ndarray,
+                     stamp_s: float) -> None:
+        """Score the swing table's wrist against a TRACKED wrist before learning from it."""
+        # Only a prediction from an earlier swing tests the table: the bin learned from the
+        # last few frames repeats them.
+        if stamp_s - state.table.updated_s(alpha, state.half) < _TABLE_TEST_AGE_S:
+            return
+        entry = state.table.lookup(alpha, state.half, stamp_s)
+        if entry is None:
+            return
+        length = state.forearm.length() or self._config.default_forearm_m
+        predicted = kinematics.wrist_from_local(elbow, upper_frame, entry.local, length)
+        if predicted is not None:
+            state.table_errors.append(_norm(predicted - tracked_wrist))
+
+    def _table_trusted(self, state: ArmState) -> bool:
+        """Whether the swing table's wrist beat the threshold on recent TRACKED frames."""
+        return (len(state.table_errors) >= self._config.forearm_min_samples
+                and state.table_errors.median() <= _TABLE_TRUST_M)
+
+    def _depth_hand(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+                    usable: np.ndarray, region: BodyRegion, split: ArmSplit,
+                    intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray,
+                    forearm_length: float) -> Optional['_DepthHand']:
+        """A hand the tracker lost, found at the end of the arm (None: no clear evidence).
+
+        Where the hand is not TRACKED but the elbow is, and the swing table has not shown
+        that it predicts this arm's wrist (its error on earlier TRACKED frames), the arm is
+        followed from the elbow to its end through the depth, the wrist put on it at the
+        forearm length, and the hand cut beyond that wrist along the hand's own direction.
+        """
+        config = self._config
+        positions, states = skeleton.positions, skeleton.states
+        elbow = positions[chain.elbow]
+        settings = (_CUT_LENGTH_M, _CUT_RADIUS_M, _CUT_DEPTH_BAND_M, config.wrist_cut_m,
+                    exclude, config.min_hand_pixels)
+        hand_tracked = bool(states[chain.hand] == _TRACKED and usable[chain.hand])
+        if (hand_tracked or states[chain.elbow] != _TRACKED or not usable[chain.shoulder]
+                or self._table_trusted(state)):
+            return None
+        other = ARMS[Side.RIGHT if chain.side == Side.LEFT else Side.LEFT]
+        other_upper = None
+        if usable[other.shoulder] and usable[other.elbow]:
+            other_upper = positions[[other.shoulder, other.elbow]]
+        front = split.threshold_m if split.threshold_m is not None else np.nan
+        geometry = ArmGeometry(positions[chain.shoulder], elbow, forearm_length, front,
+                               other_upper)
+        points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
+                            intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
+        end = follow_arm(points, geometry, state.track.predict(stamp_s),
+                         state.track.gate(stamp_s), config.min_hand_pixels)
+        if end is None:
+            return None
+        cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
+        return None if cut is None else _DepthHand(cut, end)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
+        """Step 4's outcome for one arm, and the hand's track."""
+        result = (self._end_depth_arm(work) if work.depth_hand is not None
+                  else self._end_segment_arm(work))
+        if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
+            work.state.track.update(result.hand.position, work.stamp_s)
+        return result
+
+    def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
+        """The hand (and a hidden wrist) at the end of the followed arm."""
+        state, chain, skeleton = work.state, work.chain, work.skeleton
+        cut, end = work.depth_hand.cut, work.depth_hand.end
+        wrist = _estimate(work.wrist, work.wrist_method, work.wrist_reason)
+        hand = _estimate(cut.position, _DEPTH_CENTROID,
+                         'arm_end_in_front' if end.in_front else 'arm_end')
+        if skeleton.states[chain.wrist] != _TRACKED:
+            wrist = _estimate(end.wrist, _DEPTH_REFINED, 'wrist_on_arm')
+        return ArmResult(chain.side, wrist, hand, state.table.size(), cut.count)
+
+    def _end_segment_arm(self, work: '_ArmWork') -> ArmResult:
         """Step 4's outcome for one arm: the hand from its segment, or a fallback."""
         state, chain, skeleton, usable = work.state, work.chain, work.skeleton, work.usable
         positions = skeleton.positions
@@ -518,6 +620,8 @@ class HandCorrector:
             if abs(length - forearm_length) <= self._config.wrist_tolerance_m:
                 return tracked.copy(), _PASSED_THROUGH, ''
         entry = state.table.lookup(alpha, state.half, stamp_s)
+        if entry is not None and not self._table_trusted(state) and usable[chain.wrist]:
+            return tracked.copy(), _TRACKER_FALLBACK, 'swing_table_unproven'
         if entry is not None:
             wrist = kinematics.wrist_from_local(elbow, upper_frame, entry.local, forearm_length)
             if wrist is not None:
@@ -562,6 +666,16 @@ class _ArmWork:
     reason: str = ''
     segment: Optional[HandSegment] = None
     result: Optional[ArmResult] = None
+    stamp_s: float = 0.0
+    depth_hand: Optional['_DepthHand'] = None
+
+
+@dataclass(frozen=True)
+class _DepthHand:
+    """The hand cut beyond the wrist of the followed arm, and the arm's end."""
+
+    cut: HandCut
+    end: ArmEnd
 
 
 def _tracker(skeleton: BodySkeleton, joint: int, usable: np.ndarray,

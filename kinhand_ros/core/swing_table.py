@@ -135,6 +135,10 @@ class SwingTable:
             return
         self._expiry_s = _expire(self._count, self._stamp, float(stamp_s), self._max_age_s)
 
+    def updated_s(self, alpha: float, half: SwingHalf) -> float:
+        """When the bin of ``alpha`` in ``half`` was last updated (-inf: never)."""
+        return float(self._stamp[int(half), self._bin(alpha)])
+
     def size(self) -> int:
         """The number of filled entries (both halves)."""
         return int(np.count_nonzero(self._count))

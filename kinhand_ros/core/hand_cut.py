@@ -1,0 +1,215 @@
+"""The paper's hand on real hands: the arm's pixels beyond the wrist, along the hand itself.
+
+Eq. 11-12 of the paper take the hand as the centroid of the arm's pixels beyond the wrist.
+Real wrists bend (up to 70 degrees), so "beyond" is measured along the hand's own direction
+(wrist to hand), not along the forearm. Real hands are fists or open hands, 8-20 cm long,
+so the pixels kept are those within a generous box beyond the wrist, at the depth of the
+hand: a torso, thigh or face behind the hand is a depth step away and is left out, and the
+body parts the hand is not (thighs, head) are excluded as capsules.
+
+``arm_points`` gathers the body's pixels around an arm once, back-projected; both the arm
+following and the hand cut work on those points.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numba
+import numpy as np
+
+from kinhand_ros.core.hand_centroid import _in_capsules
+from kinhand_ros.core.types import Intrinsics
+
+# Pixels within this of the hand's seed give the hand's depth.
+_SEED_RADIUS_M = 0.06
+# Fewer seed pixels than this: the hand is not at the seed.
+_MIN_SEED_PIXELS = 3
+
+
+@dataclass(frozen=True)
+class ArmPoints:
+    """The body's pixels around one arm, back-projected.
+
+    Attributes:
+        points: (n, 3) float64 positions in the camera frame, metres.
+        rows: (n,) image rows.
+        cols: (n,) image columns.
+        metres_per_pixel: lateral size of a pixel at the arm's depth (for pixel counts).
+    """
+
+    points: np.ndarray
+    rows: np.ndarray
+    cols: np.ndarray
+    metres_per_pixel: float
+
+    @property
+    def count(self) -> int:
+        """The number of points."""
+        return int(self.points.shape[0])
+
+
+@dataclass(frozen=True)
+class HandCut:
+    """The hand beyond a wrist.
+
+    Attributes:
+        position: (3,) mean of the hand's points.
+        count: number of hand pixels.
+        extent_m: the hand's length along its direction (95th percentile of 'along').
+    """
+
+    position: np.ndarray
+    count: int
+    extent_m: float
+
+
+def arm_points(raw_depth: np.ndarray, mask: np.ndarray, origin: tuple[int, int],
+               intrinsics: Intrinsics, centre: np.ndarray, radius_m: float) -> ArmPoints:
+    """The body pixels of a crop whose 3D point lies within ``radius_m`` of ``centre``.
+
+    Args:
+        raw_depth: (h, w) float32 unfiltered depth of the body's crop, metres (0 = none).
+        mask: (h, w) bool body pixels of the crop.
+        origin: (top, left) of the crop in the image.
+        intrinsics: the depth image's intrinsics.
+        centre: (3,) centre of the ball (the elbow).
+        radius_m: radius of the ball (the reach of forearm and hand).
+
+    Returns:
+        The points (possibly none).
+    """
+    centre = np.asarray(centre, dtype=np.float64)
+    camera = np.array([intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy,
+                       float(origin[0]), float(origin[1])])
+    points, rows, cols = _ball_points(raw_depth, mask, camera, centre, float(radius_m))
+    return ArmPoints(points, rows, cols, float(max(centre[2], 0.1) / intrinsics.fx))
+
+
+@numba.njit(cache=True, nogil=True)
+def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre: np.ndarray,
+                 radius: float):
+    """The body pixels within ``radius`` of ``centre``: (points, rows, cols)."""
+    fx, fy, cx, cy, top, left = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5]
+    height, width = depth.shape
+    # Only the rows and columns the ball can project onto.
+    z_near = max(centre[2] - radius, 0.1)
+    reach_u = radius * fx / z_near
+    reach_v = radius * fy / z_near
+    centre_u = fx * centre[0] / max(centre[2], 0.1) + cx - left
+    centre_v = fy * centre[1] / max(centre[2], 0.1) + cy - top
+    low_row = max(int(math.floor(centre_v - reach_v)), 0)
+    high_row = min(int(math.ceil(centre_v + reach_v)) + 1, height)
+    low_col = max(int(math.floor(centre_u - reach_u)), 0)
+    high_col = min(int(math.ceil(centre_u + reach_u)) + 1, width)
+    capacity = max(high_row - low_row, 0) * max(high_col - low_col, 0)
+    points = np.empty((capacity, 3))
+    rows = np.empty(capacity, np.int64)
+    cols = np.empty(capacity, np.int64)
+    count = 0
+    radius_sq = radius * radius
+    for row in range(low_row, high_row):
+        for col in range(low_col, high_col):
+            if not mask[row, col] or not depth[row, col] > 0:
+                continue
+            z = np.float64(depth[row, col])
+            x = (col + (left - cx)) * z / fx
+            y = (row + (top - cy)) * z / fy
+            dx, dy, dz = x - centre[0], y - centre[1], z - centre[2]
+            if dx * dx + dy * dy + dz * dz > radius_sq:
+                continue
+            points[count, 0], points[count, 1], points[count, 2] = x, y, z
+            rows[count] = row + np.int64(top)
+            cols[count] = col + np.int64(left)
+            count += 1
+    return points[:count], rows[:count], cols[:count]
+
+
+def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.ndarray,
+             length_m: float, radius_m: float, depth_band_m: float, cut_m: float,
+             exclude: np.ndarray, min_pixels: int) -> Optional[HandCut]:
+    """The paper's hand: the arm's points beyond the wrist along the hand, at its depth.
+
+    Args:
+        arm: the body's points around the arm.
+        wrist: (3,) where the arm is cut.
+        direction: (3,) unit direction of the hand (wrist toward the hand).
+        seed: (3,) a point on the hand: the points near it give the hand's depth.
+        length_m: points up to this far beyond the wrist are kept...
+        radius_m: ...within this distance of the line through the wrist along ``direction``...
+        depth_band_m: ...and within this depth of the hand's depth.
+        cut_m: the cut lies this far beyond the wrist (the forearm's rounded end).
+        exclude: ``capsule_table`` of the body parts whose points are never hand.
+        min_pixels: fewer hand points than this give None.
+
+    Returns:
+        The hand, or None when too few points are left.
+    """
+    if arm.count < min_pixels:
+        return None
+    result = _cut_kernel(arm.points, np.asarray(wrist, dtype=np.float64),
+                         np.asarray(direction, dtype=np.float64),
+                         np.asarray(seed, dtype=np.float64),
+                         np.array([length_m, radius_m, depth_band_m, cut_m, _SEED_RADIUS_M,
+                                   float(_MIN_SEED_PIXELS)]), exclude)
+    count, position, extent = result
+    if count < min_pixels:
+        return None
+    return HandCut(position, int(count), float(extent))
+
+
+@numba.njit(cache=True, nogil=True)
+def _cut_kernel(points: np.ndarray, wrist: np.ndarray, direction: np.ndarray,
+                seed: np.ndarray, settings: np.ndarray, exclude: np.ndarray):
+    """``cut_hand`` compiled: (count, mean position, extent along the hand)."""
+    length, radius, band, cut = settings[0], settings[1], settings[2], settings[3]
+    seed_radius, min_seed = settings[4], settings[5]
+    n = points.shape[0]
+    beyond = np.zeros(n, np.bool_)
+    along = np.empty(n)
+    seed_depths = np.empty(n)
+    seeded = 0
+    for index in range(n):
+        x, y, z = points[index, 0], points[index, 1], points[index, 2]
+        rx, ry, rz = x - wrist[0], y - wrist[1], z - wrist[2]
+        a = rx * direction[0] + ry * direction[1] + rz * direction[2]
+        along[index] = a
+        if not (cut < a <= length):
+            continue
+        qx, qy, qz = rx - a * direction[0], ry - a * direction[1], rz - a * direction[2]
+        if qx * qx + qy * qy + qz * qz > radius * radius:
+            continue
+        if _in_capsules(x, y, z, exclude):
+            continue
+        beyond[index] = True
+        sx, sy, sz = x - seed[0], y - seed[1], z - seed[2]
+        if sx * sx + sy * sy + sz * sz <= seed_radius * seed_radius:
+            seed_depths[seeded] = z
+            seeded += 1
+    nothing = (0, np.full(3, np.nan), np.nan)
+    if seeded < min_seed:
+        return nothing
+    hand_depth = np.median(seed_depths[:seeded])
+    total = np.zeros(3)
+    count = 0
+    kept_along = np.empty(n)
+    for index in range(n):
+        if beyond[index] and abs(points[index, 2] - hand_depth) <= band:
+            total += points[index]
+            kept_along[count] = along[index]
+            count += 1
+    if count == 0:
+        return nothing
+    extent = np.percentile(kept_along[:count], 95.0)
+    return count, total / count, extent
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernels of this module."""
+    depth = np.full((4, 4), 1.0, dtype=np.float32)
+    mask = np.ones((4, 4), dtype=np.bool_)
+    intrinsics = Intrinsics(100.0, 100.0, 2.0, 2.0, 4, 4)
+    arm = arm_points(depth, mask, (0, 0), intrinsics, np.array([0.0, 0.0, 1.0]), 0.5)
+    empty = np.zeros((0, 8))
+    cut_hand(arm, np.array([-0.01, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]),
+             np.array([0.0, 0.0, 1.0]), 0.2, 0.1, 0.06, 0.0, empty, 1)

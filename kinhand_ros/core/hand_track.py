@@ -1,0 +1,74 @@
+"""Each hand's track over time: the last corrected hand and its velocity.
+
+The track is a seed and a gate for the hand search: a hand moves at most a few metres a
+second, so it does not jump 30 cm in 33 ms. It forgets itself after a gap.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+# The fastest a hand moves (a punch, a throw), metres per second.
+MAX_HAND_SPEED_MPS = 4.0
+# The gate never shrinks below this (the hand's own size and the depth noise).
+MIN_GATE_M = 0.10
+# A track older than this predicts nothing.
+MAX_TRACK_AGE_S = 0.5
+# Share of the measured velocity kept per update (the rest is the previous velocity).
+_VELOCITY_GAIN = 0.5
+# The prediction uses this share of the velocity (a hand decelerates at the end of a move).
+_PREDICTION_DAMPING = 0.5
+
+
+@dataclass
+class HandTrack:
+    """One hand's track.
+
+    Attributes:
+        position: (3,) the last corrected hand, or None before the first.
+        velocity: (3,) its smoothed velocity, metres per second.
+        stamp_s: when ``position`` was measured.
+    """
+
+    position: Optional[np.ndarray] = None
+    velocity: np.ndarray = None
+    stamp_s: float = float('nan')
+
+    def __post_init__(self) -> None:
+        if self.velocity is None:
+            self.velocity = np.zeros(3)
+
+    def predict(self, stamp_s: float) -> Optional[np.ndarray]:
+        """Where the hand is expected at ``stamp_s``, or None without a recent track."""
+        if self.position is None:
+            return None
+        elapsed = stamp_s - self.stamp_s
+        if not (0.0 <= elapsed <= MAX_TRACK_AGE_S):
+            return None
+        return self.position + _PREDICTION_DAMPING * elapsed * self.velocity
+
+    def gate(self, stamp_s: float) -> float:
+        """How far from the prediction the hand can be at ``stamp_s``, metres."""
+        elapsed = max(stamp_s - self.stamp_s, 0.0) if self.position is not None else 0.0
+        return max(MIN_GATE_M, MAX_HAND_SPEED_MPS * elapsed)
+
+    def update(self, position: np.ndarray, stamp_s: float) -> None:
+        """Take ``position`` as the hand at ``stamp_s``."""
+        position = np.asarray(position, dtype=np.float64)
+        if not np.isfinite(position).all():
+            return
+        elapsed = stamp_s - self.stamp_s
+        if self.position is not None and 0.0 < elapsed <= MAX_TRACK_AGE_S:
+            measured = (position - self.position) / elapsed
+            self.velocity = self.velocity + _VELOCITY_GAIN * (measured - self.velocity)
+        else:
+            self.velocity = np.zeros(3)
+        self.position = position.copy()
+        self.stamp_s = stamp_s
+
+    def reset(self) -> None:
+        """Forget the track."""
+        self.position = None
+        self.velocity = np.zeros(3)
+        self.stamp_s = float('nan')
