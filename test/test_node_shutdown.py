@@ -99,7 +99,7 @@ def test_swing_tables_are_saved_at_shutdown_and_loaded_at_start(tmp_path, ros):
 
 
 def test_a_foreign_state_file_is_refused_clearly(tmp_path):
-    """(Every kind of bad file is covered in test_conversions; this is the node's side.)"""
+    """(Every kind of bad file is covered in test/conversions/test_state.py; this is the node's side.)"""
     state_file = tmp_path / 'swing_tables.json'
     state_file.write_text(json.dumps({'format': 'someone.else', 'state': {}}))
     words = f'not a {STATE_FORMAT} file'

@@ -1,0 +1,130 @@
+"""Skeletons in and out: ``kinhand_msgs/Skeleton`` (rclpy, rosbags or CDR) to and from
+``BodySkeleton``, the primary body, and the Azure Kinect's body tracking markers."""
+
+from typing import Any, Optional, Sequence
+
+import numpy as np
+from geometry_msgs.msg import Point
+from std_msgs.msg import Header
+
+from kinhand_msgs.msg import Skeleton
+from kinhand_ros.azure_kinect import MarkerFrame
+from kinhand_ros.conversions.cdr import CdrSkeleton
+from kinhand_ros.conversions.common import ConversionError
+from kinhand_ros.core.joints import JOINT_COUNT, SPINE_JOINTS, TrackingState
+from kinhand_ros.core.types import BodySkeleton
+
+# Joint coordinates beyond this (metres) are corrupt, not a person in front of a camera.
+MAX_JOINT_COORDINATE_M = 100.0
+
+
+def skeleton_to_body(msg: Any) -> tuple[BodySkeleton, list[str]]:
+    """Convert a ``kinhand_msgs/Skeleton`` into a ``BodySkeleton``, sanitised.
+
+    A joint with a non-finite or absurd position becomes (0, 0, 0) NOT_TRACKED; a tracked
+    joint at or behind the camera (z <= 0) and an unknown tracking state become
+    NOT_TRACKED. Each kind of problem found is reported once.
+
+    Returns:
+        The body, and the problem codes found (empty for a clean message).
+
+    Raises:
+        ConversionError: ``bad_joint_count`` when the message does not hold 25 joints.
+    """
+    if isinstance(msg, CdrSkeleton):
+        positions = msg.positions.copy()
+        states = msg.states.astype(np.int64)
+    else:
+        joints = list(msg.joints)
+        if len(joints) != JOINT_COUNT:
+            raise ConversionError('bad_joint_count', f'{len(joints)} joints, expected '
+                                  f'{JOINT_COUNT}')
+        positions = np.array([(j.position.x, j.position.y, j.position.z) for j in joints],
+                             dtype=np.float64)
+        states = np.array([j.tracking_state for j in joints], dtype=np.int64)
+    problems = []
+    # NaN compares False and inf True: with the non-finite rows, the absurd ones.
+    corrupt = ~np.all(np.isfinite(positions), axis=1)
+    corrupt |= np.any(np.abs(positions) > MAX_JOINT_COORDINATE_M, axis=1)
+    if corrupt.any():
+        problems.append('nonfinite_joint')
+        positions[corrupt] = 0.0
+        states[corrupt] = TrackingState.NOT_TRACKED
+    unknown = (states < TrackingState.NOT_TRACKED) | (states > TrackingState.TRACKED)
+    if unknown.any():
+        problems.append('bad_tracking_state')
+        states[unknown] = TrackingState.NOT_TRACKED
+    behind = (states != TrackingState.NOT_TRACKED) & (positions[:, 2] <= 0.0)
+    if behind.any():
+        problems.append('joint_behind_camera')
+        states[behind] = TrackingState.NOT_TRACKED
+    if not np.any(states != TrackingState.NOT_TRACKED):
+        problems.append('no_tracked_joint')
+    return BodySkeleton(int(msg.body_id), positions, states.astype(np.uint8)), problems
+
+
+def body_to_skeleton_message(body: BodySkeleton, header: Header) -> Skeleton:
+    """Return the ``kinhand_msgs/Skeleton`` of a ``BodySkeleton``."""
+    msg = Skeleton(header=header, body_id=int(body.body_id))
+    for index, joint in enumerate(msg.joints):
+        joint.position = Point(x=float(body.positions[index, 0]),
+                               y=float(body.positions[index, 1]),
+                               z=float(body.positions[index, 2]))
+        joint.tracking_state = int(body.states[index])
+    return msg
+
+
+def spine_depth(body: BodySkeleton) -> float:
+    """Return the mean depth of a body's tracked spine joints (inf when none)."""
+    spine = list(SPINE_JOINTS)
+    tracked = body.states[spine] != TrackingState.NOT_TRACKED
+    if not tracked.any():
+        return float('inf')
+    return float(np.mean(body.positions[spine][tracked, 2]))
+
+
+def select_primary_body(bodies: Sequence[BodySkeleton], policy: str) -> Optional[int]:
+    """Return the index of the primary body among ``bodies`` by ``policy``, or None.
+
+    Policies: ``closest`` (smallest spine depth), ``first``, ``largest_id``, ``smallest_id``,
+    ``most_tracked`` (most TRACKED joints). Ties go to the earlier body.
+    """
+    if not bodies:
+        return None
+    if policy == 'first':
+        return 0
+    keys = {'closest': lambda body: spine_depth(body),
+            'largest_id': lambda body: -body.body_id,
+            'smallest_id': lambda body: body.body_id,
+            'most_tracked': lambda body: -int(np.sum(body.states == TrackingState.TRACKED))}
+    key = keys.get(policy, keys['closest'])
+    return min(range(len(bodies)), key=lambda index: (key(bodies[index]), index))
+
+
+# Azure Kinect body tracking markers in (duck-typed: rclpy or rosbags MarkerArray).
+
+def marker_frame_from_msg(msg: Any) -> MarkerFrame:
+    """Read a ``visualization_msgs/MarkerArray`` (rclpy or rosbags object) into arrays.
+
+    Args:
+        msg: an object with ``markers``, each with ``id``, ``action``, ``type``,
+            ``header.stamp.sec/nanosec``, ``header.frame_id``, ``pose.position`` and
+            ``color``.
+
+    Returns:
+        The markers as a :class:`MarkerFrame`.
+    """
+    markers = list(msg.markers)
+    if not markers:
+        return MarkerFrame.empty()
+    return MarkerFrame(
+        ids=np.array([m.id for m in markers], np.int64),
+        positions=np.array([(m.pose.position.x, m.pose.position.y, m.pose.position.z)
+                            for m in markers], np.float64),
+        colours=np.array([(m.color.r, m.color.g, m.color.b, m.color.a) for m in markers],
+                         np.float64),
+        stamps_ns=np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                            for m in markers], np.int64),
+        frame_ids=tuple(m.header.frame_id for m in markers),
+        actions=np.array([m.action for m in markers], np.int64),
+        types=np.array([m.type for m in markers], np.int64))

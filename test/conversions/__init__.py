@@ -1,0 +1,1 @@
+"""Tests of ``kinhand_ros.conversions``, one module per module of the package."""
