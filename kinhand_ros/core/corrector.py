@@ -22,8 +22,8 @@ from kinhand_ros.core.hand_track import HandTrack
 from kinhand_ros.core.arm_segmentation import ArmSplit, split_arm_depth
 from kinhand_ros.core.body_region import BodyRegion, body_roi, extract_body_region, usable_joints
 from kinhand_ros.core.config import CorrectorConfig
-from kinhand_ros.core.hand_centroid import (ArmHand, Capsule, HandSegment, capsule_table,
-                                            find_arm_hand, search_settings)
+from kinhand_ros.core.capsules import Capsule, capsule_table
+from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable

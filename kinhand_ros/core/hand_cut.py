@@ -18,7 +18,7 @@ from typing import Optional
 import numba
 import numpy as np
 
-from kinhand_ros.core.hand_centroid import _in_capsules
+from kinhand_ros.core.capsules import in_capsules
 from kinhand_ros.core.types import Intrinsics
 
 # Pixels within this of the hand's seed give the hand's depth.
@@ -179,7 +179,7 @@ def _cut_kernel(points: np.ndarray, wrist: np.ndarray, direction: np.ndarray,
         qx, qy, qz = rx - a * direction[0], ry - a * direction[1], rz - a * direction[2]
         if qx * qx + qy * qy + qz * qz > radius * radius:
             continue
-        if _in_capsules(x, y, z, exclude):
+        if in_capsules(x, y, z, exclude):
             continue
         beyond[index] = True
         sx, sy, sz = x - seed[0], y - seed[1], z - seed[2]

@@ -275,15 +275,16 @@ def test_the_remembered_bodies_are_bounded_and_the_newest_are_kept(frames):
 
 # Run in a fresh process, so that kernels compiled by other tests cannot hide one missing.
 _NO_COMPILE_AFTER_WARM_UP = '''
-import dataclasses, sys
+import dataclasses, importlib, pkgutil, sys
 import numba, numpy as np
-from kinhand_ros.core import (arm_segmentation, body_region, corrector, hand_centroid,
-                              kinematics, swing_table, vector3)
+import kinhand_ros.core
+from kinhand_ros.core import arm_segmentation, corrector
 from kinhand_ros.core.body_region import Roi, extract_body_region
 from kinhand_ros.sim import SCENES, generate
 
 corrector.warm_up()
-modules = (arm_segmentation, body_region, hand_centroid, kinematics, swing_table, vector3)
+modules = [importlib.import_module(f'kinhand_ros.core.{info.name}')
+           for info in pkgutil.iter_modules(kinhand_ros.core.__path__)]
 kernels = {f'{module.__name__}.{name}': item for module in modules
            for name, item in vars(module).items() if isinstance(item, numba.core.registry.CPUDispatcher)}
 before = {name: len(kernel.signatures) for name, kernel in kernels.items()}

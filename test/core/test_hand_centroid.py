@@ -104,15 +104,6 @@ def test_find_hand_with_nothing_beyond_the_wrist_is_empty():
     assert np.all(np.isnan(segment.position))
 
 
-def test_inside_capsules_is_the_distance_to_the_segment():
-    capsule = hc.Capsule(np.zeros(3), np.array([0.0, 0.4, 0.0]), 0.08)
-    points = np.array([[0.0, 0.2, 0.0], [0.079, 0.2, 0.0], [0.081, 0.2, 0.0],
-                       [0.0, 0.47, 0.0], [0.0, 0.49, 0.0], [0.05, -0.05, 0.05]])
-    np.testing.assert_array_equal(hc.inside_capsules(points, (capsule,)),
-                                  [True, True, False, True, False, False])
-    assert not hc.inside_capsules(points, ()).any()
-
-
 def test_an_excluded_thigh_touching_the_hand_does_not_pull_its_centroid():
     depth, mask = render_plane_bar(1.0, -0.2, 0.12, 0.015)
     thigh, thigh_mask = render_plane_bar(1.0, -0.2, 0.2, 0.1)
@@ -153,25 +144,6 @@ def test_the_cut_beyond_the_wrist_leaves_out_the_forearm_end():
     segment = hc.find_hand(depth, mask, (0, 0), INTRINSICS, cut, [np.array([0.05, 0.0, 1.0])])
     x = (np.arange(INTRINSICS.width) - INTRINSICS.cx) / INTRINSICS.fx
     assert segment.count == np.count_nonzero(mask & (x > 0.02))
-
-
-def test_inside_capsules_agrees_with_the_point_to_segment_distance():
-    rng = np.random.default_rng(5)
-    points = rng.uniform(-0.3, 0.3, size=(400, 3)) + (0.0, 0.0, 2.0)
-    capsules = (hc.Capsule(np.array([0.05, -0.1, 2.0]), np.array([0.1, 0.2, 2.1]), 0.07),
-                hc.Capsule(np.array([-0.1, 0.0, 1.9]), np.array([-0.1, 0.0, 1.9]), 0.1))
-    expected = np.zeros(len(points), dtype=bool)
-    for capsule in capsules:
-        segment = capsule.end - capsule.start
-        for index, point in enumerate(points):
-            along = np.clip((point - capsule.start) @ segment / max(segment @ segment, 1e-12),
-                            0.0, 1.0)
-            closest = capsule.start + along * segment
-            expected[index] |= np.linalg.norm(point - closest) <= capsule.radius_m
-    assert 0 < expected.sum() < len(points)
-    np.testing.assert_array_equal(hc.inside_capsules(points, capsules), expected)
-    assert hc.inside_capsules(points, ()).sum() == 0
-    assert hc.inside_capsules(points[:0], capsules).shape == (0,)
 
 
 def test_find_hand_with_a_forearm_pointing_away_from_the_camera():

@@ -1,0 +1,66 @@
+"""The body parts a hand is not, as capsules: the points within a radius of a segment.
+
+The hand searches never take a pixel inside one (a thigh beside a hanging hand, the other
+forearm).
+"""
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+@dataclass(frozen=True)
+class Capsule:
+    """A body part the hand is not: the points within ``radius_m`` of a segment."""
+
+    start: np.ndarray
+    end: np.ndarray
+    radius_m: float
+
+
+def inside_capsules(points: np.ndarray, capsules: tuple[Capsule, ...]) -> np.ndarray:
+    """(n,) bool: the points (n, 3) lying inside any of ``capsules``."""
+    points = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    return _inside_each(points, _capsule_table(capsules))
+
+
+def capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
+    """The capsules as the compiled searches take them (see ``ArmHand.exclude``)."""
+    return _capsule_table(capsules)
+
+
+def _capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
+    """(m, 8) the capsules as rows: start (3), segment (3), its squared length, squared radius."""
+    rows = []
+    for capsule in capsules:
+        start = np.asarray(capsule.start, dtype=np.float64)
+        segment = np.asarray(capsule.end, dtype=np.float64) - start
+        rows.append([*start.tolist(), *segment.tolist(), max(float(segment @ segment), 1e-12),
+                     capsule.radius_m ** 2])
+    return np.array(rows, dtype=np.float64).reshape(len(rows), 8)
+
+
+@numba.njit(cache=True, nogil=True)
+def _inside_each(points: np.ndarray, capsules: np.ndarray) -> np.ndarray:
+    """``in_capsules`` of every row of ``points`` (n, 3)."""
+    inside = np.zeros(points.shape[0], np.bool_)
+    for index in range(points.shape[0]):
+        inside[index] = in_capsules(points[index, 0], points[index, 1], points[index, 2],
+                                     capsules)
+    return inside
+
+
+@numba.njit(cache=True, nogil=True)
+def in_capsules(x: float, y: float, z: float, capsules: np.ndarray) -> bool:
+    """Whether the point (x, y, z) lies inside any row of ``_capsule_table``."""
+    for capsule in range(capsules.shape[0]):
+        row = capsules[capsule]
+        relative_x, relative_y, relative_z = x - row[0], y - row[1], z - row[2]
+        fraction = (relative_x * row[3] + relative_y * row[4] + relative_z * row[5]) / row[6]
+        fraction = min(max(fraction, 0.0), 1.0)
+        relative_x -= fraction * row[3]
+        relative_y -= fraction * row[4]
+        relative_z -= fraction * row[5]
+        if relative_x * relative_x + relative_y * relative_y + relative_z * relative_z <= row[7]:
+            return True
+    return False
