@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+
 @dataclass(frozen=True)
 class Capsule:
     """A body part the hand is not: the points within ``radius_m`` of a segment."""
@@ -46,7 +47,7 @@ def _inside_each(points: np.ndarray, capsules: np.ndarray) -> np.ndarray:
     inside = np.zeros(points.shape[0], np.bool_)
     for index in range(points.shape[0]):
         inside[index] = in_capsules(points[index, 0], points[index, 1], points[index, 2],
-                                     capsules)
+                                    capsules)
     return inside
 
 

@@ -105,7 +105,6 @@ def centroid_position(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray,
     return intrinsics.back_project(u0, v0, z)
 
 
-
 @dataclass(frozen=True)
 class HandSearch:
     """Where the hand is looked for: a 3D capsule beyond the wrist along the forearm.
@@ -282,7 +281,6 @@ def _segment(rows: np.ndarray, cols: np.ndarray, depths: np.ndarray, hand_count:
     return HandSegment(rows, cols, depths, (u0, v0), position)
 
 
-
 def warm_up() -> None:
     """Compile the hand kernel a frame uses (or load it from numba's on-disk cache) now.
 
@@ -310,7 +308,7 @@ def find_hand_in(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
     starts = np.array([np.asarray(start, dtype=np.float64) for start in query.starts],
                       dtype=np.float64).reshape(-1, 3)
     front = _NO_FRONT if query.front is None else np.ascontiguousarray(query.front,
-                                                                         dtype=np.bool_)
+                                                                       dtype=np.bool_)
     settings = np.array([intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy,
                          float(query.offset[0]), float(query.offset[1]),
                          float(np.asarray(search.wrist, dtype=np.float64) @ basis[0]),
@@ -328,4 +326,3 @@ def find_hand_in(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
         u0 = float(cols.sum()) / cols.size + query.offset[1]
         v0 = float(rows.sum()) / rows.size + query.offset[0]
     return _segment(rows, cols, depth, hand_count, hand_depth, u0, v0, intrinsics)
-

@@ -20,12 +20,13 @@ _FLYING_MARGIN_M = 1e-6
 # The hand's depth is the mean of its pixels' depths within this of their median.
 HAND_INLIER_M = 0.08
 
+
 @numba.njit(cache=True, nogil=True)
 def arm_hand_kernel(mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
-                     camera: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
-                     axis: np.ndarray, kinematic_hand: np.ndarray, starts: np.ndarray,
-                     exclude: np.ndarray, settings: np.ndarray, threshold: np.float32,
-                     kernel_steps: np.ndarray):
+                    camera: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
+                    axis: np.ndarray, kinematic_hand: np.ndarray, starts: np.ndarray,
+                    exclude: np.ndarray, settings: np.ndarray, threshold: np.float32,
+                    kernel_steps: np.ndarray):
     """``find_arm_hand`` compiled: (found, rows, cols, depth, hand count, hand depth, u0, v0)."""
     fx, fy, cx, cy = camera[0], camera[1], camera[2], camera[3]
     image_width, image_height, origin_top, origin_left = camera[4], camera[5], camera[6], camera[7]
@@ -106,8 +107,8 @@ def arm_hand_kernel(mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
 
 @numba.njit(cache=True, nogil=True)
 def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
-                 basis: np.ndarray, wrist: np.ndarray, starts: np.ndarray,
-                 capsules: np.ndarray, settings: np.ndarray, kernel_steps: np.ndarray):
+                basis: np.ndarray, wrist: np.ndarray, starts: np.ndarray,
+                capsules: np.ndarray, settings: np.ndarray, kernel_steps: np.ndarray):
     """The hand of one arm's crop: ``find_hand`` compiled, one pass per step over its pixels.
 
     Returns:
@@ -247,9 +248,9 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
     flying = np.empty(0, np.int64)
     if recover:
         flying = flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y,
-                                pixel_along, pixel_re, pixel_im, count, hand_pixels,
-                                hand_depth, best_re, best_im, max(grow_radius, kernel),
-                                grow_depth, capsules)
+                               pixel_along, pixel_re, pixel_im, count, hand_pixels,
+                               hand_depth, best_re, best_im, max(grow_radius, kernel),
+                               grow_depth, capsules)
     total = hand_count + flying.size
     rows = np.empty(total, np.int64)
     cols = np.empty(total, np.int64)
@@ -277,8 +278,8 @@ def robust_depth_of(depths: np.ndarray, inlier_m: float) -> float:
 
 @numba.njit(cache=True, nogil=True)
 def flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y, pixel_along,
-                   pixel_re, pixel_im, count, hand_pixels, hand_depth, centre_re, centre_im,
-                   radius, margin, capsules):
+                  pixel_re, pixel_im, count, hand_pixels, hand_depth, centre_re, centre_im,
+                  radius, margin, capsules):
     """The hand's flying pixels: the hand's silhouette the depth lost.
 
     At a thin hand's silhouette the sensor mixes the hand's depth with what lies behind it;

@@ -1,0 +1,377 @@
+"""Steps 3 and 4 for one arm of one body: the wrist and the hand, and what the arm learns.
+
+``ArmCorrector`` takes one arm of a body region through the swing table and the wrist
+(step 3) and the hand (step 4): the paper's hand search beyond the wrist, or, where the
+tracker lost the hand and the swing table has not shown that it predicts this arm, the arm
+followed from its TRACKED elbow through the depth (``arm_following``). ``ArmState`` is
+what the arm remembers between frames.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core import kinematics
+from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm
+from kinhand_ros.core.arm_segmentation import ArmSplit
+from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, TRACKER_OFFSET_LIMIT_M, ArmState,
+                                        estimate, norm, tracker_estimate)
+from kinhand_ros.core.body_region import BodyRegion
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
+from kinhand_ros.core.hand_cut import HandCut, arm_points, cut_hand
+from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
+from kinhand_ros.core.swing_table import SwingHalf
+from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
+
+# Smoothing of the upper-arm angle's rate, which says which half of the swing the arm is in.
+_ALPHA_RATE_SMOOTHING = 0.5
+_ALPHA_RATE_DEADBAND = np.radians(0.3)
+# Region B's seeds, between the elbow (0) and the kinematic hand (1).
+_SEED_FRACTIONS = np.linspace(0.35, 1.0, 8)
+# Margin of the hand's crop around the capsule and the guesses, in final kernel radii.
+_KERNEL_REACH = 3.5
+# The swing table's wrist is used only while its error on TRACKED frames is below this.
+_TABLE_TRUST_M = 0.06
+# A swing-table bin is tested only against TRACKED frames at least this long after it learnt.
+_TABLE_TEST_AGE_S = 0.3
+# The paper's hand on real hands: the box beyond the wrist and the hand's depth band.
+_CUT_LENGTH_M = 0.20
+_CUT_RADIUS_M = 0.10
+_CUT_DEPTH_BAND_M = 0.06
+# A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
+_MIN_HAND_DIRECTION_M = 0.015
+# Along the forearm, the depth must disagree this many times the agreement tolerance.
+_ALONG_FACTOR = 2.0
+# A segment smaller than this share of the learned hand size shows only part of the hand.
+_PARTIAL_HAND = 0.5
+
+# Enum members as plain constants: looking a member up on its class costs more than the
+# arithmetic around it in the per-arm code.
+_TRACKED = int(TrackingState.TRACKED)
+_FAILED = Method.FAILED
+_PASSED_THROUGH = Method.PASSED_THROUGH
+_KINEMATICS = Method.KINEMATICS
+_DEPTH_CENTROID = Method.DEPTH_CENTROID
+_DEPTH_REFINED = Method.DEPTH_REFINED
+_TRACKER_FALLBACK = Method.TRACKER_FALLBACK
+
+
+class ArmCorrector:
+    """Steps 3 and 4 of one arm of one body, with the settings they take."""
+
+    def __init__(self, config: CorrectorConfig) -> None:
+        """Use ``config`` (already validated)."""
+        self.set_config(config)
+
+    def set_config(self, config: CorrectorConfig) -> None:
+        """Use ``config`` from now on."""
+        self._config = config
+        self._search = self._search_settings(config)
+
+    @staticmethod
+    def _search_settings(config: CorrectorConfig) -> np.ndarray:
+        return search_settings(config.hand_length_m, config.hand_radius_m, config.hand_kernel_m,
+                               config.wrist_cut_m, config.hand_refine_radius_m,
+                               config.hand_depth_m, True,
+                               float(config.hand_kernel_m * _KERNEL_REACH), _SEED_FRACTIONS)
+
+    def process(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+                usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
+                intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray) -> ArmResult:
+        """Steps 3 and 4 of one arm."""
+        work = self._begin_arm(state, chain, skeleton, usable, axes, region, split, intrinsics,
+                               stamp_s, exclude)
+        if work.result is not None:
+            return work.result
+        return self._end_arm(work)
+
+    def _begin_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+                   usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
+                   intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray) -> '_ArmWork':
+        """Step 3 (the swing table, the wrist) and the arm's hand search (steps 2 and 4)."""
+        config = self._config
+        positions, states = skeleton.positions, skeleton.states
+        shoulder, elbow = positions[chain.shoulder], positions[chain.elbow]
+        upper_frame = None
+        if usable[chain.shoulder] and usable[chain.elbow]:
+            upper_frame = kinematics.upper_arm_frame(shoulder, elbow, axes)
+        if upper_frame is None:
+            reason = 'no_elbow' if not usable[chain.elbow] else 'no_shoulder'
+            return _ArmWork(state, chain, skeleton, usable, result=ArmResult(
+                chain.side, tracker_estimate(skeleton, chain.wrist, usable, reason),
+                tracker_estimate(skeleton, chain.hand, usable, reason)))
+        alpha = kinematics.upper_arm_angle(shoulder, elbow, axes)
+        self._update_half(state, alpha)
+        tracked_wrist = positions[chain.wrist]
+        all_tracked = bool(usable[chain.wrist] and states[chain.shoulder] == _TRACKED
+                           and states[chain.elbow] == _TRACKED
+                           and states[chain.wrist] == _TRACKED)
+        if all_tracked and state.forearm.add(elbow, tracked_wrist):
+            local = kinematics.forearm_local(upper_frame, elbow, tracked_wrist)
+            if local is not None:
+                self._check_table(state, alpha, elbow, upper_frame, tracked_wrist, stamp_s)
+                beta = kinematics.paper_forearm_angle(shoulder, elbow, tracked_wrist)
+                state.table.update(alpha, state.half, beta, local, stamp_s)
+        forearm_length = state.forearm.length() or config.default_forearm_m
+
+        wrist, wrist_method, wrist_reason = self._wrist(
+            state, chain, skeleton, usable, upper_frame, alpha, forearm_length, stamp_s)
+        axis = kinematics.unit(wrist - elbow)
+        if axis is None:
+            axis = upper_frame[0]
+        hand_offset = (state.hand_offsets.median()
+                       if len(state.hand_offsets) >= config.forearm_min_samples
+                       else config.hand_offset_m)
+        kinematic_hand = wrist + hand_offset * axis
+        depth_hand = self._depth_hand(state, chain, skeleton, usable, region, split, intrinsics,
+                                      stamp_s, exclude, forearm_length)
+        if depth_hand is not None:
+            return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
+                            depth_hand.end.direction, kinematic_hand, False, all_tracked,
+                            stamp_s=stamp_s, depth_hand=depth_hand)
+
+        # Where to look for the hand beside the body: the tracker's hand when it is TRACKED
+        # and plausible, else the kinematic hand.
+        expected = kinematic_hand
+        tracked_hand = positions[chain.hand]
+        hand_tracked = bool(states[chain.hand] == _TRACKED and usable[chain.hand])
+        if hand_tracked and norm(tracked_hand - kinematic_hand) <= config.max_correction_m:
+            expected = tracked_hand
+        # A TRACKED hand is only moved onto the depth evidence around it; otherwise every
+        # guess is tried.
+        starts = [expected]
+        if expected is kinematic_hand and usable[chain.hand]:
+            starts.append(tracked_hand)
+        arm = ArmHand(elbow, wrist, axis, kinematic_hand, np.array(starts, dtype=np.float64),
+                      exclude, self._search)
+        segment = find_arm_hand(arm, region.mask, region.depth, region.raw_depth,
+                                (region.roi.top, region.roi.left), intrinsics,
+                                split.threshold_m)
+        reason = '' if segment is not None else 'hand_outside_image'
+        return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
+                        axis, kinematic_hand, hand_tracked, all_tracked, reason, segment,
+                        stamp_s=stamp_s)
+
+    def _check_table(self, state: ArmState, alpha: float, elbow: np.ndarray,
+                     upper_frame: np.ndarray, tracked_wrist: np.ndarray,
+                     stamp_s: float) -> None:
+        """Score the swing table's wrist against a TRACKED wrist before learning from it."""
+        # Only a prediction from an earlier swing tests the table: the bin learned from the
+        # last few frames repeats them.
+        if stamp_s - state.table.updated_s(alpha, state.half) < _TABLE_TEST_AGE_S:
+            return
+        entry = state.table.lookup(alpha, state.half, stamp_s)
+        if entry is None:
+            return
+        length = state.forearm.length() or self._config.default_forearm_m
+        predicted = kinematics.wrist_from_local(elbow, upper_frame, entry.local, length)
+        if predicted is not None:
+            state.table_errors.append(norm(predicted - tracked_wrist))
+
+    def _table_trusted(self, state: ArmState) -> bool:
+        """Whether the swing table's wrist beat the threshold on recent TRACKED frames."""
+        return (len(state.table_errors) >= self._config.forearm_min_samples
+                and state.table_errors.median() <= _TABLE_TRUST_M)
+
+    def _depth_hand(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+                    usable: np.ndarray, region: BodyRegion, split: ArmSplit,
+                    intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray,
+                    forearm_length: float) -> Optional['_DepthHand']:
+        """A hand the tracker lost, found at the end of the arm (None: no clear evidence).
+
+        Where the hand is not TRACKED but the elbow is, and the swing table has not shown
+        that it predicts this arm's wrist (its error on earlier TRACKED frames), the arm is
+        followed from the elbow to its end through the depth, the wrist put on it at the
+        forearm length, and the hand cut beyond that wrist along the hand's own direction.
+        """
+        config = self._config
+        positions, states = skeleton.positions, skeleton.states
+        elbow = positions[chain.elbow]
+        settings = (_CUT_LENGTH_M, _CUT_RADIUS_M, _CUT_DEPTH_BAND_M, config.wrist_cut_m,
+                    exclude, config.min_hand_pixels)
+        hand_tracked = bool(states[chain.hand] == _TRACKED and usable[chain.hand])
+        if (hand_tracked or states[chain.elbow] != _TRACKED or not usable[chain.shoulder]
+                or self._table_trusted(state)):
+            return None
+        other = ARMS[Side.RIGHT if chain.side == Side.LEFT else Side.LEFT]
+        other_upper = None
+        if usable[other.shoulder] and usable[other.elbow]:
+            other_upper = positions[[other.shoulder, other.elbow]]
+        front = split.threshold_m if split.threshold_m is not None else np.nan
+        geometry = ArmGeometry(positions[chain.shoulder], elbow, forearm_length, front,
+                               other_upper)
+        points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
+                            intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
+        end = follow_arm(points, geometry, state.track.predict(stamp_s),
+                         state.track.gate(stamp_s), config.min_hand_pixels)
+        if end is None:
+            return None
+        cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
+        return None if cut is None else _DepthHand(cut, end)
+
+    def _end_arm(self, work: '_ArmWork') -> ArmResult:
+        """Step 4's outcome for one arm, and the hand's track."""
+        result = (self._end_depth_arm(work) if work.depth_hand is not None
+                  else self._end_segment_arm(work))
+        if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
+            work.state.track.update(result.hand.position, work.stamp_s)
+        return result
+
+    def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
+        """The hand (and a hidden wrist) at the end of the followed arm."""
+        state, chain, skeleton = work.state, work.chain, work.skeleton
+        cut, end = work.depth_hand.cut, work.depth_hand.end
+        wrist = estimate(work.wrist, work.wrist_method, work.wrist_reason)
+        hand = estimate(cut.position, _DEPTH_CENTROID,
+                        'arm_end_in_front' if end.in_front else 'arm_end')
+        if skeleton.states[chain.wrist] != _TRACKED:
+            wrist = estimate(end.wrist, _DEPTH_REFINED, 'wrist_on_arm')
+        return ArmResult(chain.side, wrist, hand, state.table.size(), cut.count)
+
+    def _end_segment_arm(self, work: '_ArmWork') -> ArmResult:
+        """Step 4's outcome for one arm: the hand from its segment, or a fallback."""
+        state, chain, skeleton, usable = work.state, work.chain, work.skeleton, work.usable
+        positions = skeleton.positions
+        segment, seg_reason = work.segment, work.reason
+        if segment is not None:
+            seg_reason = self._segment_problem(segment, work.kinematic_hand)
+        count = segment.count if segment is not None else 0
+        if segment is not None and not seg_reason:
+            found = segment.position
+            if work.hand_tracked:
+                hand = self._fuse(state, positions[chain.hand], found, work.axis, count)
+            else:
+                hand = estimate(found, _DEPTH_CENTROID)
+            if work.all_tracked and work.wrist_method == _PASSED_THROUGH:
+                offset = float((found - work.wrist) @ work.axis)
+                if HAND_OFFSET_RANGE_M[0] <= offset <= HAND_OFFSET_RANGE_M[1]:
+                    state.hand_offsets.append(offset)
+        elif usable[chain.hand]:
+            # Without a usable segment (the hand hidden or cut off) the tracker's own guess,
+            # which sees the whole image, beats the kinematic hand.
+            hand = estimate(positions[chain.hand], _TRACKER_FALLBACK, seg_reason)
+        else:
+            hand = estimate(work.kinematic_hand, _KINEMATICS, seg_reason)
+        wrist_estimate = estimate(work.wrist, work.wrist_method, work.wrist_reason)
+        if hand.method == _FAILED:
+            hand = tracker_estimate(skeleton, chain.hand, usable, 'hand_not_finite')
+        return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
+
+    def _fuse(self, state: ArmState, tracked_hand: np.ndarray, found: np.ndarray,
+              axis: np.ndarray, count: int) -> JointEstimate:
+        """A TRACKED hand and the depth centroid: the tracker unless the depth disagrees.
+
+        The difference is compared after removing its learned steady part (the tracker's
+        joint sits inside the hand, the centroid on its visible surface), so a good tracker
+        is passed through and only a noisy or drifting one is replaced.
+        """
+        difference = found - tracked_hand
+        steady = np.zeros(3)
+        if len(state.tracker_offsets) >= self._config.forearm_min_samples:
+            steady = state.tracker_offsets.medians()
+        residual = difference - steady
+        # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
+        # way: along the forearm, the depth must disagree more before it is believed.
+        along = float(residual @ axis)
+        across = residual - along * axis
+        tolerance = self._config.agree_tolerance_m
+        agrees = bool(abs(along) <= _ALONG_FACTOR * tolerance
+                      and (np.abs(across) <= tolerance).all())
+        if (np.abs(difference) <= TRACKER_OFFSET_LIMIT_M).all():
+            state.tracker_offsets.append(difference)
+        size = count * float(found[2]) ** 2
+        learned = len(state.hand_sizes) >= self._config.forearm_min_samples
+        partial = learned and size < _PARTIAL_HAND * state.hand_sizes.median()
+        if agrees:
+            state.hand_sizes.append(size)
+        # A segment showing only part of the hand has its centroid off along the hand.
+        agrees = agrees or partial
+        if agrees and len(state.tracker_offsets) >= self._config.forearm_min_samples:
+            # Moved by the steady offset onto the visible surface the centroid measures.
+            return estimate(tracked_hand + steady, _DEPTH_REFINED, 'tracker_offset')
+        if agrees:
+            return estimate(tracked_hand, _PASSED_THROUGH, 'agrees_with_depth')
+        if norm(difference - steady) > self._config.tracker_trust_m:
+            # Far beyond the tracker's noise: the segment, not the TRACKED hand, is wrong.
+            return estimate(tracked_hand, _PASSED_THROUGH, 'depth_implausible')
+        return estimate(found, _DEPTH_CENTROID, 'tracker_disagrees')
+
+    def _update_half(self, state: ArmState, alpha: float) -> None:
+        if state.previous_alpha is not None:
+            rate = alpha - state.previous_alpha
+            state.alpha_rate += _ALPHA_RATE_SMOOTHING * (rate - state.alpha_rate)
+            if state.alpha_rate > _ALPHA_RATE_DEADBAND:
+                state.half = SwingHalf.FORWARD
+            elif state.alpha_rate < -_ALPHA_RATE_DEADBAND:
+                state.half = SwingHalf.BACKWARD
+        state.previous_alpha = alpha
+
+    def _wrist(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
+               usable: np.ndarray, upper_frame: np.ndarray, alpha: float,
+               forearm_length: float, stamp_s: float) -> tuple[np.ndarray, Method, str]:
+        """The wrist: the TRACKED one when it is consistent, else forward kinematics."""
+        positions, states = skeleton.positions, skeleton.states
+        elbow, tracked = positions[chain.elbow], positions[chain.wrist]
+        if usable[chain.wrist] and states[chain.wrist] == _TRACKED:
+            length = norm(tracked - elbow)
+            if abs(length - forearm_length) <= self._config.wrist_tolerance_m:
+                return tracked.copy(), _PASSED_THROUGH, ''
+        entry = state.table.lookup(alpha, state.half, stamp_s)
+        if entry is not None and not self._table_trusted(state) and usable[chain.wrist]:
+            return tracked.copy(), _TRACKER_FALLBACK, 'swing_table_unproven'
+        if entry is not None:
+            wrist = kinematics.wrist_from_local(elbow, upper_frame, entry.local, forearm_length)
+            if wrist is not None:
+                reason = '' if entry.half == state.half else 'other_swing_half'
+                return wrist, _KINEMATICS, reason
+        direction = kinematics.unit(tracked - elbow) if usable[chain.wrist] else None
+        if direction is not None:
+            return elbow + forearm_length * direction, _KINEMATICS, 'no_swing_entry'
+        return (elbow + forearm_length * upper_frame[0], _KINEMATICS,
+                'no_swing_entry_straight_arm')
+
+    def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray) -> str:
+        """Why the hand segment cannot be used, or ''."""
+        config = self._config
+        if segment.count < config.min_hand_pixels:
+            return 'hand_too_few_pixels'
+        if not np.isfinite(segment.position).all():
+            return 'hand_no_depth'
+        if norm(segment.position - kinematic_hand) > config.max_correction_m:
+            return 'hand_correction_too_large'
+        return ''
+
+
+@dataclass
+class _ArmWork:
+    """One arm after step 3 and its hand search: what ``_end_arm`` needs.
+
+    ``result`` is set instead when the arm was settled without a hand search.
+    """
+
+    state: ArmState
+    chain: ArmChain
+    skeleton: BodySkeleton
+    usable: np.ndarray
+    wrist: Optional[np.ndarray] = None
+    wrist_method: Method = _FAILED
+    wrist_reason: str = ''
+    axis: Optional[np.ndarray] = None
+    kinematic_hand: Optional[np.ndarray] = None
+    hand_tracked: bool = False
+    all_tracked: bool = False
+    reason: str = ''
+    segment: Optional[HandSegment] = None
+    result: Optional[ArmResult] = None
+    stamp_s: float = 0.0
+    depth_hand: Optional['_DepthHand'] = None
+
+
+@dataclass(frozen=True)
+class _DepthHand:
+    """The hand cut beyond the wrist of the followed arm, and the arm's end."""
+
+    cut: HandCut
+    end: ArmEnd

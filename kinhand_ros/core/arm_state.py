@@ -1,0 +1,85 @@
+"""What the corrector remembers about one arm, and the joint estimates it hands out."""
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core import kinematics
+from kinhand_ros.core.hand_track import HandTrack
+from kinhand_ros.core.medians import RecentValues
+from kinhand_ros.core.swing_table import SwingHalf, SwingTable
+from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+
+HAND_OFFSET_RANGE_M = (0.0, 0.25)
+# A learned tracker offset larger than this (any axis, metres) is not believed.
+TRACKER_OFFSET_LIMIT_M = 0.03
+# How many recent values the arm's running medians keep.
+_TRACKER_OFFSETS = 60
+_TABLE_ERRORS = 60
+
+
+@dataclass
+class ArmState:
+    """What the corrector remembers about one arm of one body."""
+
+    table: SwingTable
+    forearm: kinematics.ForearmLengthEstimator
+    hand_offsets: RecentValues = field(default_factory=lambda: RecentValues(120))
+    # Depth centroid minus TRACKED tracker hand: the tracker's hand joint lies inside the
+    # hand, behind its visible surface, so the two differ by a steady offset.
+    tracker_offsets: RecentValues = field(
+        default_factory=lambda: RecentValues(_TRACKER_OFFSETS, 3))
+    # Hand pixel count times depth squared (a size that does not change with distance) of
+    # segments that agreed with a TRACKED hand: how much hand a full segment holds.
+    hand_sizes: RecentValues = field(default_factory=lambda: RecentValues(_TRACKER_OFFSETS))
+    previous_alpha: Optional[float] = None
+    alpha_rate: float = 0.0
+    half: SwingHalf = SwingHalf.FORWARD
+    track: HandTrack = field(default_factory=HandTrack)
+    # How far the swing table's wrist was from the TRACKED wrist, on TRACKED frames.
+    table_errors: RecentValues = field(default_factory=lambda: RecentValues(_TABLE_ERRORS))
+
+    def to_dict(self) -> dict:
+        """What is kept across restarts, as plain values."""
+        return {'table': self.table.to_dict(), 'forearm': self.forearm.to_dict(),
+                'hand_offsets': [float(v) for v in self.hand_offsets],
+                'tracker_offsets': [[float(v) for v in offset]
+                                    for offset in self.tracker_offsets]}
+
+    def load_dict(self, saved: dict) -> None:
+        """Restore ``to_dict`` output; malformed or implausible values are skipped."""
+        self.table.load_dict(saved.get('table') or {})
+        self.forearm.load_dict(saved.get('forearm') or {})
+        for value in saved.get('hand_offsets') or []:
+            value = float(value)
+            if HAND_OFFSET_RANGE_M[0] <= value <= HAND_OFFSET_RANGE_M[1]:
+                self.hand_offsets.append(value)
+        for offset in saved.get('tracker_offsets') or []:
+            offset = np.asarray(offset, dtype=np.float64).reshape(-1)
+            if (offset.size == 3 and np.all(np.isfinite(offset))
+                    and np.all(np.abs(offset) <= TRACKER_OFFSET_LIMIT_M)):
+                self.tracker_offsets.append(offset)
+
+
+def estimate(position: Optional[np.ndarray], method: Method, reason: str = '') -> JointEstimate:
+    """A joint estimate; a missing or non-finite position gives a FAILED one."""
+    if position is not None and method != Method.FAILED:
+        position = np.array(position, dtype=np.float64)
+        if np.isfinite(position).all():
+            return JointEstimate(position, method, reason)
+    return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'not_finite')
+
+
+def tracker_estimate(skeleton: BodySkeleton, joint: int, usable: np.ndarray,
+                     reason: str) -> JointEstimate:
+    """The tracker's own joint, passed on with ``reason`` (FAILED when it is unusable)."""
+    if usable[joint]:
+        return estimate(skeleton.positions[joint], Method.TRACKER_FALLBACK, reason)
+    return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'joint_not_usable')
+
+
+def norm(vector: np.ndarray) -> float:
+    """``np.linalg.norm`` of a 3-vector (the same arithmetic, without its overhead)."""
+    return math.sqrt(float(vector.dot(vector)))
