@@ -107,6 +107,79 @@ class ChurnDetector:
         return min(new, max(0, len(self._new_at) - self.max_new_ids))
 
 
+class DepthLossMonitor:
+    """The share of skeleton frames whose depth image never arrived, and when to say so.
+
+    Fed with the synchronizer's running totals (frames released with their depth, frames
+    dropped without it, depth images that expired unmatched), it keeps their increments
+    over a sliding window. ``check`` answers, at most once per ``repeat_s``, whether the
+    loss is high enough to tell the user how to fix it, and which fix: when depth images
+    do arrive but pair with no skeleton, the stamps disagree (``'stamps'``); otherwise the
+    images are lost on the way (``'transport'``).
+    """
+
+    def __init__(self, window_s: float = 5.0, warn_share: float = 0.1,
+                 repeat_s: float = 600.0, min_frames: int = 15) -> None:
+        """Create an empty monitor.
+
+        Args:
+            window_s: window of the loss rate.
+            warn_share: a loss rate at or above this is worth a warning.
+            repeat_s: a warning is repeated at most once per this period.
+            min_frames: frames the window must hold before a rate is judged.
+        """
+        self.window_s = window_s
+        self.warn_share = warn_share
+        self.repeat_s = repeat_s
+        self.min_frames = min_frames
+        self._totals = (0, 0, 0)
+        self._events: collections.deque[tuple[float, int, int, int]] = collections.deque()
+        self._warned_at: Optional[float] = None
+
+    def observe(self, now_s: float, with_depth: int, without_depth: int,
+                unmatched_depths: int) -> None:
+        """Note the synchronizer's totals at ``now_s`` (they only grow)."""
+        totals = (with_depth, without_depth, unmatched_depths)
+        increments = tuple(max(0, new - old) for new, old in zip(totals, self._totals))
+        self._totals = totals
+        if any(increments):
+            self._events.append((now_s, *increments))
+        self._trim(now_s)
+
+    def _trim(self, now_s: float) -> None:
+        while self._events and self._events[0][0] <= now_s - self.window_s:
+            self._events.popleft()
+
+    def _sums(self) -> tuple[int, int, int]:
+        with_depth = sum(event[1] for event in self._events)
+        without_depth = sum(event[2] for event in self._events)
+        return with_depth, without_depth, sum(event[3] for event in self._events)
+
+    def loss_rate(self, now_s: float) -> Optional[float]:
+        """Return the share of the window's frames whose depth never arrived (None: none)."""
+        self._trim(now_s)
+        with_depth, without_depth, _ = self._sums()
+        frames = with_depth + without_depth
+        return without_depth / frames if frames else None
+
+    def check(self, now_s: float, depth_publishers: int) -> Optional[str]:
+        """Return ``'transport'`` or ``'stamps'`` when a warning is due now, else None.
+
+        Nothing is due while the depth topic has no publisher (that is a missing or
+        misnamed camera topic, not a loss), nor on fewer than ``min_frames`` frames.
+        """
+        rate = self.loss_rate(now_s)
+        with_depth, without_depth, unmatched = self._sums()
+        if (depth_publishers <= 0 or rate is None or with_depth + without_depth < self.min_frames
+                or rate < self.warn_share):
+            return None
+        if self._warned_at is not None and now_s - self._warned_at < self.repeat_s:
+            return None
+        self._warned_at = now_s
+        # Lost images leave their skeletons alone; stamps that disagree leave both.
+        return 'stamps' if unmatched >= without_depth / 2 else 'transport'
+
+
 class CorrectorDiagnostics:
     """The node's counters, and the key/values and level reported on ``/diagnostics``."""
 

@@ -11,9 +11,7 @@ Run: ``python -m kinhand_ros.node --ros-args --params-file params/corrector.yaml
 """
 
 import collections
-import dataclasses
 import gc
-import pathlib
 import signal
 import sys
 import threading
@@ -21,42 +19,27 @@ import time
 from typing import Any, Optional
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
-from visualization_msgs.msg import MarkerArray
 
-from kinhand_msgs.msg import CorrectionStatus, Skeleton
-from kinhand_ros import conversions
+from kinhand_ros import conversions, node_io, node_state
 from kinhand_ros.conversions import ConversionError, MarkerStyle
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.corrector import HandCorrector
 from kinhand_ros.core.types import FrameResult
-from kinhand_ros.diagnostics import (ChurnDetector, CorrectorDiagnostics, WarningThrottle,
-                                     build_diagnostic_array)
+from kinhand_ros.diagnostics import (ChurnDetector, CorrectorDiagnostics, DepthLossMonitor,
+                                     WarningThrottle, build_diagnostic_array)
 from kinhand_ros.node_config import NodeConfig, all_settings
 from kinhand_ros.sync import DROP_REASONS, StampSynchronizer, SyncedFrame
 
-POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
-STATUS_TOPIC = 'skeleton_corrected/status'
 # How often the synchronizer's bounded waits are checked.
 SYNC_POLL_PERIOD_S = 0.02
-
-
-def _sensor_qos(depth: int) -> QoSProfile:
-    """The contract's input QoS (sensor data: best effort, volatile, keep last) of ``depth``."""
-    return QoSProfile(depth=depth, reliability=qos_profile_sensor_data.reliability,
-                      durability=qos_profile_sensor_data.durability,
-                      history=qos_profile_sensor_data.history)
 
 
 class CorrectorNode(Node):
@@ -69,13 +52,7 @@ class CorrectorNode(Node):
             ValueError: a parameter override is invalid (the message says which and why).
         """
         super().__init__('corrector', **kwargs)
-        self._core_names = {item.name for item in dataclasses.fields(CorrectorConfig)}
-        self._node_names = {item.name for item in dataclasses.fields(NodeConfig)}
-        for _, item in all_settings():
-            self.declare_parameter(item.name, item.default, conversions.parameter_descriptor(
-                item, bool(item.metadata.get('read_only'))))
-        self._core_config = self._read(CorrectorConfig, self._core_names)
-        self._settings = self._read(NodeConfig, self._node_names)
+        self._core_config, self._settings = node_io.declare_settings(self)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         started = time.monotonic()
@@ -91,6 +68,7 @@ class CorrectorNode(Node):
         self._throttle = WarningThrottle(self._settings.warn_throttle_s)
         self._churn = ChurnDetector(self._settings.churn_window_s,
                                     self._settings.churn_max_new_ids)
+        self._depth_loss = DepthLossMonitor()
         self._apply_node_settings()
         self._intrinsics = self._settings.default_intrinsics()
         self._have_camera_info = False
@@ -98,29 +76,15 @@ class CorrectorNode(Node):
         self._camera_info_key: Optional[bytes] = None
         self._frame_id = ''
         self._points_stamps: collections.deque[int] = collections.deque(maxlen=16)
-        self._load_state()
+        if self._settings.state_file:
+            node_state.load_swing_tables(self._corrector, self._settings.state_file,
+                                         self.get_logger())
 
-        sensor_qos = _sensor_qos(self._settings.input_queue_depth)
-        # Every input is taken serialized and decoded by conversions (cheaper than rclpy's
-        # per-field conversion).
-        self.create_subscription(Image, 'depth/image_raw', self._on_depth, sensor_qos,
-                                 raw=True)
-        self.create_subscription(CameraInfo, 'depth/camera_info', self._on_camera_info,
-                                 sensor_qos, raw=True)
-        self.create_subscription(Skeleton, 'skeleton', self._on_skeleton,
-                                 _sensor_qos(self._settings.skeleton_queue_depth), raw=True)
-        self._body_index_sub = self.create_subscription(
-            Image, 'body_index/image_raw', self._on_body_index, sensor_qos, raw=True)
-
-        output_qos = QoSProfile(depth=self._settings.output_queue_depth,
-                                reliability=ReliabilityPolicy.RELIABLE)
-        self._point_pubs = {topic: self.create_publisher(PointStamped, topic, output_qos)
-                            for topic in POINT_TOPICS}
-        self._skeleton_pub = self.create_publisher(Skeleton, 'skeleton_corrected', output_qos)
-        self._status_pub = self.create_publisher(CorrectionStatus, STATUS_TOPIC, output_qos)
-        self._marker_pub = self.create_publisher(MarkerArray, 'markers', output_qos)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
-                                                      output_qos)
+        self._inputs = node_io.create_inputs(self, {
+            'depth': self._on_depth, 'camera_info': self._on_camera_info,
+            'skeleton': self._on_skeleton, 'body_index': self._on_body_index}, self._settings)
+        self._outputs = node_io.create_outputs(self, self._settings)
+        node_io.warn_unused_qos_overrides(self, self._inputs['depth'].topic_name)
 
         self.create_timer(SYNC_POLL_PERIOD_S, self._on_poll, clock=self._steady)
         self.create_timer(self._settings.diagnostics_period_s, self._on_diagnostics,
@@ -128,24 +92,14 @@ class CorrectorNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.get_logger().info(
-            f'corrector ready: {len(self._core_names) + len(self._node_names)} parameters, '
+            f'corrector ready: {len(all_settings())} parameters, '
             f'primary body {self._settings.primary_body}, body index '
             f'{self._settings.body_index_mode}')
 
     # Parameters.
 
-    def _read(self, config_type: type, names: set[str]) -> Any:
-        values = {name: self.get_parameter(name).value for name in names}
-        config = config_type(**values)
-        reason = config.validate()
-        if reason:
-            raise ValueError(f'invalid parameter: {reason}')
-        return config
-
     def _candidates(self, parameters: list[Parameter]) -> tuple[CorrectorConfig, NodeConfig]:
-        core = {p.name: p.value for p in parameters if p.name in self._core_names}
-        node = {p.name: p.value for p in parameters if p.name in self._node_names}
-        return self._core_config.replace(**core), self._settings.replace(**node)
+        return node_io.candidate_settings(self._core_config, self._settings, parameters)
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         # Names this node does not own (use_sim_time, qos overrides...) are accepted.
@@ -177,6 +131,9 @@ class CorrectorNode(Node):
         self._throttle.period_s = settings.warn_throttle_s
         self._churn.window_s = settings.churn_window_s
         self._churn.max_new_ids = settings.churn_max_new_ids
+        self._depth_loss.window_s = settings.diagnostics_window_s
+        self._depth_loss.warn_share = settings.depth_loss_warn_share
+        self._depth_loss.repeat_s = settings.depth_loss_repeat_s
         self._marker_style = MarkerStyle(settings.marker_lifetime_s, settings.marker_scale_m,
                                          settings.marker_raw_colour,
                                          settings.marker_corrected_colour, settings.marker_alpha)
@@ -239,21 +196,44 @@ class CorrectorNode(Node):
         self._camera_info_key = key
 
     def _on_poll(self) -> None:
+        body_index = self._inputs['body_index']
         expect = (self._settings.body_index_mode == 'auto'
-                  and self._body_index_sub.get_publisher_count() > 0)
+                  and body_index.get_publisher_count() > 0)
         if expect != self._sync.expect_body_index:
             self._sync.expect_body_index = expect
             self.get_logger().info(f'body index {"paired" if expect else "not paired"}: '
-                                   f'{self._body_index_sub.topic_name} has '
+                                   f'{body_index.topic_name} has '
                                    f'{"a" if expect else "no"} publisher')
         self._process(self._sync.poll(self._now_ns()))
+        self._check_depth_loss()
+
+    def _check_depth_loss(self) -> None:
+        sync, now_s = self._sync, self._now_s()
+        self._depth_loss.observe(now_s, sync.stamps_with_depth, sync.stamps_without_depth,
+                                 sync.drops['depth_without_skeleton'])
+        depth_topic = self._inputs['depth'].topic_name
+        publishers = self.count_publishers(depth_topic)
+        cause = self._depth_loss.check(now_s, publishers)
+        if cause is not None:
+            self.get_logger().warning(node_io.depth_loss_advice(
+                cause, self._depth_loss.loss_rate(now_s) or 0.0, self._depth_loss.window_s,
+                depth_topic, publishers, self.get_fully_qualified_name(),
+                self._settings.sync_tolerance_s))
 
     # Processing and outputs.
+
+    def _drop_hint(self, reason: str) -> str:
+        depth_topic = self._inputs['depth'].topic_name
+        if reason == 'no_depth' and self.count_publishers(depth_topic) == 0:
+            return (f': {depth_topic} has no publisher; remap depth/image_raw to the '
+                    "camera's depth topic (-r depth/image_raw:=<topic>)")
+        return ''
 
     def _process(self, frames: list[SyncedFrame]) -> None:
         for reason, count in self._diagnostics.new_sync_drops(self._sync.drops).items():
             if self._throttle.allow(f'sync.{reason}', self._now_s()):
-                self.get_logger().warning(f'{count} {DROP_REASONS[reason]} ({reason})')
+                self.get_logger().warning(f'{count} {DROP_REASONS[reason]} ({reason})'
+                                          + self._drop_hint(reason))
         for synced in frames:
             self._process_one(synced)
 
@@ -303,21 +283,21 @@ class CorrectorNode(Node):
                 self._points_stamps.append(synced.stamp_ns)
                 for topic, position in conversions.publishable_points(
                         result.bodies[primary]).items():
-                    self._point_pubs[topic].publish(conversions.point_payload(prefix, position))
+                    self._outputs.points[topic].publish(conversions.point_payload(prefix, position))
                     self._diagnostics.count_output(topic)
         # Built only while someone listens: they cost more than the core's last step.
-        skeletons = settings.publish_skeleton and self._skeleton_pub.get_subscription_count() > 0
-        statuses = settings.publish_status and self._status_pub.get_subscription_count() > 0
+        skeletons = settings.publish_skeleton and self._outputs.skeleton.get_subscription_count() > 0
+        statuses = settings.publish_status and self._outputs.status.get_subscription_count() > 0
         for body in result.bodies:
             if skeletons:
-                self._skeleton_pub.publish(conversions.skeleton_payload(
+                self._outputs.skeleton.publish(conversions.skeleton_payload(
                     prefix, body, raws[body.body_id]))
                 self._diagnostics.count_output('skeleton_corrected')
             if statuses:
-                self._status_pub.publish(conversions.status_payload(prefix, body))
-                self._diagnostics.count_output(STATUS_TOPIC)
-        if settings.publish_markers and self._marker_pub.get_subscription_count() > 0:
-            self._marker_pub.publish(conversions.marker_array(header, result, raws,
+                self._outputs.status.publish(conversions.status_payload(prefix, body))
+                self._diagnostics.count_output(node_io.STATUS_TOPIC)
+        if settings.publish_markers and self._outputs.markers.get_subscription_count() > 0:
+            self._outputs.markers.publish(conversions.marker_array(header, result, raws,
                                                               self._marker_style))
             self._diagnostics.count_output('markers')
 
@@ -331,9 +311,11 @@ class CorrectorNode(Node):
         values = self._diagnostics.values(now_s, self._sync.drops)
         values['intrinsics'] = 'CameraInfo' if self._have_camera_info else 'defaults'
         values['body index paired'] = str(self._sync.expect_body_index)
+        loss_rate = self._depth_loss.loss_rate(now_s)
+        values['depth loss rate'] = 'n/a' if loss_rate is None else f'{loss_rate:.3f}'
         for name, count in self._sync.pending().items():
             values[f'pending {name}'] = str(count)
-        self._diagnostics_pub.publish(build_diagnostic_array(
+        self._outputs.diagnostics.publish(build_diagnostic_array(
             self.get_clock().now().to_msg(), f'{self.get_fully_qualified_name()}: hand correction',
             self._frame_id, level, message, values))
 
@@ -357,47 +339,13 @@ class CorrectorNode(Node):
 
     # Swing-table persistence.
 
-    def _load_state(self) -> None:
-        path = self._settings.state_file
-        if not path:
-            return
-        try:
-            text = pathlib.Path(path).read_text()
-        except FileNotFoundError:
-            self.get_logger().info(f'no swing tables in {path} yet; they are saved there at '
-                                   'shutdown')
-            return
-        except OSError as error:
-            self.get_logger().warning(f'swing tables not loaded from {path}: {error}')
-            return
-        try:
-            state = conversions.state_from_json(text, self._corrector.save_state()['version'])
-            self._corrector.load_state(state)
-        except (ConversionError, ValueError, TypeError, KeyError, AttributeError) as error:
-            self.get_logger().warning(f'refused swing-table file {path}: {error}; starting '
-                                      'with empty tables')
-            self._corrector.reset()
-            return
-        self.get_logger().info(f'swing tables loaded from {path}: '
-                               f'{self._corrector.table_sizes()}')
-
     def save_state(self) -> None:
         """Write the swing tables to ``state_file`` (when set), atomically."""
-        path = self._settings.state_file
-        if not path:
-            return
-        # Should the context be gone already, /rosout is too: log to the console only.
-        logger = (self.get_logger() if self.context.ok()
-                  else rclpy.logging.get_logger(f'{self.get_name()}.shutdown'))
-        target = pathlib.Path(path)
-        temporary = target.with_name(target.name + '.tmp')
-        try:
-            temporary.write_text(conversions.state_to_json(self._corrector.save_state()))
-            temporary.replace(target)
-        except OSError as error:
-            logger.error(f'swing tables not saved to {path}: {error}')
-            return
-        logger.info(f'swing tables saved to {path}')
+        if self._settings.state_file:
+            # Should the context be gone already, /rosout is too: log to the console only.
+            logger = (self.get_logger() if self.context.ok()
+                      else rclpy.logging.get_logger(f'{self.get_name()}.shutdown'))
+            node_state.save_swing_tables(self._corrector, self._settings.state_file, logger)
 
 
 def main(args: Optional[list[str]] = None) -> int:

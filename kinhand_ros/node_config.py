@@ -112,6 +112,12 @@ class NodeConfig(Settings):
         0.5, 600.0)
     warn_throttle_s: float = node_setting(
         5.0, 'The same warning is logged at most once per this period.', 0.0, 3600.0)
+    depth_loss_warn_share: float = node_setting(
+        0.1, 'Share of skeleton frames without their depth image (over diagnostics_window_s, '
+        'while the depth topic has a publisher) that logs how to fix the transport.',
+        0.01, 1.0)
+    depth_loss_repeat_s: float = node_setting(
+        600.0, 'That advice is repeated at most once per this period.', 1.0, 86400.0)
 
     # Quality of service (topic-like).
     input_queue_depth: int = node_setting(
@@ -201,6 +207,41 @@ def _yaml_comment(item: dataclasses.Field, read_only: bool) -> str:
     return f'{meta.get("description", "")}{suffix}'
 
 
+# Commented-out examples of rclpy's QoS override keys: (comment, key, value).
+QOS_OVERRIDE_EXAMPLES = (
+    ('Depth input reliable, where the camera driver publishes reliably (a best-effort '
+     'publisher then no longer connects): a fix for depth images lost in transport.',
+     'qos_overrides./depth/image_raw.subscription.reliability', 'reliable'),
+    ('History depth of the depth input (default: input_queue_depth).',
+     'qos_overrides./depth/image_raw.subscription.depth', '5'),
+    ('History depth of the skeleton input (default: 6 x input_queue_depth).',
+     'qos_overrides./skeleton.subscription.depth', '30'),
+    ('Body index input reliable, like the depth (same driver).',
+     'qos_overrides./body_index/image_raw.subscription.reliability', 'reliable'),
+    ('Corrected skeletons best effort, for a consumer that prefers the newest over every '
+     'one.', 'qos_overrides./skeleton_corrected.publisher.reliability', 'best_effort'),
+    ('Keep every hand point until it is sent (keep_all; default keep_last).',
+     'qos_overrides./hand_left.publisher.history', 'keep_all'),
+    ('History depth of /diagnostics (default: output_queue_depth).',
+     'qos_overrides./diagnostics.publisher.depth', '10'),
+)
+
+
+def _qos_override_lines() -> list[str]:
+    lines = ['    # --- QoS overrides (rclpy QoSOverridingOptions; read-only, applied at start) ---']
+    lines.extend(textwrap.wrap(
+        'Every subscription and publisher takes its history, depth and reliability from '
+        'qos_overrides.<topic>.<subscription|publisher>.<policy>, where <topic> is the fully '
+        'qualified topic: with the node in a namespace /ns, /ns/depth/image_raw; remapped, '
+        'the new name. A key naming no topic of the node is reported at start. Uncomment '
+        'to use:', 99, initial_indent='    # ', subsequent_indent='    #   '))
+    for comment, key, value in QOS_OVERRIDE_EXAMPLES:
+        lines.extend(textwrap.wrap(comment, 99, initial_indent='    # ',
+                                   subsequent_indent='    #   '))
+        lines.append(f'    # {key}: {value}')
+    return lines
+
+
 def render_params_yaml() -> str:
     """Return ``params/corrector.yaml``: every parameter with its default and a comment."""
     lines = ['# Parameters of the kinhand_ros corrector node, with their defaults.',
@@ -218,7 +259,7 @@ def render_params_yaml() -> str:
         lines.extend(textwrap.wrap(_yaml_comment(item, read_only), 99,
                                    initial_indent='    # ', subsequent_indent='    #   '))
         lines.append(f'    {item.name}: {_yaml_value(item.default)}')
-    return '\n'.join(lines) + '\n'
+    return '\n'.join(lines + _qos_override_lines()) + '\n'
 
 
 if __name__ == '__main__':

@@ -121,6 +121,9 @@ class StampSynchronizer:
         self.expect_body_index = expect_body_index
         self.drops: collections.Counter = collections.Counter()
         self.frames_released = 0
+        # Stamps (frames, not skeletons) released with their depth, and dropped without it.
+        self.stamps_with_depth = 0
+        self.stamps_without_depth = 0
         self._groups: dict[int, _Group] = {}
         self._depths: dict[int, tuple[Any, int]] = {}
         self._body_indexes: dict[int, tuple[Any, int]] = {}
@@ -228,6 +231,7 @@ class StampSynchronizer:
             if depth_stamp is None:
                 del self._groups[stamp_ns]
                 self.drops['no_depth'] += len(group.skeletons)
+                self.stamps_without_depth += 1
                 continue
             frames.append(self._release(stamp_ns, depth_stamp, timed_out=True))
         # A depth (or body index) that a waiting frame will take is kept for that frame,
@@ -275,6 +279,7 @@ class StampSynchronizer:
         out_of_order = self._last_released_ns is not None and stamp_ns < self._last_released_ns
         self._last_released_ns = stamp_ns
         self._expected_bodies = len(group.skeletons)
+        self.stamps_with_depth += 1
         released = _Released(depth_stamp, depth, body_index, set(group.skeletons), index_stamp)
         self._released[stamp_ns] = released
         self._released_depths[depth_stamp] += 1

@@ -135,6 +135,11 @@ corrector:
     diagnostics_window_s: 5.0
     # The same warning is logged at most once per this period. (range [0.0, 3600.0])
     warn_throttle_s: 5.0
+    # Share of skeleton frames without their depth image (over diagnostics_window_s, while the
+    #   depth topic has a publisher) that logs how to fix the transport. (range [0.01, 1.0])
+    depth_loss_warn_share: 0.1
+    # That advice is repeated at most once per this period. (range [1.0, 86400.0])
+    depth_loss_repeat_s: 600.0
     # History depth of the sensor-data (best effort) input subscriptions; the skeleton subscription
     #   holds 6 times as many, one message per body. (range [1, 100]; read-only at runtime)
     input_queue_depth: 5
@@ -155,3 +160,23 @@ corrector:
     # File the swing tables are loaded from at start and saved to at shutdown; empty disables it.
     #   (read-only at runtime)
     state_file: ''
+    # --- QoS overrides (rclpy QoSOverridingOptions; read-only, applied at start) ---
+    # Every subscription and publisher takes its history, depth and reliability from
+    #   qos_overrides.<topic>.<subscription|publisher>.<policy>, where <topic> is the fully
+    #   qualified topic: with the node in a namespace /ns, /ns/depth/image_raw; remapped, the new
+    #   name. A key naming no topic of the node is reported at start. Uncomment to use:
+    # Depth input reliable, where the camera driver publishes reliably (a best-effort publisher
+    #   then no longer connects): a fix for depth images lost in transport.
+    # qos_overrides./depth/image_raw.subscription.reliability: reliable
+    # History depth of the depth input (default: input_queue_depth).
+    # qos_overrides./depth/image_raw.subscription.depth: 5
+    # History depth of the skeleton input (default: 6 x input_queue_depth).
+    # qos_overrides./skeleton.subscription.depth: 30
+    # Body index input reliable, like the depth (same driver).
+    # qos_overrides./body_index/image_raw.subscription.reliability: reliable
+    # Corrected skeletons best effort, for a consumer that prefers the newest over every one.
+    # qos_overrides./skeleton_corrected.publisher.reliability: best_effort
+    # Keep every hand point until it is sent (keep_all; default keep_last).
+    # qos_overrides./hand_left.publisher.history: keep_all
+    # History depth of /diagnostics (default: output_queue_depth).
+    # qos_overrides./diagnostics.publisher.depth: 10

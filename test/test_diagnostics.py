@@ -4,7 +4,8 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from kinhand_ros.diagnostics import (ChurnDetector, CorrectorDiagnostics, RateMeter,
+from kinhand_ros.diagnostics import (ChurnDetector, CorrectorDiagnostics, DepthLossMonitor,
+                                     RateMeter,
                                      WarningThrottle, WindowPercentiles,
                                      build_diagnostic_array)
 
@@ -115,3 +116,58 @@ def test_churn_is_new_ids_beyond_the_limit_within_the_window():
     assert detector.observe([3], 0.2) == 0
     assert detector.observe([4, 5], 0.3) == 2
     assert detector.observe([6], 3.0) == 0, 'the earlier new ids left the window'
+
+
+def feed(monitor, frames, lost_every=0, unmatched_every=0, start_s=0.0, totals=(0, 0, 0)):
+    """30 Hz frames into ``monitor``: every ``lost_every``-th loses its depth; returns totals."""
+    with_depth, without_depth, unmatched = totals
+    for index in range(frames):
+        lost = lost_every and index % lost_every == 0
+        without_depth += bool(lost)
+        with_depth += not lost
+        unmatched += bool(unmatched_every and index % unmatched_every == 0)
+        monitor.observe(start_s + index / 30.0, with_depth, without_depth, unmatched)
+    return with_depth, without_depth, unmatched
+
+
+def test_depth_loss_rate_is_the_share_of_frames_without_depth_over_the_window():
+    monitor = DepthLossMonitor(window_s=2.0)
+    assert monitor.loss_rate(0.0) is None
+    totals = feed(monitor, 60, lost_every=3)
+    assert monitor.loss_rate(59 / 30.0) == 20 / 60
+    feed(monitor, 60, start_s=2.0, totals=totals)  # then two seconds without loss
+    assert monitor.loss_rate(4.0 - 1 / 30.0) == 0.0
+    assert monitor.loss_rate(10.0) is None
+
+
+def test_depth_loss_warns_once_then_only_after_the_repeat_period():
+    monitor = DepthLossMonitor(window_s=2.0, warn_share=0.1, repeat_s=60.0, min_frames=15)
+    warnings = []
+    totals = (0, 0, 0)
+    for second in range(0, 130, 2):
+        totals = feed(monitor, 60, lost_every=3, start_s=float(second), totals=totals)
+        warnings.append((second, monitor.check(second + 2.0, depth_publishers=1)))
+    due = [second for second, cause in warnings if cause]
+    assert due == [0, 60, 120]
+    assert {cause for _, cause in warnings if cause} == {'transport'}
+
+
+def test_depth_loss_is_no_warning_below_the_share_without_a_publisher_or_with_few_frames():
+    low = DepthLossMonitor(warn_share=0.1)
+    feed(low, 100, lost_every=20)  # 5 %
+    assert low.check(4.0, depth_publishers=1) is None
+    nobody = DepthLossMonitor()
+    feed(nobody, 60, lost_every=1)
+    assert nobody.check(2.0, depth_publishers=0) is None
+    assert nobody.loss_rate(2.0) == 1.0  # still reported on /diagnostics
+    few = DepthLossMonitor(min_frames=15)
+    feed(few, 14, lost_every=1)
+    assert few.check(0.5, depth_publishers=1) is None
+    feed(few, 1, lost_every=1, start_s=0.5, totals=(0, 14, 0))
+    assert few.check(0.5, depth_publishers=1) == 'transport'
+
+
+def test_depth_loss_with_depth_images_expiring_unmatched_blames_the_stamps():
+    monitor = DepthLossMonitor()
+    feed(monitor, 60, lost_every=1, unmatched_every=1)
+    assert monitor.check(2.0, depth_publishers=1) == 'stamps'

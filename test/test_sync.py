@@ -117,6 +117,24 @@ def test_a_skeleton_whose_depth_never_arrives_is_dropped_and_counted():
     assert sync.pending()['skeleton'] == 0
 
 
+def test_stamps_are_counted_per_frame_with_and_without_their_depth():
+    """The depth loss rate counts frames: two bodies of one lost stamp are one lost frame."""
+    sync = StampSynchronizer(max_wait_ns=100 * MS)
+    for index in range(6):
+        stamp = index * FRAME_NS
+        if index % 3:
+            sync.add_depth(stamp, depth(stamp), now_ns=stamp)
+        for body_id in (1, 2):
+            sync.add_skeleton(stamp, body_id, skeleton(stamp, body_id), now_ns=stamp)
+        sync.poll(now_ns=stamp)
+    sync.poll(now_ns=10 * FRAME_NS)
+    assert (sync.stamps_with_depth, sync.stamps_without_depth) == (4, 2)
+    assert sync.drops['no_depth'] == 4
+    # A late body of a released stamp is a supplement, not another frame with depth.
+    sync.add_skeleton(FRAME_NS, 3, skeleton(FRAME_NS, 3), now_ns=11 * FRAME_NS)
+    assert sync.stamps_with_depth == 4
+
+
 def test_a_depth_without_skeleton_expires_and_is_counted():
     sync = StampSynchronizer(max_wait_ns=100 * MS)
     sync.add_depth(0, depth(0), now_ns=0)

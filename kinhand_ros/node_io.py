@@ -1,0 +1,212 @@
+"""The corrector node's wiring: its parameters, its topics and their QoS, transport advice.
+
+The node's settings are declared as ROS parameters from the frozen dataclasses (with
+their descriptors and ranges) and read back validated.
+
+Every subscription and publisher is created with rclpy's ``QoSOverridingOptions``
+(history, depth and reliability), so a params file can change them without code::
+
+    corrector:
+      ros__parameters:
+        qos_overrides./depth/image_raw.subscription.reliability: reliable
+
+rclpy declares those parameters (read-only) as each endpoint is created, named after the
+fully qualified topic (namespace and remapping applied). ``unused_qos_overrides`` finds
+the keys that name no endpoint of the node, so a misspelled topic is reported instead of
+being silently ignored.
+"""
+
+import dataclasses
+import os
+import pathlib
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
+from rclpy.subscription import Subscription
+from sensor_msgs.msg import CameraInfo, Image
+from visualization_msgs.msg import MarkerArray
+
+from kinhand_msgs.msg import CorrectionStatus, Skeleton
+from kinhand_ros import conversions
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.node_config import NodeConfig, all_settings
+
+POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
+STATUS_TOPIC = 'skeleton_corrected/status'
+# Input name (as the handlers and diagnostics call it) -> topic and type.
+INPUTS = {'depth': ('depth/image_raw', Image), 'camera_info': ('depth/camera_info', CameraInfo),
+          'skeleton': ('skeleton', Skeleton), 'body_index': ('body_index/image_raw', Image)}
+QOS_OVERRIDES = QoSOverridingOptions.with_default_policies()
+QOS_OVERRIDE_PREFIX = 'qos_overrides.'
+PROFILE_NAME = 'fastdds_kinect.xml'
+
+
+def _read(node: Node, config_type: type) -> Any:
+    values = {item.name: node.get_parameter(item.name).value
+              for item in dataclasses.fields(config_type)}
+    config = config_type(**values)
+    reason = config.validate()
+    if reason:
+        raise ValueError(f'invalid parameter: {reason}')
+    return config
+
+
+def declare_settings(node: Node) -> tuple[CorrectorConfig, NodeConfig]:
+    """Declare every setting as a parameter; return both configs read back from them.
+
+    Raises:
+        ValueError: a parameter override is invalid (the message says which and why).
+    """
+    for _, item in all_settings():
+        node.declare_parameter(item.name, item.default, conversions.parameter_descriptor(
+            item, bool(item.metadata.get('read_only'))))
+    return _read(node, CorrectorConfig), _read(node, NodeConfig)
+
+
+def candidate_settings(core: CorrectorConfig, settings: NodeConfig,
+                       parameters: Sequence[Parameter]) -> tuple[CorrectorConfig, NodeConfig]:
+    """Return both configs with ``parameters`` applied (names of neither are ignored)."""
+    core_names = {item.name for item in dataclasses.fields(CorrectorConfig)}
+    node_names = {item.name for item in dataclasses.fields(NodeConfig)}
+    return (core.replace(**{p.name: p.value for p in parameters if p.name in core_names}),
+            settings.replace(**{p.name: p.value for p in parameters if p.name in node_names}))
+
+
+def sensor_qos(depth: int) -> QoSProfile:
+    """The contract's input QoS (sensor data: best effort, volatile, keep last) of ``depth``."""
+    return QoSProfile(depth=depth, reliability=qos_profile_sensor_data.reliability,
+                      durability=qos_profile_sensor_data.durability,
+                      history=qos_profile_sensor_data.history)
+
+
+def output_qos(depth: int) -> QoSProfile:
+    """The outputs' QoS: reliable, volatile, keep last ``depth``."""
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _overridable(create: Callable[..., Any], topic: str, *args: Any, **kwargs: Any) -> Any:
+    """``create(*args, qos_overriding_options=...)``; a bad override value is a ValueError."""
+    try:
+        return create(*args, qos_overriding_options=QOS_OVERRIDES, **kwargs)
+    except (RuntimeError, InvalidQosOverridesError) as error:
+        raise ValueError(f'QoS override for {topic}: {error} (reliability: reliable or '
+                         'best_effort; history: keep_last or keep_all; depth: an integer '
+                         '> 0)') from error
+
+
+def create_inputs(node: Node, handlers: dict[str, Callable[[bytes], None]],
+                  settings: NodeConfig) -> dict[str, Subscription]:
+    """Subscribe ``handlers[name]`` to each input, serialized (conversions decodes them).
+
+    Returns:
+        The subscription of each input name.
+    """
+    subscriptions = {}
+    for name, (topic, kind) in INPUTS.items():
+        depth = (settings.skeleton_queue_depth if name == 'skeleton'
+                 else settings.input_queue_depth)
+        subscriptions[name] = _overridable(node.create_subscription, topic, kind, topic,
+                                           handlers[name], sensor_qos(depth), raw=True)
+    return subscriptions
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """The node's publishers."""
+
+    points: dict[str, Publisher]
+    skeleton: Publisher
+    status: Publisher
+    markers: Publisher
+    diagnostics: Publisher
+
+
+def create_outputs(node: Node, settings: NodeConfig) -> Outputs:
+    """Create every publisher, reliable with ``output_queue_depth`` unless overridden."""
+    def publisher(kind: type, topic: str) -> Publisher:
+        return _overridable(node.create_publisher, topic, kind, topic,
+                            output_qos(settings.output_queue_depth))
+    return Outputs({topic: publisher(PointStamped, topic) for topic in POINT_TOPICS},
+                   publisher(Skeleton, 'skeleton_corrected'),
+                   publisher(CorrectionStatus, STATUS_TOPIC),
+                   publisher(MarkerArray, 'markers'),
+                   publisher(DiagnosticArray, '/diagnostics'))
+
+
+def unused_qos_overrides(node: Node) -> list[str]:
+    """Return the ``qos_overrides.*`` values given to the node that name none of its topics.
+
+    Call after every endpoint exists. rclpy keeps the given values in the node's
+    ``_parameter_overrides`` (there is no public accessor); those it declared are in use.
+    """
+    given = getattr(node, '_parameter_overrides', {})
+    return sorted(name for name in given if name.startswith(QOS_OVERRIDE_PREFIX)
+                  and not node.has_parameter(name))
+
+
+def warn_unused_qos_overrides(node: Node, example_topic: str) -> None:
+    """Log a warning for each ``qos_overrides.*`` value that names no topic of ``node``."""
+    for name in unused_qos_overrides(node):
+        node.get_logger().warning(
+            f'{name} names no topic of this node and is ignored: the key takes the fully '
+            'qualified topic (namespace and remapping applied), e.g. '
+            + qos_override_key(example_topic, 'subscription', 'reliability'))
+
+
+def qos_override_key(topic: str, endpoint: str, policy: str) -> str:
+    """The parameter that overrides ``policy`` of the node's ``endpoint`` on ``topic``."""
+    return f'{QOS_OVERRIDE_PREFIX}{topic}.{endpoint}.{policy}'
+
+
+def fastdds_profile_path() -> pathlib.Path:
+    """The installed ``params/fastdds_kinect.xml`` (ament index), else the source tree's."""
+    try:
+        installed = pathlib.Path(get_package_share_directory('kinhand_ros')) / 'params'
+        if (installed / PROFILE_NAME).is_file():
+            return installed / PROFILE_NAME
+    except (PackageNotFoundError, ValueError):
+        pass
+    return pathlib.Path(__file__).resolve().parent.parent / 'params' / PROFILE_NAME
+
+
+def depth_loss_advice(cause: str, loss_rate: float, window_s: float, depth_topic: str,
+                      depth_publishers: int, node_name: str,
+                      sync_tolerance_s: float) -> str:
+    """The warning that names the fix for skeleton frames arriving without their depth.
+
+    Args:
+        cause: ``'transport'`` (images lost on the way) or ``'stamps'`` (images arrive but
+            pair with no skeleton), from ``DepthLossMonitor.check``.
+        loss_rate: share of the window's skeleton frames whose depth never arrived.
+        window_s: the window of ``loss_rate``.
+        depth_topic: the depth subscription's fully qualified topic.
+        depth_publishers: publishers on ``depth_topic``.
+        node_name: the node's fully qualified name (the params file's key).
+        sync_tolerance_s: the synchronizer's current tolerance.
+    """
+    lost = (f'{loss_rate:.0%} of the skeleton frames of the last {window_s:g} s got no depth '
+            f'image, although {depth_topic} has {depth_publishers} publisher(s)')
+    if cause == 'stamps':
+        return (f'{lost}: depth images do arrive, but their stamps match no skeleton. The '
+                "tracker must stamp each skeleton with its depth frame's stamp, or set "
+                f'sync_tolerance_s (now {sync_tolerance_s:g} s) to the largest difference.')
+    profile = fastdds_profile_path()
+    loaded = os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE', '')
+    here = (' (this node loads it; the driver must too)'
+            if loaded and pathlib.Path(loaded).resolve() == profile.resolve() else '')
+    key = qos_override_key(depth_topic, 'subscription', 'reliability')
+    return (f'{lost}: the images are lost in transport. Fast DDS\'s shared-memory segment is '
+            '512 KB by default, too small for depth images. Fix, one of: (a) load the '
+            f'profile with a 16 MB segment in EVERY process, the camera driver included: '
+            f'export FASTRTPS_DEFAULT_PROFILES_FILE={profile}{here}; (b) when the driver '
+            f'publishes reliably, a reliable subscription: "{key}: reliable" under '
+            f'"{node_name}: ros__parameters:" in the params file; '
+            '(c) another RMW in every process: export RMW_IMPLEMENTATION=rmw_cyclonedds_cpp.')
