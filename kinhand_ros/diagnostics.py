@@ -155,11 +155,15 @@ class DepthLossMonitor:
         without_depth = sum(event[2] for event in self._events)
         return with_depth, without_depth, sum(event[3] for event in self._events)
 
-    def loss_rate(self, now_s: float) -> Optional[float]:
-        """Return the share of the window's frames whose depth never arrived (None: none)."""
+    def counts(self, now_s: float) -> tuple[int, int]:
+        """Return the window's skeleton frames and how many of them never got their depth."""
         self._trim(now_s)
         with_depth, without_depth, _ = self._sums()
-        frames = with_depth + without_depth
+        return with_depth + without_depth, without_depth
+
+    def loss_rate(self, now_s: float) -> Optional[float]:
+        """Return the share of the window's frames whose depth never arrived (None: none)."""
+        frames, without_depth = self.counts(now_s)
         return without_depth / frames if frames else None
 
     def check(self, now_s: float, depth_publishers: int) -> Optional[str]:

@@ -216,9 +216,8 @@ class CorrectorNode(Node):
         cause = self._depth_loss.check(now_s, publishers)
         if cause is not None:
             self.get_logger().warning(node_io.depth_loss_advice(
-                cause, self._depth_loss.loss_rate(now_s) or 0.0, self._depth_loss.window_s,
-                depth_topic, publishers, self.get_fully_qualified_name(),
-                self._settings.sync_tolerance_s))
+                cause, *self._depth_loss.counts(now_s), depth_topic, publishers,
+                self.get_fully_qualified_name(), self._settings.sync_tolerance_s))
 
     # Processing and outputs.
 

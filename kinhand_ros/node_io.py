@@ -177,33 +177,32 @@ def fastdds_profile_path() -> pathlib.Path:
     return pathlib.Path(__file__).resolve().parent.parent / 'params' / PROFILE_NAME
 
 
-def depth_loss_advice(cause: str, loss_rate: float, window_s: float, depth_topic: str,
-                      depth_publishers: int, node_name: str,
-                      sync_tolerance_s: float) -> str:
+def depth_loss_advice(cause: str, frames: int, lost: int, depth_topic: str,
+                      depth_publishers: int, node_name: str, sync_tolerance_s: float) -> str:
     """The warning that names the fix for skeleton frames arriving without their depth.
 
     Args:
         cause: ``'transport'`` (images lost on the way) or ``'stamps'`` (images arrive but
             pair with no skeleton), from ``DepthLossMonitor.check``.
-        loss_rate: share of the window's skeleton frames whose depth never arrived.
-        window_s: the window of ``loss_rate``.
+        frames: skeleton frames in the loss window.
+        lost: how many of them never got their depth image.
         depth_topic: the depth subscription's fully qualified topic.
         depth_publishers: publishers on ``depth_topic``.
         node_name: the node's fully qualified name (the params file's key).
         sync_tolerance_s: the synchronizer's current tolerance.
     """
-    lost = (f'{loss_rate:.0%} of the skeleton frames of the last {window_s:g} s got no depth '
-            f'image, although {depth_topic} has {depth_publishers} publisher(s)')
+    summary = (f'{lost} of the last {frames} skeleton frames ({lost / max(frames, 1):.0%}) got '
+               f'no depth image, although {depth_topic} has {depth_publishers} publisher(s)')
     if cause == 'stamps':
-        return (f'{lost}: depth images do arrive, but their stamps match no skeleton. The '
+        return (f'{summary}: depth images do arrive, but their stamps match no skeleton. The '
                 "tracker must stamp each skeleton with its depth frame's stamp, or set "
                 f'sync_tolerance_s (now {sync_tolerance_s:g} s) to the largest difference.')
     profile = fastdds_profile_path()
     loaded = os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE', '')
-    here = (' (this node loads it; the driver must too)'
-            if loaded and pathlib.Path(loaded).resolve() == profile.resolve() else '')
+    here = (f' (this node loads {loaded}; the driver must too)'
+            if pathlib.Path(loaded).name == PROFILE_NAME else '')
     key = qos_override_key(depth_topic, 'subscription', 'reliability')
-    return (f'{lost}: the images are lost in transport. Fast DDS\'s shared-memory segment is '
+    return (f'{summary}: the images are lost in transport. Fast DDS\'s shared-memory segment is '
             '512 KB by default, too small for depth images. Fix, one of: (a) load the '
             f'profile with a 16 MB segment in EVERY process, the camera driver included: '
             f'export FASTRTPS_DEFAULT_PROFILES_FILE={profile}{here}; (b) when the driver '

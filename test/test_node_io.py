@@ -1,0 +1,65 @@
+"""node_io: the QoS profiles, the settings read from parameters, the transport advice."""
+
+import pathlib
+
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+from kinhand_ros import node_io
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.node_config import NodeConfig
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+
+
+def test_inputs_are_sensor_data_and_outputs_reliable():
+    sensor = node_io.sensor_qos(5)
+    assert (sensor.reliability, sensor.durability, sensor.history, sensor.depth) == (
+        ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE, HistoryPolicy.KEEP_LAST, 5)
+    output = node_io.output_qos(10)
+    assert (output.reliability, output.depth) == (ReliabilityPolicy.RELIABLE, 10)
+
+
+def test_overrides_offer_history_depth_and_reliability():
+    assert {kind.name for kind in node_io.QOS_OVERRIDES.policy_kinds} == {
+        'HISTORY', 'DEPTH', 'RELIABILITY'}
+    assert node_io.qos_override_key('/depth/image_raw', 'subscription', 'reliability') == \
+        'qos_overrides./depth/image_raw.subscription.reliability'
+
+
+def test_candidate_settings_apply_only_the_names_each_config_owns():
+    core, node = node_io.candidate_settings(CorrectorConfig(), NodeConfig(), [
+        Parameter('median_kernel', value=7), Parameter('primary_body', value='first'),
+        Parameter('qos_overrides./skeleton.subscription.depth', value=3)])
+    assert core == CorrectorConfig().replace(median_kernel=7)
+    assert node == NodeConfig().replace(primary_body='first')
+
+
+def test_the_profile_is_found_installed_else_in_the_source_tree(monkeypatch, tmp_path):
+    installed = node_io.fastdds_profile_path()
+    assert installed.is_file() and installed.name == 'fastdds_kinect.xml'
+    assert 'share/kinhand_ros/params' in str(installed)  # make setup installed it
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path))  # a prefix without the package
+    assert node_io.fastdds_profile_path() == REPO / 'params' / 'fastdds_kinect.xml'
+
+
+def test_transport_advice_names_the_three_fixes(monkeypatch):
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)
+    text = node_io.depth_loss_advice('transport', 90, 30, '/cam/depth/image_raw', 1,
+                                     '/cam/corrector', 0.0)
+    assert text.startswith('30 of the last 90 skeleton frames (33%) got no depth image, '
+                           'although /cam/depth/image_raw has 1 publisher(s)')
+    assert f'export FASTRTPS_DEFAULT_PROFILES_FILE={node_io.fastdds_profile_path()};' in text
+    assert ('"qos_overrides./cam/depth/image_raw.subscription.reliability: reliable" under '
+            '"/cam/corrector: ros__parameters:"') in text
+    assert 'export RMW_IMPLEMENTATION=rmw_cyclonedds_cpp' in text
+    monkeypatch.setenv('FASTRTPS_DEFAULT_PROFILES_FILE', '/opt/x/fastdds_kinect.xml')
+    assert '(this node loads /opt/x/fastdds_kinect.xml; the driver must too)' in \
+        node_io.depth_loss_advice('transport', 90, 30, '/d', 1, '/corrector', 0.0)
+
+
+def test_stamp_advice_names_the_tracker_and_the_tolerance_not_the_transport():
+    text = node_io.depth_loss_advice('stamps', 60, 60, '/depth/image_raw', 1, '/corrector',
+                                     0.005)
+    assert 'their stamps match no skeleton' in text and 'sync_tolerance_s (now 0.005 s)' in text
+    assert 'FASTRTPS' not in text
