@@ -1,19 +1,24 @@
 """Skeletons that keep arriving without their depth image: the node names the fix, once.
 
-Over real DDS, with the loss made deterministic: the client publishes every frame's
-skeleton at 30 Hz but the depth image of only two frames in three, while its depth
-publisher exists. (Fast DDS's 512 KB shared-memory segment loses depth images on its own
-too, but by how many depends on the host's load, which a test cannot hold still.) The
-node must log, once, the three fixes (the installed Fast DDS profile's path, the reliable
-QoS override, another RMW) and report the loss rate on /diagnostics.
+Over real DDS, twice. First with the loss made deterministic: the client publishes every
+frame's skeleton at 30 Hz but the depth image of only two frames in three, while its depth
+publisher exists; the node must log, once, the three fixes (the installed Fast DDS
+profile's path, the reliable QoS override, another RMW) and report the exact loss rate on
+/diagnostics. Then with the real cause: a camera process and the node, neither loading
+params/fastdds_kinect.xml, so Fast DDS's 512 KB shared-memory segment loses depth images
+(a third to a half of them on the machine this was written on; how many depends on the
+host's load, so only "some, and the advice" is asserted).
 """
 
+import os
+import subprocess
+import sys
 import time
 
 import rclpy
 
 from kinhand_ros.node_io import fastdds_profile_path
-from node_harness import Client, NodeProcess, frames_of, sim_messages
+from node_harness import REPO, Client, NodeProcess, frames_of, sim_messages
 
 FRAMES = 60
 RATE_HZ = 30.0
@@ -95,6 +100,39 @@ def test_skeletons_without_a_depth_publisher_name_the_remapping_not_the_transpor
         output = node.output()
         assert f'{topic} has no publisher; remap depth/image_raw' in output, output
         assert ADVICE not in output
+    finally:
+        client.destroy()
+        node.kill()
+        rclpy.try_shutdown()
+
+
+def test_a_camera_without_the_profile_loses_depth_and_the_node_says_what_to_do(
+        tmp_path, monkeypatch):
+    # The node and the camera inherit an environment without the profile; this process
+    # (the client, reading /diagnostics) loaded it already.
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)
+    rclpy.init()
+    # Any steady loss is worth the advice here (the default asks for 10 %).
+    node = NodeProcess(tmp_path / 'node.log', '-p', 'diagnostics_window_s:=600.0',
+                       '-p', 'depth_loss_warn_share:=0.02')
+    client = Client('lossy_client', node, outputs=('/diagnostics',))
+    try:
+        assert client.wait_for_discovery(), node.output()
+        camera = subprocess.run(
+            [sys.executable, str(REPO / 'test' / 'lossy_camera.py'), node.namespace,
+             str(FRAMES * 3)], env=dict(os.environ), capture_output=True, text=True,
+            timeout=120)
+        assert camera.returncode == 0, camera.stdout + camera.stderr
+        # Skeletons can be lost too, so no count is awaited: the bounded wait (0.2 s) has
+        # settled every frame, and /diagnostics (1 Hz) has reported it, within 2.5 s.
+        client.spin_for(2.5)
+        values = client.diagnostics()
+        assert int(values.get('frames processed', 0)) > 0, (values, node.output())
+        rate = float(values['depth loss rate'])
+        output = node.output()
+        assert rate > 0.0 and output.count(ADVICE) == 1, (rate, output)
+        assert f'export FASTRTPS_DEFAULT_PROFILES_FILE={fastdds_profile_path()}' in output
+        print(f'depth loss without the profile: {rate:.1%} of {FRAMES * 3} frames')
     finally:
         client.destroy()
         node.kill()
