@@ -224,8 +224,9 @@ class CorrectorNode(Node):
     def _drop_hint(self, reason: str) -> str:
         depth_topic = self._inputs['depth'].topic_name
         if reason == 'no_depth' and self.count_publishers(depth_topic) == 0:
-            return (f': {depth_topic} has no publisher; remap depth/image_raw to the '
-                    "camera's depth topic (-r depth/image_raw:=<topic>)")
+            return node_io.no_publisher_hint(depth_topic)
+        if reason == 'body_index_missing':
+            return node_io.body_index_loss_hint()
         return ''
 
     def _process(self, frames: list[SyncedFrame]) -> None:

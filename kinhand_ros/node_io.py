@@ -177,6 +177,19 @@ def fastdds_profile_path() -> pathlib.Path:
     return pathlib.Path(__file__).resolve().parent.parent / 'params' / PROFILE_NAME
 
 
+def no_publisher_hint(depth_topic: str) -> str:
+    """Appended to the no_depth warning while the depth topic has no publisher."""
+    return (f': {depth_topic} has no publisher; remap depth/image_raw to the camera\'s depth '
+            'topic (-r depth/image_raw:=<topic>)')
+
+
+def body_index_loss_hint() -> str:
+    """Appended to the body_index_missing warning: each such frame waited sync_max_wait_s."""
+    return ('; each waited sync_max_wait_s for it. When this keeps happening, the images are '
+            'likely lost in transport, like depth images: export FASTRTPS_DEFAULT_PROFILES_FILE='
+            f'{fastdds_profile_path()} in every process, or set body_index_mode: off')
+
+
 def depth_loss_advice(cause: str, frames: int, lost: int, depth_topic: str,
                       depth_publishers: int, node_name: str, sync_tolerance_s: float) -> str:
     """The warning that names the fix for skeleton frames arriving without their depth.

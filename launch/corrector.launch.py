@@ -4,15 +4,19 @@
         depth:=/kinect2/sd/image_depth_rect camera_info:=/kinect2/sd/camera_info \
         skeleton:=/body_tracker/skeleton
 
-Every launch argument names the topic that the node's default input or output maps to.
+Every topic argument names the topic that the node's default input or output maps to.
+``fastdds_profile`` is the Fast DDS profile the node loads (default: the one already in
+FASTRTPS_DEFAULT_PROFILES_FILE, else the installed params/fastdds_kinect.xml, whose 16 MB
+shared-memory segment holds depth images); the camera driver must load it too. Include
+this file from the driver's launch file to give both the same.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
 
 REMAPPED = {
@@ -26,13 +30,21 @@ REMAPPED = {
 
 def generate_launch_description() -> LaunchDescription:
     """Declare the arguments and the corrector node."""
-    default_params = os.path.join(get_package_share_directory('kinhand_ros'), 'params',
-                                  'corrector.yaml')
+    share = get_package_share_directory('kinhand_ros')
+    default_params = os.path.join(share, 'params', 'corrector.yaml')
+    default_profile = EnvironmentVariable(
+        'FASTRTPS_DEFAULT_PROFILES_FILE',
+        default_value=os.path.join(share, 'params', 'fastdds_kinect.xml'))
     arguments = [
         DeclareLaunchArgument('params_file', default_value=default_params,
                               description='YAML file with the corrector parameters'),
         DeclareLaunchArgument('namespace', default_value='',
                               description='Namespace of the corrector node'),
+        DeclareLaunchArgument('fastdds_profile', default_value=default_profile,
+                              description='Fast DDS profile (FASTRTPS_DEFAULT_PROFILES_FILE) '
+                              'of every process this launch starts'),
+        SetEnvironmentVariable('FASTRTPS_DEFAULT_PROFILES_FILE',
+                               LaunchConfiguration('fastdds_profile')),
     ]
     arguments += [DeclareLaunchArgument(name, default_value=default,
                                         description=f'Topic for the node\'s {topic}')

@@ -63,3 +63,10 @@ def test_stamp_advice_names_the_tracker_and_the_tolerance_not_the_transport():
                                      0.005)
     assert 'their stamps match no skeleton' in text and 'sync_tolerance_s (now 0.005 s)' in text
     assert 'FASTRTPS' not in text
+
+
+def test_the_drop_hints_name_the_remapping_and_the_profile():
+    assert 'remap depth/image_raw' in node_io.no_publisher_hint('/depth/image_raw')
+    hint = node_io.body_index_loss_hint()
+    assert f'FASTRTPS_DEFAULT_PROFILES_FILE={node_io.fastdds_profile_path()}' in hint
+    assert 'body_index_mode: off' in hint
