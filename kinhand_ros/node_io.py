@@ -25,10 +25,12 @@ from typing import Any, Callable, Sequence
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import (QoSPolicyKind, QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind,
+                       qos_profile_sensor_data)
 from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import CameraInfo, Image
@@ -102,6 +104,16 @@ def _overridable(create: Callable[..., Any], topic: str, *args: Any, **kwargs: A
                          '> 0)') from error
 
 
+def incompatible_publisher_warning(topic: str, policy: str) -> str:
+    """The warning for a publisher whose QoS the input on ``topic`` cannot take."""
+    text = (f'a publisher on {topic} offers a QoS this subscription cannot take ({policy}); '
+            'nothing it sends arrives. ')
+    if policy == QoSPolicyKind.RELIABILITY.name:
+        return text + ('It publishes best effort: remove the reliable override '
+                       f'{qos_override_key(topic, "subscription", "reliability")}.')
+    return text + f'Check the {QOS_OVERRIDE_PREFIX}{topic}.subscription.* keys.'
+
+
 def create_inputs(node: Node, handlers: dict[str, Callable[[bytes], None]],
                   settings: NodeConfig) -> dict[str, Subscription]:
     """Subscribe ``handlers[name]`` to each input, serialized (conversions decodes them).
@@ -113,8 +125,13 @@ def create_inputs(node: Node, handlers: dict[str, Callable[[bytes], None]],
     for name, (topic, kind) in INPUTS.items():
         depth = (settings.skeleton_queue_depth if name == 'skeleton'
                  else settings.input_queue_depth)
+        resolved = node.resolve_topic_name(topic)
+        events = SubscriptionEventCallbacks(incompatible_qos=lambda info, topic=resolved: (
+            node.get_logger().warning(incompatible_publisher_warning(
+                topic, qos_policy_name_from_kind(info.last_policy_kind)))))
         subscriptions[name] = _overridable(node.create_subscription, topic, kind, topic,
-                                           handlers[name], sensor_qos(depth), raw=True)
+                                           handlers[name], sensor_qos(depth), raw=True,
+                                           event_callbacks=events)
     return subscriptions
 
 

@@ -123,6 +123,11 @@ def test_a_reliable_override_refuses_best_effort_publishers_and_frames_still_flo
         assert client.publishers['depth/image_raw'].get_subscription_count() == 1
     finally:
         client.node.destroy_publisher(best_effort)
+    assert (f'a publisher on {client.process.namespace}/depth/image_raw offers a QoS this '
+            'subscription cannot take (RELIABILITY); nothing it sends arrives. It publishes '
+            'best effort: remove the reliable override qos_overrides.'
+            f'{client.process.namespace}/depth/image_raw.subscription.reliability.') \
+        in client.process.output()
     messages = sim_messages(4, seed=8)
     replay(client, messages)
     stamps = {message.stamp_ns for message in messages}
