@@ -5,7 +5,7 @@ the caller's clock, passed in, so the numbers are testable without a clock.
 """
 
 import collections
-from typing import Iterable, Mapping, Optional
+from typing import Callable, Iterable, Mapping, Optional
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -112,10 +112,11 @@ class DepthLossMonitor:
 
     Fed with the synchronizer's running totals (frames released with their depth, frames
     dropped without it, depth images that expired unmatched), it keeps their increments
-    over a sliding window. ``check`` answers, at most once per ``repeat_s``, whether the
-    loss is high enough to tell the user how to fix it, and which fix: when depth images
-    do arrive but pair with no skeleton, the stamps disagree (``'stamps'``); otherwise the
-    images are lost on the way (``'transport'``).
+    over a sliding window, with running sums so it can be asked on every poll. ``check``
+    answers, at most once per ``repeat_s``, whether the loss is high enough to tell the
+    user how to fix it, and which fix: when depth images do arrive but pair with no
+    skeleton, the stamps disagree (``'stamps'``); otherwise the images are lost on the way
+    (``'transport'``).
     """
 
     def __init__(self, window_s: float = 5.0, warn_share: float = 0.1,
@@ -133,7 +134,9 @@ class DepthLossMonitor:
         self.repeat_s = repeat_s
         self.min_frames = min_frames
         self._totals = (0, 0, 0)
+        # (time, frames with depth, frames without, unmatched depths), and their sums.
         self._events: collections.deque[tuple[float, int, int, int]] = collections.deque()
+        self._sums = [0, 0, 0]
         self._warned_at: Optional[float] = None
 
     def observe(self, now_s: float, with_depth: int, without_depth: int,
@@ -144,21 +147,18 @@ class DepthLossMonitor:
         self._totals = totals
         if any(increments):
             self._events.append((now_s, *increments))
+            self._sums = [total + step for total, step in zip(self._sums, increments)]
         self._trim(now_s)
 
     def _trim(self, now_s: float) -> None:
         while self._events and self._events[0][0] <= now_s - self.window_s:
-            self._events.popleft()
-
-    def _sums(self) -> tuple[int, int, int]:
-        with_depth = sum(event[1] for event in self._events)
-        without_depth = sum(event[2] for event in self._events)
-        return with_depth, without_depth, sum(event[3] for event in self._events)
+            _, *increments = self._events.popleft()
+            self._sums = [total - step for total, step in zip(self._sums, increments)]
 
     def counts(self, now_s: float) -> tuple[int, int]:
         """Return the window's skeleton frames and how many of them never got their depth."""
         self._trim(now_s)
-        with_depth, without_depth, _ = self._sums()
+        with_depth, without_depth, _ = self._sums
         return with_depth + without_depth, without_depth
 
     def loss_rate(self, now_s: float) -> Optional[float]:
@@ -166,22 +166,23 @@ class DepthLossMonitor:
         frames, without_depth = self.counts(now_s)
         return without_depth / frames if frames else None
 
-    def check(self, now_s: float, depth_publishers: int) -> Optional[str]:
+    def check(self, now_s: float, depth_publishers: Callable[[], int]) -> Optional[str]:
         """Return ``'transport'`` or ``'stamps'`` when a warning is due now, else None.
 
-        Nothing is due while the depth topic has no publisher (that is a missing or
-        misnamed camera topic, not a loss), nor on fewer than ``min_frames`` frames.
+        Nothing is due on fewer than ``min_frames`` frames, nor while the depth topic has
+        no publisher (a missing or misnamed camera topic, not a loss). ``depth_publishers``
+        (a graph query) is called only when everything else says a warning is due.
         """
-        rate = self.loss_rate(now_s)
-        with_depth, without_depth, unmatched = self._sums()
-        if (depth_publishers <= 0 or rate is None or with_depth + without_depth < self.min_frames
-                or rate < self.warn_share):
+        frames, without_depth = self.counts(now_s)
+        if frames < self.min_frames or without_depth < self.warn_share * frames:
             return None
         if self._warned_at is not None and now_s - self._warned_at < self.repeat_s:
             return None
+        if depth_publishers() <= 0:
+            return None
         self._warned_at = now_s
         # Lost images leave their skeletons alone; stamps that disagree leave both.
-        return 'stamps' if unmatched >= without_depth / 2 else 'transport'
+        return 'stamps' if self._sums[2] >= without_depth / 2 else 'transport'
 
 
 class CorrectorDiagnostics:

@@ -5,7 +5,9 @@ Wiring only. Inputs (sensor-data QoS): ``depth/image_raw``, ``depth/camera_info`
 ``hand_right``, ``wrist_left``, ``wrist_right`` (primary body), ``skeleton_corrected`` and
 ``skeleton_corrected/status`` (every body), ``markers`` and ``/diagnostics``. Messages are
 converted by ``kinhand_ros.conversions``, paired by ``kinhand_ros.sync`` and counted by
-``kinhand_ros.diagnostics``; every setting is a parameter (``params/corrector.yaml``).
+``kinhand_ros.diagnostics``; every setting is a parameter (``params/corrector.yaml``), and
+every topic's QoS can be overridden from the params file (``kinhand_ros.node_io``, which
+declares the parameters and creates the topics).
 
 Run: ``python -m kinhand_ros.node --ros-args --params-file params/corrector.yaml``.
 """
@@ -212,12 +214,12 @@ class CorrectorNode(Node):
         self._depth_loss.observe(now_s, sync.stamps_with_depth, sync.stamps_without_depth,
                                  sync.drops['depth_without_skeleton'])
         depth_topic = self._inputs['depth'].topic_name
-        publishers = self.count_publishers(depth_topic)
-        cause = self._depth_loss.check(now_s, publishers)
+        cause = self._depth_loss.check(now_s, lambda: self.count_publishers(depth_topic))
         if cause is not None:
             self.get_logger().warning(node_io.depth_loss_advice(
-                cause, *self._depth_loss.counts(now_s), depth_topic, publishers,
-                self.get_fully_qualified_name(), self._settings.sync_tolerance_s))
+                cause, *self._depth_loss.counts(now_s), depth_topic,
+                self.count_publishers(depth_topic), self.get_fully_qualified_name(),
+                self._settings.sync_tolerance_s))
 
     # Processing and outputs.
 

@@ -146,7 +146,7 @@ def test_depth_loss_warns_once_then_only_after_the_repeat_period():
     totals = (0, 0, 0)
     for second in range(0, 130, 2):
         totals = feed(monitor, 60, lost_every=3, start_s=float(second), totals=totals)
-        warnings.append((second, monitor.check(second + 2.0, depth_publishers=1)))
+        warnings.append((second, monitor.check(second + 2.0, depth_publishers=lambda: 1)))
     due = [second for second, cause in warnings if cause]
     assert due == [0, 60, 120]
     assert {cause for _, cause in warnings if cause} == {'transport'}
@@ -155,19 +155,34 @@ def test_depth_loss_warns_once_then_only_after_the_repeat_period():
 def test_depth_loss_is_no_warning_below_the_share_without_a_publisher_or_with_few_frames():
     low = DepthLossMonitor(warn_share=0.1)
     feed(low, 100, lost_every=20)  # 5 %
-    assert low.check(4.0, depth_publishers=1) is None
+    assert low.check(4.0, depth_publishers=lambda: 1) is None
     nobody = DepthLossMonitor()
     feed(nobody, 60, lost_every=1)
-    assert nobody.check(2.0, depth_publishers=0) is None
+    assert nobody.check(2.0, depth_publishers=lambda: 0) is None
     assert nobody.loss_rate(2.0) == 1.0  # still reported on /diagnostics
+    assert nobody.check(2.0, depth_publishers=lambda: 1) == 'transport'  # once one appears
     few = DepthLossMonitor(min_frames=15)
     feed(few, 14, lost_every=1)
-    assert few.check(0.5, depth_publishers=1) is None
+    assert few.check(0.5, depth_publishers=lambda: 1) is None
     feed(few, 1, lost_every=1, start_s=0.5, totals=(0, 14, 0))
-    assert few.check(0.5, depth_publishers=1) == 'transport'
+    assert few.check(0.5, depth_publishers=lambda: 1) == 'transport'
+
+
+def test_the_publisher_count_is_asked_only_when_a_warning_is_otherwise_due():
+    monitor = DepthLossMonitor(window_s=600.0, warn_share=0.5)
+    asked = []
+
+    def publishers() -> int:
+        asked.append(True)
+        return 1
+    totals = feed(monitor, 60, lost_every=3)  # 33 %: below the share
+    assert monitor.check(2.0, publishers) is None and not asked
+    feed(monitor, 60, lost_every=1, start_s=2.0, totals=totals)  # now 67 %
+    assert monitor.check(4.0, publishers) == 'transport' and len(asked) == 1
+    assert monitor.check(4.1, publishers) is None and len(asked) == 1  # within repeat_s
 
 
 def test_depth_loss_with_depth_images_expiring_unmatched_blames_the_stamps():
     monitor = DepthLossMonitor()
     feed(monitor, 60, lost_every=1, unmatched_every=1)
-    assert monitor.check(2.0, depth_publishers=1) == 'stamps'
+    assert monitor.check(2.0, depth_publishers=lambda: 1) == 'stamps'
