@@ -47,6 +47,7 @@ STATUS_TOPIC = 'skeleton_corrected/status'
 INPUTS = {'depth': ('depth/image_raw', Image), 'camera_info': ('depth/camera_info', CameraInfo),
           'skeleton': ('skeleton', Skeleton), 'body_index': ('body_index/image_raw', Image)}
 QOS_OVERRIDES = QoSOverridingOptions.with_default_policies()
+_SETTING_NAMES = frozenset(item.name for _, item in all_settings())
 QOS_OVERRIDE_PREFIX = 'qos_overrides.'
 PROFILE_NAME = 'fastdds_kinect.xml'
 
@@ -67,6 +68,14 @@ def declare_settings(node: Node) -> tuple[CorrectorConfig, NodeConfig]:
     Raises:
         ValueError: a parameter override is invalid (the message says which and why).
     """
+    # A node made with automatically_declare_parameters_from_overrides has declared every
+    # given value already, without descriptor: declared again here (same value, from the
+    # overrides), the settings get their ranges and the QoS keys, when their endpoints are
+    # created, their read-only flag.
+    for name in list(getattr(node, '_parameter_overrides', {})):
+        if node.has_parameter(name) and (name.startswith(QOS_OVERRIDE_PREFIX)
+                                         or name in _SETTING_NAMES):
+            node.undeclare_parameter(name)
     for _, item in all_settings():
         node.declare_parameter(item.name, item.default, conversions.parameter_descriptor(
             item, bool(item.metadata.get('read_only'))))

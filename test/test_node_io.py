@@ -70,3 +70,36 @@ def test_the_drop_hints_name_the_remapping_and_the_profile():
     hint = node_io.body_index_loss_hint()
     assert f'FASTRTPS_DEFAULT_PROFILES_FILE={node_io.fastdds_profile_path()}' in hint
     assert 'body_index_mode: off' in hint
+
+
+def test_settings_and_qos_overrides_work_with_automatic_declaration_too():
+    """A node made with automatically_declare_parameters_from_overrides (as some containers
+    do) still gets the settings' ranges, and the QoS keys still apply, read-only."""
+    import rclpy
+    from rclpy.qos import ReliabilityPolicy
+
+    from kinhand_ros.node import CorrectorNode
+    key = 'qos_overrides./depth/image_raw.subscription.reliability'
+    rclpy.init()
+    node = None
+    try:
+        for automatic in (False, True):
+            node = CorrectorNode(
+                automatically_declare_parameters_from_overrides=automatic,
+                allow_undeclared_parameters=automatic,
+                parameter_overrides=[Parameter('median_kernel', value=7),
+                                     Parameter(key, value='reliable')])
+            assert node.get_parameter('median_kernel').value == 7
+            assert node.describe_parameter('median_kernel').integer_range[0].to_value == 15
+            assert node.describe_parameter(key).read_only, automatic
+            assert node.get_parameter(key).value == 'reliable'
+            reliabilities = {sub.topic_name: sub.qos_profile.reliability
+                             for sub in node.subscriptions}
+            assert reliabilities['/depth/image_raw'] == ReliabilityPolicy.RELIABLE
+            assert reliabilities['/depth/camera_info'] == ReliabilityPolicy.BEST_EFFORT
+            node.destroy_node()
+            node = None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
