@@ -24,12 +24,13 @@ from typing import Any, Callable, Sequence
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 from geometry_msgs.msg import PointStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
-from rclpy.qos import (QoSPolicyKind, QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind,
+from rclpy.qos import (HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind,
                        qos_profile_sensor_data)
 from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rclpy.subscription import Subscription
@@ -46,7 +47,17 @@ STATUS_TOPIC = 'skeleton_corrected/status'
 # Input name (as the handlers and diagnostics call it) -> topic and type.
 INPUTS = {'depth': ('depth/image_raw', Image), 'camera_info': ('depth/camera_info', CameraInfo),
           'skeleton': ('skeleton', Skeleton), 'body_index': ('body_index/image_raw', Image)}
-QOS_OVERRIDES = QoSOverridingOptions.with_default_policies()
+
+
+def _valid_qos(qos: QoSProfile) -> SetParametersResult:
+    """Refuse an overridden QoS that rmw would refuse with a cryptic error (depth < 1)."""
+    if qos.history == HistoryPolicy.KEEP_LAST and qos.depth < 1:
+        return SetParametersResult(successful=False,
+                                   reason=f'depth {qos.depth} with keep_last must be >= 1')
+    return SetParametersResult(successful=True)
+
+
+QOS_OVERRIDES = QoSOverridingOptions.with_default_policies(callback=_valid_qos)
 _SETTING_NAMES = frozenset(item.name for _, item in all_settings())
 QOS_OVERRIDE_PREFIX = 'qos_overrides.'
 PROFILE_NAME = 'fastdds_kinect.xml'
@@ -108,6 +119,9 @@ def _overridable(create: Callable[..., Any], topic: str, *args: Any, **kwargs: A
     try:
         return create(*args, qos_overriding_options=QOS_OVERRIDES, **kwargs)
     except (RuntimeError, InvalidQosOverridesError) as error:
+        if isinstance(error, RuntimeError) and 'QoS override' not in str(error):
+            raise  # rclpy's words for a bad value; this is another failure
+            raise
         raise ValueError(f'QoS override for {topic}: {error} (reliability: reliable or '
                          'best_effort; history: keep_last or keep_all; depth: an integer '
                          '> 0)') from error

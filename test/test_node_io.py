@@ -103,3 +103,22 @@ def test_settings_and_qos_overrides_work_with_automatic_declaration_too():
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def test_a_bad_qos_override_value_is_a_value_error_naming_the_topic_and_the_rule():
+    import pytest
+    import rclpy
+
+    from kinhand_ros.node import CorrectorNode
+    rclpy.init()
+    try:
+        for policy, value, words in (('depth', -1, 'depth -1 with keep_last must be >= 1'),
+                                     ('depth', 0, 'depth 0 with keep_last must be >= 1'),
+                                     ('history', 'keep_some', '`keep_some`')):
+            key = f'qos_overrides./skeleton.subscription.{policy}'
+            with pytest.raises(ValueError) as raised:
+                CorrectorNode(parameter_overrides=[Parameter(key, value=value)])
+            assert str(raised.value).startswith('QoS override for skeleton:'), raised.value
+            assert words in str(raised.value) and 'depth: an integer > 0' in str(raised.value)
+    finally:
+        rclpy.try_shutdown()
