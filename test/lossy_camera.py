@@ -1,9 +1,10 @@
 """A camera driver as a new user runs it: best effort, and no Fast DDS profile loaded.
 
-``python test/lossy_camera.py <namespace> <frames>`` publishes simulated Kinect frames at
-30 Hz (camera info, depth, body index, skeleton, back to back as a driver sends them) into
-``<namespace>``, once the corrector there subscribes. Started by test_node_depth_loss
-with ``FASTRTPS_DEFAULT_PROFILES_FILE`` removed from its environment, so Fast DDS keeps its
+``python test/lossy_camera.py <namespace> <frames> [reliable]`` publishes simulated Kinect
+frames at 30 Hz (camera info, depth, body index, skeleton, back to back as a driver sends
+them) into ``<namespace>``, once the corrector there subscribes; best effort unless
+``reliable`` is given. Started by test_node_depth_loss and transport_loss with
+``FASTRTPS_DEFAULT_PROFILES_FILE`` removed from its environment, so Fast DDS keeps its
 512 KB shared-memory segment.
 """
 
@@ -22,10 +23,11 @@ RATE_HZ = 30.0
 ORDER = ('depth/camera_info', 'depth/image_raw', 'body_index/image_raw', 'skeleton')
 
 
-def main(namespace: str, n_frames: int) -> int:
+def main(namespace: str, n_frames: int, reliable: bool = False) -> int:
     rclpy.init()
     node = rclpy.create_node('lossy_camera', namespace=namespace)
-    qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+    qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE if reliable
+                     else ReliabilityPolicy.BEST_EFFORT)
     publishers = {topic: node.create_publisher(kind, topic, qos)
                   for topic, kind in INPUT_TYPES.items()}
     deadline = time.monotonic() + 40.0
@@ -51,4 +53,4 @@ def main(namespace: str, n_frames: int) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main(sys.argv[1], int(sys.argv[2])))
+    sys.exit(main(sys.argv[1], int(sys.argv[2]), sys.argv[3:] == ['reliable']))
