@@ -221,21 +221,35 @@ def cached_scene(config: SceneConfig, name: str = 'scene',
         name: the cache entry's name (its folder is ``<name>-<digest>``).
         progress: called with (frames done, frames total) while generating.
     """
-    target = cache_dir() / f'{name}-{config_digest(config)}'
-    if (target / TRUTH_FILE).is_file():
+    return cache_entry(f'{name}-{config_digest(config)}',
+                       lambda staging: write_scene(config, staging, progress))
+
+
+def cache_entry(entry: str, write: Callable[[pathlib.Path], Any],
+                done_file: str = TRUTH_FILE) -> pathlib.Path:
+    """Return ``cache_dir() / entry``, writing it with ``write(folder)`` on first use.
+
+    ``entry`` is ``<name>-<digest>``; ``write`` must create the folder it is given, and the
+    entry counts as complete once ``done_file`` is in it. The folder is written under a
+    temporary name and renamed into place (an interrupted or concurrent run never leaves a
+    half-written entry), and older versions of the same name are removed.
+    """
+    target = cache_dir() / entry
+    name = entry.rsplit('-', 1)[0]
+    if (target / done_file).is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = pathlib.Path(tempfile.mkdtemp(prefix=f'.{name}-', dir=target.parent))
     try:
-        write_scene(config, staging / 'bag', progress)
+        write(staging / 'bag')
         try:
             os.rename(staging / 'bag', target)
         except OSError:
-            if not (target / TRUTH_FILE).is_file():
+            if not (target / done_file).is_file():
                 raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    # Versions of this fixture from an older simulator or config are never used again.
+    # Versions of this entry from an older source or config are never used again.
     for stale in target.parent.glob(f'{name}-*'):
         if stale != target and len(stale.name) == len(target.name):
             shutil.rmtree(stale, ignore_errors=True)

@@ -1,0 +1,73 @@
+"""The real-depth evaluation: UTD-MHAD's real Kinect depth and SDK skeletons as live-like
+streams, corrected offline or by the node over DDS, scored against the paper's hand.
+
+    python -m kinhand_ros.evaluation --real-depth [DIR] [--subjects 1 2 3 4] [--offline]
+
+``source`` reads and un-mirrors a subject and measures the skeleton's lag, ``reference``
+makes the reference hand, ``scene`` the wall, floor, body index and INFERRED joints,
+``convert`` writes the bag, ``score`` and ``report`` score and report.
+"""
+
+import pathlib
+import sys
+from typing import Any, Optional, Sequence
+
+from kinhand_ros.evaluation.real_depth import convert, report, score
+
+DEFAULT_DIR = pathlib.Path(__file__).resolve().parents[3].parent / 'shared' / 'data' / 'utd_mhad'
+
+
+def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: pathlib.Path,
+                      offline: bool = False, speed: float = 1.0,
+                      actions: Sequence[int] = convert.ALL_ACTIONS, plot: bool = True,
+                      node_module: str = 'kinhand_ros.node') -> tuple[dict[str, Any], str]:
+    """Convert, correct and score subjects; write the JSON (and the picture).
+
+    Args:
+        data_dir: the folder of ``utd_mhad_s{S}.npz``.
+        subjects: the subjects to run.
+        out_dir: where the report goes (and, offline, the corrected bags).
+        offline: run the core without DDS instead of the node.
+        speed: DDS replay pace (1 = 30 Hz).
+        actions: the actions of each stream (default all 21).
+        plot: also draw the worst frames.
+        node_module: the node to evaluate over DDS.
+
+    Returns:
+        The figures and the text of the tables.
+    """
+    from kinhand_ros.evaluation.__main__ import collect_outputs, progress_bar
+    from kinhand_ros.sim.bag import read_truth
+    parts, joints, infos, lags, latency = [], {}, {}, {}, {}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for subject in subjects:
+        print(f'real depth: subject {subject}', file=sys.stderr)
+        bag = convert.subject_bag(data_dir, subject, actions,
+                                  progress=progress_bar(f'converting s{subject}'))
+        truth, info = read_truth(bag), convert.read_info(bag)
+        collected = collect_outputs(bag, truth, out_dir / f's{subject}', offline, speed,
+                                    node_module=node_module)
+        parts.append(score.rows_of(truth, collected.outputs, info))
+        joints[subject], infos[subject] = truth.joints[:, 0], info
+        lags[f's{subject}'] = [int(lag) for lag in info['lags']]
+        if collected.latency_s is not None:
+            from kinhand_ros.evaluation.metrics import latency_summary
+            latency[f's{subject}'] = latency_summary(collected.latency_s)
+    rows = score.Rows.concatenate(parts)
+    result = score.evaluate(rows)
+    result.update({'lags': lags, 'subjects': list(subjects), 'actions': list(actions),
+                   'mode': 'offline' if offline else 'dds', 'latency': latency,
+                   'data': str(data_dir), 'citation': report.CITATION})
+    files = {'json': str(out_dir / report.JSON_FILE)}
+    if plot:
+        files['plot'] = str(report.plot_worst(rows, joints, infos, data_dir,
+                                              out_dir / report.PLOT_FILE))
+    result['files'] = files
+    report.write(result, out_dir)
+    return result, report.format_tables(result)
+
+
+def missing_subjects(data_dir: pathlib.Path, subjects: Sequence[int]) -> list[int]:
+    """Return the subjects whose file is absent from ``data_dir``."""
+    from kinhand_ros.evaluation.real_depth.source import subject_file
+    return [s for s in subjects if not subject_file(data_dir, s).is_file()]

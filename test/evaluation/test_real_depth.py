@@ -1,0 +1,152 @@
+"""The real-depth evaluation on UTD-MHAD subject 1 (part of it), offline.
+
+Needs the data (``../shared/data/utd_mhad`` beside the repository, or the folder named by
+``KINHAND_REAL_DEPTH``); skips with a message where it is absent. Checks the converter's
+invariants and that the report is complete; the corrector's accuracy targets are not
+asserted here.
+"""
+
+import json
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+from kinhand_ros.core.joints import ARMS, Joint, Side, TrackingState
+from kinhand_ros.evaluation import real_depth
+from kinhand_ros.evaluation.real_depth import convert, scene, source
+from kinhand_ros.sim.bag import read_frames, read_truth
+
+DATA_DIR = pathlib.Path(os.environ.get('KINHAND_REAL_DEPTH', real_depth.DEFAULT_DIR))
+SUBJECT = 1
+# Part of subject 1 (about 400 frames), to keep the test short: one-arm and two-arm
+# actions, hands in front of the torso (clap, arm cross, boxing, push).
+ACTIONS = (2, 4, 6, 9, 13, 18)
+
+pytestmark = pytest.mark.skipif(
+    not source.subject_file(DATA_DIR, SUBJECT).is_file(),
+    reason=f'UTD-MHAD subject {SUBJECT} is not in {DATA_DIR} (set KINHAND_REAL_DEPTH to '
+           'the folder holding utd_mhad_s1.npz to run this test)')
+
+
+@pytest.fixture(scope='module')
+def evaluated(tmp_path_factory):
+    out = tmp_path_factory.mktemp('real_depth')
+    result, text = real_depth.evaluate_subjects(DATA_DIR, [SUBJECT], out, offline=True,
+                                                actions=ACTIONS)
+    bag = convert.subject_bag(DATA_DIR, SUBJECT, ACTIONS)
+    return result, text, bag
+
+
+def test_lag_is_measured_and_the_skeleton_runs_ahead(evaluated):
+    _, _, bag = evaluated
+    info = convert.read_info(bag)
+    candidates = list(info['lag_candidates'])
+    for lag, scores in zip(info['lags'], info['lag_scores']):
+        assert scores[candidates.index(lag)] == scores.min()
+        assert lag in (1, 2)  # the README's measurement: f - 2 mostly, else f - 1
+        assert scores[candidates.index(lag)] < scores[candidates.index(0)]
+    # Pairing drops the first `lag` depth frames of each action, nothing else.
+    with np.load(source.subject_file(DATA_DIR, SUBJECT)) as data:
+        lengths = [len(data[f'depth_a{a}_s{SUBJECT}_t1']) for a in ACTIONS]
+    assert read_truth(bag).n_frames == sum(lengths) - int(info['lags'].sum())
+
+
+def test_unmirrored_left_hand_lands_on_the_left_arm():
+    camera = source.intrinsics()
+    sequence = next(source.read_subject(DATA_DIR, SUBJECT, (2,), {2: 2}))
+    distances, swapped = [], []
+    for depth, joints in zip(sequence.depth, sequence.joints):
+        arm = [Joint.ELBOW_LEFT, Joint.WRIST_LEFT, Joint.HAND_LEFT]
+        distances.append(source.surface_distance(depth, joints[arm], camera))
+        # Sides swapped (mirror left for right about the image): off the arm.
+        mirrored = joints[[Joint.ELBOW_RIGHT, Joint.WRIST_RIGHT, Joint.HAND_RIGHT]].copy()
+        mirrored[:, 0] = 2 * joints[Joint.SPINE_MID, 0] - mirrored[:, 0]
+        swapped.append(source.surface_distance(depth, mirrored, camera))
+        # Facing the camera, the person's left shoulder is at the image's right.
+        u_left = camera.project(joints[Joint.SHOULDER_LEFT])[0]
+        assert u_left > camera.project(joints[Joint.SHOULDER_RIGHT])[0]
+    distances, swapped = np.array(distances), np.array(swapped)
+    # Joints lie inside the body, a few centimetres behind its surface.
+    assert np.median(distances) < 0.05
+    assert np.mean(distances[:, 2] < 0.06) > 0.9
+    assert np.median(swapped[:, 2]) > 2 * np.median(distances[:, 2])
+
+
+def test_inferred_hands_and_wrists_are_plausible(evaluated):
+    _, _, bag = evaluated
+    truth, info = read_truth(bag), convert.read_info(bag)
+    after = ~truth.warmup
+    assert (truth.raw_states[truth.warmup, 0] != TrackingState.INFERRED).all()
+    with_wrist = []
+    for s, side in enumerate((Side.LEFT, Side.RIGHT)):
+        arm = ARMS[side]
+        hand = truth.raw_states[after, 0, arm.hand] == TrackingState.INFERRED
+        wrist = truth.raw_states[after, 0, arm.wrist] == TrackingState.INFERRED
+        assert 0.05 < hand.mean() < 0.5
+        assert not (wrist & ~hand).any()  # the wrist goes INFERRED only with its hand
+        # Within one INFERRED episode the wrist does one thing throughout.
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], hand.astype(int), [0]])))
+        for start, end in zip(edges[::2], edges[1::2]):
+            assert len(set(wrist[start:end])) == 1
+            with_wrist.append(bool(wrist[start]))
+        assert (info['cause'][after, s][hand] != scene.CAUSE_NONE).all()
+        # A TRACKED hand is the SDK's; an INFERRED one was moved or frozen.
+        tracked = truth.raw_states[:, 0, arm.hand] == TrackingState.TRACKED
+        np.testing.assert_array_equal(truth.raw_positions[tracked, 0, arm.hand],
+                                      truth.joints[tracked, 0, arm.hand])
+    assert len(with_wrist) >= 10 and np.mean(with_wrist) > 0.5  # "usually" (p = 0.8)
+    causes = info['cause'][after]
+    assert (causes == scene.CAUSE_FRONT).any() and (causes == scene.CAUSE_DROPOUT).any()
+
+
+def test_tracker_model_is_seeded_and_deterministic(evaluated):
+    _, _, bag = evaluated
+    truth, info = read_truth(bag), convert.read_info(bag)
+    first = scene.tracker_output(truth.joints[:, 0], info['front'], convert.FPS, 5)
+    again = scene.tracker_output(truth.joints[:, 0], info['front'], convert.FPS, 5)
+    other = scene.tracker_output(truth.joints[:, 0], info['front'], convert.FPS, 6)
+    np.testing.assert_array_equal(first.positions, again.positions)
+    np.testing.assert_array_equal(first.states, again.states)
+    assert not np.array_equal(first.states, other.states)
+
+
+def test_frames_look_like_a_live_kinect(evaluated):
+    _, _, bag = evaluated
+    frame = next(iter(read_frames(bag)))
+    person = frame.body_index == 0
+    assert set(np.unique(frame.body_index)) == {0, 255}
+    assert frame.intrinsics.width == 320 and frame.intrinsics.cx == pytest.approx(159.0)
+    background = frame.depth[~person & (frame.depth > 0)] * frame.depth_unit_m
+    assert background.size > 0.9 * (~person).sum()
+    assert 2.0 < background.min() and background.max() < 4.2
+    assert (frame.depth[person] > 0).all()
+
+
+def test_references_exist_and_every_exclusion_is_counted(evaluated):
+    result, _, bag = evaluated
+    truth = read_truth(bag)
+    after = ~truth.warmup
+    has_reference = np.isfinite(truth.hand_centre[after, 0]).all(axis=-1)
+    assert has_reference.mean() > 0.85
+    hands, excluded = result['hands'], result['excluded_no_reference']
+    scored = hands['raw']['n_tracked'] + hands['raw']['n_inferred']
+    assert scored + excluded['tracked'] + excluded['inferred'] == result['n_rows']
+    assert excluded['tracked'] + excluded['inferred'] == int((~has_reference).sum())
+    assert hands['corrected']['n_tracked'] == hands['raw']['n_tracked']
+
+
+def test_report_fields_are_finite_and_written(evaluated):
+    result, text, _ = evaluated
+    for source_ in ('raw', 'corrected'):
+        for state in ('tracked', 'inferred'):
+            assert np.isfinite(result['hands'][source_][state])
+            for figure in ('mean', 'p95'):
+                assert np.isfinite(result['wrists'][state][source_][figure])
+    assert set(result['by_action']) == {f'{a} {source.ACTIONS[a - 1]}' for a in ACTIONS}
+    assert set(result['by_arm']) == {'left', 'right'}
+    written = json.loads(pathlib.Path(result['files']['json']).read_text())
+    assert written['lags'] == result['lags']
+    assert pathlib.Path(result['files']['plot']).stat().st_size > 10_000
+    assert 'by action' in text and 'push' in text
