@@ -20,6 +20,7 @@ from typing import Optional
 import numpy as np
 
 from kinhand_ros.evaluation.outputs import OutputTable
+from kinhand_ros.evaluation.real_depth import DEFAULT_DIR as REAL_DEPTH_DIR
 from kinhand_ros.evaluation.report import make_report
 from kinhand_ros.sim.bag import fixture_bag, read_truth
 from kinhand_ros.sim.config import SCENES
@@ -27,7 +28,6 @@ from kinhand_ros.sim.truth import TruthArrays
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 DEFAULT_OUT = REPO_ROOT / 'out' / 'evaluation'
-REAL_DEPTH_DIR = REPO_ROOT.parent / 'shared' / 'data' / 'utd_mhad'
 
 
 def progress_bar(label: str):
@@ -140,11 +140,14 @@ def real_depth_main(args: argparse.Namespace) -> int:
               '(expected utd_mhad_s<N>.npz; give the folder as --real-depth DIR)',
               file=sys.stderr)
         return 2
-    out_dir = args.out or DEFAULT_OUT / ('real_depth_offline' if args.offline else 'real_depth')
-    result, text = real_depth.evaluate_subjects(args.real_depth, args.subjects, out_dir,
-                                                offline=args.offline, speed=args.speed)
+    name = 'real_depth' + ('_all_tracked' if args.all_tracked else '') + (
+        '_offline' if args.offline else '')
+    result, text = real_depth.evaluate_subjects(args.real_depth, args.subjects,
+                                                args.out or DEFAULT_OUT / name,
+                                                offline=args.offline, speed=args.speed,
+                                                perturb=not args.all_tracked)
     if args.no_actions:
-        text = text.split('-- by action')[0].rstrip()
+        text = real_depth.report.format_tables(result, per_action=False)
     print(text)
     print('\n'.join(f'{name}: {path}' for name, path in result['files'].items()))
     return 0
@@ -163,6 +166,9 @@ def main(argv: Optional[list[str]] = None) -> int:
                         f'DIR defaults to {REAL_DEPTH_DIR}')
     parser.add_argument('--subjects', type=int, nargs='+', default=[1, 2, 3, 4],
                         help='with --real-depth: the subjects to run')
+    parser.add_argument('--all-tracked', action='store_true',
+                        help='with --real-depth: make no INFERRED joints (the SDK skeleton as '
+                        'it is, every joint TRACKED)')
     parser.add_argument('--no-actions', action='store_true',
                         help='with --real-depth: leave the per-action table out of stdout')
     parser.add_argument('--offline', action='store_true', help='run the core without DDS')

@@ -10,7 +10,7 @@ makes the reference hand, ``scene`` the wall, floor, body index and INFERRED joi
 
 import pathlib
 import sys
-from typing import Any, Optional, Sequence
+from typing import Any, Sequence
 
 from kinhand_ros.evaluation.real_depth import convert, report, score
 
@@ -20,7 +20,8 @@ DEFAULT_DIR = pathlib.Path(__file__).resolve().parents[3].parent / 'shared' / 'd
 def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: pathlib.Path,
                       offline: bool = False, speed: float = 1.0,
                       actions: Sequence[int] = convert.ALL_ACTIONS, plot: bool = True,
-                      node_module: str = 'kinhand_ros.node') -> tuple[dict[str, Any], str]:
+                      node_module: str = 'kinhand_ros.node', perturb: bool = True
+                      ) -> tuple[dict[str, Any], str]:
     """Convert, correct and score subjects; write the JSON (and the picture).
 
     Args:
@@ -32,17 +33,19 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
         actions: the actions of each stream (default all 21).
         plot: also draw the worst frames.
         node_module: the node to evaluate over DDS.
+        perturb: make INFERRED hands and wrists (False: every joint as the SDK gave it,
+            TRACKED).
 
     Returns:
         The figures and the text of the tables.
     """
     from kinhand_ros.evaluation.__main__ import collect_outputs, progress_bar
     from kinhand_ros.sim.bag import read_truth
-    parts, joints, infos, lags, latency = [], {}, {}, {}, {}
+    parts, joints, infos, lags, latency, node = [], {}, {}, {}, {}, {}
     out_dir.mkdir(parents=True, exist_ok=True)
     for subject in subjects:
         print(f'real depth: subject {subject}', file=sys.stderr)
-        bag = convert.subject_bag(data_dir, subject, actions,
+        bag = convert.subject_bag(data_dir, subject, actions, perturb=perturb,
                                   progress=progress_bar(f'converting s{subject}'))
         truth, info = read_truth(bag), convert.read_info(bag)
         collected = collect_outputs(bag, truth, out_dir / f's{subject}', offline, speed,
@@ -53,10 +56,13 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
         if collected.latency_s is not None:
             from kinhand_ros.evaluation.metrics import latency_summary
             latency[f's{subject}'] = latency_summary(collected.latency_s)
+            node[f's{subject}'] = {key: value for key, value in collected.diagnostics.items()
+                                   if key.startswith(('frames', 'dropped', 'core time'))}
     rows = score.Rows.concatenate(parts)
     result = score.evaluate(rows)
     result.update({'lags': lags, 'subjects': list(subjects), 'actions': list(actions),
-                   'mode': 'offline' if offline else 'dds', 'latency': latency,
+                   'mode': 'offline' if offline else 'dds', 'latency': latency, 'node': node,
+                   'inferred_made': perturb,
                    'data': str(data_dir), 'citation': report.CITATION})
     files = {'json': str(out_dir / report.JSON_FILE)}
     if plot:

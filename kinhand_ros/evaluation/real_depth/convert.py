@@ -118,12 +118,16 @@ def stream_truth(stream: Stream, tracker: scene.TrackerOutput,
 
 
 def write_stream(data_dir: pathlib.Path, stream: Stream, out: pathlib.Path, seed: int,
-                 progress: Optional[Callable[[int, int], None]] = None) -> pathlib.Path:
-    """Write the stream's bag, ``truth.npz``, ``real_depth.npz`` and ``scene.json``."""
+                 progress: Optional[Callable[[int, int], None]] = None,
+                 perturb: bool = True) -> pathlib.Path:
+    """Write the stream's bag, ``truth.npz``, ``real_depth.npz`` and ``scene.json``.
+
+    With ``perturb`` False no joint is made INFERRED (the SDK skeleton as it is).
+    """
     out = pathlib.Path(out)
     camera = source.intrinsics()
     config = scene_config(stream, seed)
-    tracker = scene.tracker_output(stream.joints, stream.front, FPS, seed)
+    tracker = scene.tracker_output(stream.joints, stream.front if perturb else None, FPS, seed)
     truth = stream_truth(stream, tracker, config)
     rng = np.random.default_rng([seed, stream.subject])
     store = typestore()
@@ -151,9 +155,9 @@ def write_stream(data_dir: pathlib.Path, stream: Stream, out: pathlib.Path, seed
                         action_frame=stream.action_frame, lags=stream.lags,
                         lag_candidates=np.array(source.LAG_CANDIDATES),
                         lag_scores=stream.lag_scores, cause=tracker.cause, mode=tracker.mode,
-                        front=stream.front)
+                        front=stream.front, perturbed=perturb)
     summary = {'source': 'UTD-MHAD (Chen, Jafari, Kehtarnavaz, ICIP 2015)',
-               'subject': stream.subject, 'actions': list(stream.actions),
+               'inferred_made': perturb, 'subject': stream.subject, 'actions': list(stream.actions),
                'lags': lags, 'config': config.to_dict(),
                'topics': {k: list(v) for k, v in TOPICS.items()}, 'n_frames': truth.n_frames}
     (out / SCENE_FILE).write_text(json.dumps(summary, indent=2) + '\n')
@@ -165,30 +169,33 @@ def _digest(data_dir: pathlib.Path, subject: int, actions: Sequence[int], seed: 
     stat = source.subject_file(data_dir, subject).stat()
     digest.update(f'{stat.st_size}:{int(stat.st_mtime)}'.encode())
     here = pathlib.Path(__file__).resolve()
-    writers = [here.parents[2] / 'sim' / name for name in ('bag.py', 'truth.py', 'config.py')]
-    for module in sorted(here.parent.glob('*.py')) + writers:
+    makers = [here.parent / f'{name}.py' for name in ('source', 'reference', 'scene', 'convert')]
+    writers = [here.parents[2] / 'sim' / f'{name}.py' for name in ('bag', 'truth', 'config')]
+    for module in makers + writers:
         digest.update(module.read_bytes())
     return digest.hexdigest()[:12]
 
 
 def subject_bag(data_dir: pathlib.Path, subject: int, actions: Sequence[int] = ALL_ACTIONS,
-                seed: int = 13, progress: Optional[Callable[[int, int], None]] = None
-                ) -> pathlib.Path:
+                seed: int = 13, progress: Optional[Callable[[int, int], None]] = None,
+                perturb: bool = True) -> pathlib.Path:
     """Return the bag of one subject, converting it into the cache on first use.
 
-    The cache key covers the subject's file, the actions, the seed, this package's source
-    and the simulator's bag writer, so a changed converter never serves a stale bag.
+    ``perturb`` False: no INFERRED joints (see ``write_stream``). The cache key covers the
+    subject's file, the actions, the seed, the converter's source and the simulator's bag
+    writer, so a changed converter never serves a stale bag.
 
     Raises:
         FileNotFoundError: the subject's file is absent.
     """
     name = f'utd_mhad_s{subject}' + ('' if tuple(actions) == ALL_ACTIONS else
                                      '_a' + '_'.join(str(a) for a in actions))
+    name += '' if perturb else '_tracked'
     entry = f'{name}-{_digest(data_dir, subject, actions, seed)}'
 
     def write(folder: pathlib.Path) -> None:
         write_stream(data_dir, measure_stream(data_dir, subject, actions), folder, seed,
-                     progress)
+                     progress, perturb)
     return cache_entry(entry, write, INFO_FILE)
 
 

@@ -68,6 +68,13 @@ def format_tables(result: dict[str, Any], per_action: bool = True) -> str:
     lags = ', '.join(f'{s}: ' + ' '.join(str(lag) for lag in values)
                      for s, values in result['lags'].items())
     lines.append(f'measured skeleton lag per action (frames): {lags}')
+    for subject, latency in result.get('latency', {}).items():
+        node = ', '.join(f'{key} {value}' for key, value in result['node'].get(
+            subject, {}).items())
+        lines.append(f'{subject} over DDS: latency p50 {latency["p50_ms"]:.1f} ms, p95 '
+                     f'{latency["p95_ms"]:.1f} ms; the node: {node or "no /diagnostics"}')
+    if not result.get('inferred_made', True):
+        lines.append('no INFERRED joints were made: every joint is the SDK\'s, TRACKED')
     return '\n'.join(lines)
 
 

@@ -34,6 +34,7 @@ hand; a TRACKED wrist stays the SDK's.
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import cv2
 import numpy as np
@@ -159,19 +160,21 @@ def inferred_causes(front: np.ndarray, warmup: int, rng: np.random.Generator) ->
     return cause
 
 
-def tracker_output(joints: np.ndarray, front: np.ndarray, fps: float, seed: int
+def tracker_output(joints: np.ndarray, front: Optional[np.ndarray], fps: float, seed: int
                    ) -> TrackerOutput:
     """Return the reported skeletons (see the module docstring) of a whole stream.
 
     Args:
         joints: (F, 25, 3) the SDK skeleton, paired with the depth.
-        front: (F, 2, 2) the ``in_front`` flags of every frame.
+        front: (F, 2, 2) the ``in_front`` flags of every frame; None to make no joint
+            INFERRED (every joint as the SDK gave it).
         fps: frame rate.
         seed: seed of the drop-outs and the episodes' draws.
     """
     rng = np.random.default_rng(seed)
     warmup = int(round(WARMUP_S * fps))
-    cause = inferred_causes(front, warmup, rng)
+    cause = (inferred_causes(front, warmup, rng) if front is not None
+             else np.zeros((len(joints), 2), np.uint8))
     positions = joints.copy()
     states = np.tile(base_states(), (len(joints), 1))
     mode = np.zeros(cause.shape, np.uint8)

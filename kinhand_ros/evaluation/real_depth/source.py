@@ -13,18 +13,19 @@ SDK delivers them. Here:
   shoulder centre to the head (derived), HEAD, arms and legs at the same indices (the two
   layouts agree on 4-19). HAND_TIP and THUMB do not exist in v1: they are NOT_TRACKED, at
   the hand joint's position (never used by the core);
-- the skeleton's lag is measured per sequence (``measure_lag``): for each candidate lag L,
-  skeleton frame f - L is projected onto depth frame f, and the mean distance of the
-  projected elbows, wrists and hands to the nearest person pixel is taken; the lag with the
-  smallest mean wins. Depth frame f is then paired with skeleton frame f - L and the first
-  L depth frames (which have no skeleton) are dropped.
+- the skeleton's lag is measured per sequence (``measure_lag``): for each candidate lag L
+  (0-3), the elbows, wrists and hands of skeleton frame f - L are put beside depth frame
+  f, and each joint's 3D distance to the nearest back-projected person pixel (searched
+  within ``LAG_WINDOW_PX`` of its projection, capped at ``LAG_CAP_M``) is averaged over the
+  frames every candidate can pair; the lag with the smallest mean wins (the README: f - 2
+  in most sequences, f - 1 in the rest). Depth frame f is then paired with skeleton frame
+  f - L and the first L depth frames (which have no skeleton) are dropped.
 """
 
 import pathlib
 from dataclasses import dataclass
 from typing import Iterator, Optional, Sequence
 
-import cv2
 import numpy as np
 
 from kinhand_ros.core.joints import JOINT_COUNT, Joint, TrackingState
@@ -83,12 +84,6 @@ def base_states() -> np.ndarray:
     states[[Joint.HAND_TIP_LEFT, Joint.THUMB_LEFT, Joint.HAND_TIP_RIGHT,
             Joint.THUMB_RIGHT]] = TrackingState.NOT_TRACKED
     return states
-
-
-def person_distance(depth: np.ndarray) -> np.ndarray:
-    """Return each pixel's distance (px) to the nearest person (non-zero) pixel."""
-    background = (depth == 0).astype(np.uint8)
-    return cv2.distanceTransform(background, cv2.DIST_L2, 3)
 
 
 def surface_distance(depth: np.ndarray, joints: np.ndarray, camera: Intrinsics,
