@@ -86,19 +86,20 @@ def write(result: dict[str, Any], out_dir: pathlib.Path) -> pathlib.Path:
 
 
 def worst_rows(rows: Rows, count: int = WORST_FRAMES) -> np.ndarray:
-    """Return the indices of the ``count`` scored rows with the largest corrected hand
-    error (misses first), one per (subject, frame)."""
-    error = hand_error(rows)
-    order = [i for i in np.argsort(-np.nan_to_num(error, nan=-1.0)) if np.isfinite(
-        rows.reference[i]).all()]
-    chosen, seen = [], set()
-    for index in order:
-        key = (int(rows.subject[index]), int(rows.frame[index]))
-        if key not in seen:
-            chosen.append(index)
-            seen.add(key)
-        if len(chosen) == count:
-            break
+    """Return the indices of the scored rows with the largest corrected hand error (misses
+    first), one per (subject, frame): half of ``count`` TRACKED hands, half INFERRED."""
+    error = np.nan_to_num(hand_error(rows), nan=-1.0)
+    chosen: list[int] = []
+    seen: set[tuple[int, int]] = set()
+    for state in (TrackingState.TRACKED, TrackingState.INFERRED):
+        wanted = len(chosen) + (count + 1) // 2 if state == TrackingState.TRACKED else count
+        for index in np.argsort(-error, kind='stable'):
+            key = (int(rows.subject[index]), int(rows.frame[index]))
+            if len(chosen) >= wanted:
+                break
+            if error[index] >= 0 and rows.hand_state[index] == state and key not in seen:
+                chosen.append(int(index))
+                seen.add(key)
     return np.array(chosen, int)
 
 
@@ -136,8 +137,9 @@ def plot_worst(rows: Rows, joints: dict[int, np.ndarray], infos: dict[int, dict]
         _plot_one(ax, rows, index, joints, infos, data_dir, camera)
     handles, labels = axes.flat[0].get_legend_handles_labels()
     figure.legend(handles, labels, loc='lower center', ncol=6, fontsize=8)
-    figure.suptitle(f'Worst hands after correction (largest axis error); depth of the '
-                    f'person only; {CITATION}', fontsize=9)
+    figure.suptitle(f'Worst TRACKED and INFERRED hands after correction (largest axis '
+                    f'error against the reference); depth of the person only; {CITATION}',
+                    fontsize=9)
     figure.tight_layout(rect=(0, 0.04, 1, 0.97))
     figure.savefig(path, dpi=75)
     pyplot.close(figure)
