@@ -41,13 +41,14 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
     """
     from kinhand_ros.evaluation.__main__ import collect_outputs, progress_bar
     from kinhand_ros.sim.bag import read_truth
-    parts, joints, infos, lags, latency, node = [], {}, {}, {}, {}, {}
+    parts, joints, infos, lags, latency, node, bags = [], {}, {}, {}, {}, {}, {}
     out_dir.mkdir(parents=True, exist_ok=True)
     for subject in subjects:
         print(f'real depth: subject {subject}', file=sys.stderr)
         bag = convert.subject_bag(data_dir, subject, actions, perturb=perturb,
                                   progress=progress_bar(f'converting s{subject}'))
         truth, info = read_truth(bag), convert.read_info(bag)
+        bags[f's{subject}'] = str(bag)
         collected = collect_outputs(bag, truth, out_dir / f's{subject}', offline, speed,
                                     node_module=node_module)
         parts.append(score.rows_of(truth, collected.outputs, info))
@@ -60,9 +61,10 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
                                    if key.startswith(('frames', 'dropped', 'core time'))}
     rows = score.Rows.concatenate(parts)
     result = score.evaluate(rows)
+    result['targets'] = score.targets(result)
     result.update({'lags': lags, 'subjects': list(subjects), 'actions': list(actions),
                    'mode': 'offline' if offline else 'dds', 'latency': latency, 'node': node,
-                   'inferred_made': perturb,
+                   'inferred_made': perturb, 'bags': bags,
                    'data': str(data_dir), 'citation': report.CITATION})
     files = {'json': str(out_dir / report.JSON_FILE)}
     if plot:

@@ -73,6 +73,19 @@ def format_tables(result: dict[str, Any], per_action: bool = True) -> str:
             subject, {}).items())
         lines.append(f'{subject} over DDS: latency p50 {latency["p50_ms"]:.1f} ms, p95 '
                      f'{latency["p95_ms"]:.1f} ms; the node: {node or "no /diagnostics"}')
+    goals = result.get('targets')
+    if goals:
+        measured, wanted = goals['measured'], goals['targets']
+        lines.append(
+            f'issue 13 targets: hands TRACKED {_pct(measured["hands_tracked_pct"])} % '
+            f'(>= {wanted["hands_tracked_pct"]:.0f}), INFERRED '
+            f'{_pct(measured["hands_inferred_pct"])} % (>= {wanted["hands_inferred_pct"]:.0f}), '
+            f'INFERRED wrist mean {measured["inferred_wrist_mean_ratio"]:.2f}x raw '
+            f'(<= {wanted["inferred_wrist_mean_ratio"]}x), hand samples without output '
+            f'{measured["hand_samples_without_output"]} (0)')
+        worse = goals['worse_than_raw']
+        lines.append(f'worse than the raw tracker ({len(worse)} subject-arm cells): '
+                     + (', '.join(worse) if worse else 'none'))
     if not result.get('inferred_made', True):
         lines.append('no INFERRED joints were made: every joint is the SDK\'s, TRACKED')
     return '\n'.join(lines)

@@ -27,10 +27,12 @@ after the warm-up (``WARMUP_S``, 1.5 s, everything TRACKED) a hand goes INFERRED
 
 Each INFERRED episode (a run of INFERRED frames) draws: whether the wrist goes INFERRED
 with the hand (probability ``WRIST_WITH_HAND``, 0.8), and whether the reported joints
-freeze where they were last tracked (probability ``FREEZE_SHARE``, 0.5) or drift from there
-toward the same side's hip by a share ``DRIFT_SHARE`` (0.3-0.8) of the way, approached with
-the time constant ``DRIFT_TIME_CONSTANT_S`` (0.3 s). An INFERRED wrist does the same as its
-hand; a TRACKED wrist stays the SDK's.
+freeze where they were last tracked (probability ``FREEZE_SHARE``, 0.5) or drift toward the
+same side's hip: the reported joint is the SDK's joint of that frame moved toward the SDK
+hip by a share that grows from 0 toward ``DRIFT_SHARE`` (drawn in 0.3-0.8) of the way, with
+the time constant ``DRIFT_TIME_CONSTANT_S`` (0.3 s), as the simulator's tracker pulls its
+INFERRED hands toward the body. An INFERRED wrist does the same as its hand; a TRACKED
+wrist stays the SDK's.
 """
 
 from dataclasses import dataclass
@@ -196,11 +198,14 @@ def tracker_output(joints: np.ndarray, front: Optional[np.ndarray], fps: float, 
             chain = [arm.hand, arm.wrist] if with_wrist else [arm.hand]
             states[f:end, chain] = TrackingState.INFERRED
             for joint in chain:
-                last = joints[f - 1, joint]
                 pull = 0.0
                 for k in range(f, end):
-                    pull += approach * (share - pull) if not freeze else 0.0
-                    positions[k, joint] = last + pull * (joints[k, HIPS[side]] - last)
+                    if freeze:
+                        positions[k, joint] = joints[f - 1, joint]
+                        continue
+                    pull += approach * (share - pull)
+                    positions[k, joint] = joints[k, joint] + pull * (
+                        joints[k, HIPS[side]] - joints[k, joint])
             f = end
     for tip, hand in ((Joint.HAND_TIP_LEFT, Joint.HAND_LEFT),
                       (Joint.HAND_TIP_RIGHT, Joint.HAND_RIGHT)):

@@ -129,3 +129,31 @@ def hand_error(rows: Rows, corrected: bool = True) -> np.ndarray:
         error = np.abs(estimate - rows.reference).max(axis=1)
     error[metrics.missing(estimate) & rows.has_reference] = np.inf
     return error
+
+
+# Issue 13's targets on real depth (measured here, asserted elsewhere).
+TARGETS = {'hands_tracked_pct': 90.0, 'hands_inferred_pct': 85.0,
+           'inferred_wrist_mean_ratio': 0.4}
+
+
+def targets(result: dict[str, Any]) -> dict[str, Any]:
+    """Return the targets beside the measured figures, and the cells the corrector makes
+    worse than the raw tracker (per subject and arm)."""
+    hands = result['hands']['corrected']
+    wrist = result['wrists']['inferred']
+    ratio = wrist['corrected']['mean'] / wrist['raw']['mean'] if wrist['raw']['n'] else \
+        float('nan')
+    worse = []
+    for cell, entry in result['by_subject_arm'].items():
+        for state in ('tracked', 'inferred'):
+            if entry['hands']['corrected'][state] < entry['hands']['raw'][state]:
+                worse.append(f'{cell} {state} hand')
+            errors = entry['wrists'][state]
+            if errors['corrected']['mean'] > errors['raw']['mean']:
+                worse.append(f'{cell} {state} wrist')
+    return {'targets': TARGETS,
+            'measured': {'hands_tracked_pct': hands['tracked'],
+                         'hands_inferred_pct': hands['inferred'],
+                         'inferred_wrist_mean_ratio': ratio,
+                         'hand_samples_without_output': result['without_output']['hand']},
+            'worse_than_raw': worse}
