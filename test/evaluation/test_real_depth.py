@@ -1,9 +1,10 @@
-"""The real-depth evaluation on UTD-MHAD subject 1 (part of it), offline.
+"""The real-depth evaluation: its rules on made-up arrays, and UTD-MHAD subject 1 (part
+of it) offline.
 
-Needs the data (``../shared/data/utd_mhad`` beside the repository, or the folder named by
-``KINHAND_REAL_DEPTH``); skips with a message where it is absent. Checks the converter's
-invariants and that the report is complete; the corrector's accuracy targets are not
-asserted here.
+The data tests need ``../shared/data/utd_mhad`` beside the repository (or the folder named
+by ``KINHAND_REAL_DEPTH``) and skip with a message where it is absent. They check the
+converter's invariants and that the report is complete; the corrector's accuracy targets
+are not asserted here.
 """
 
 import json
@@ -15,7 +16,7 @@ import pytest
 
 from kinhand_ros.core.joints import ARMS, Joint, Side, TrackingState
 from kinhand_ros.evaluation import real_depth
-from kinhand_ros.evaluation.real_depth import convert, scene, source
+from kinhand_ros.evaluation.real_depth import convert, reference, scene, source
 from kinhand_ros.sim.bag import read_frames, read_truth
 
 DATA_DIR = pathlib.Path(os.environ.get('KINHAND_REAL_DEPTH', real_depth.DEFAULT_DIR))
@@ -24,7 +25,7 @@ SUBJECT = 1
 # actions, hands in front of the torso (clap, arm cross, boxing, push).
 ACTIONS = (2, 4, 6, 9, 13, 18)
 
-pytestmark = pytest.mark.skipif(
+needs_data = pytest.mark.skipif(
     not source.subject_file(DATA_DIR, SUBJECT).is_file(),
     reason=f'UTD-MHAD subject {SUBJECT} is not in {DATA_DIR} (set KINHAND_REAL_DEPTH to '
            'the folder holding utd_mhad_s1.npz to run this test)')
@@ -39,6 +40,7 @@ def evaluated(tmp_path_factory):
     return result, text, bag
 
 
+@needs_data
 def test_lag_is_measured_and_the_skeleton_runs_ahead(evaluated):
     _, _, bag = evaluated
     info = convert.read_info(bag)
@@ -53,6 +55,7 @@ def test_lag_is_measured_and_the_skeleton_runs_ahead(evaluated):
     assert read_truth(bag).n_frames == sum(lengths) - int(info['lags'].sum())
 
 
+@needs_data
 def test_unmirrored_left_hand_lands_on_the_left_arm():
     camera = source.intrinsics()
     sequence = next(source.read_subject(DATA_DIR, SUBJECT, (2,), {2: 2}))
@@ -74,6 +77,7 @@ def test_unmirrored_left_hand_lands_on_the_left_arm():
     assert np.median(swapped[:, 2]) > 2 * np.median(distances[:, 2])
 
 
+@needs_data
 def test_inferred_hands_and_wrists_are_plausible(evaluated):
     _, _, bag = evaluated
     truth, info = read_truth(bag), convert.read_info(bag)
@@ -101,6 +105,7 @@ def test_inferred_hands_and_wrists_are_plausible(evaluated):
     assert (causes == scene.CAUSE_FRONT).any() and (causes == scene.CAUSE_DROPOUT).any()
 
 
+@needs_data
 def test_tracker_model_is_seeded_and_deterministic(evaluated):
     _, _, bag = evaluated
     truth, info = read_truth(bag), convert.read_info(bag)
@@ -112,6 +117,7 @@ def test_tracker_model_is_seeded_and_deterministic(evaluated):
     assert not np.array_equal(first.states, other.states)
 
 
+@needs_data
 def test_frames_look_like_a_live_kinect(evaluated):
     _, _, bag = evaluated
     frame = next(iter(read_frames(bag)))
@@ -124,6 +130,7 @@ def test_frames_look_like_a_live_kinect(evaluated):
     assert (frame.depth[person] > 0).all()
 
 
+@needs_data
 def test_references_exist_and_every_exclusion_is_counted(evaluated):
     result, _, bag = evaluated
     truth = read_truth(bag)
@@ -137,6 +144,7 @@ def test_references_exist_and_every_exclusion_is_counted(evaluated):
     assert hands['corrected']['n_tracked'] == hands['raw']['n_tracked']
 
 
+@needs_data
 def test_report_fields_are_finite_and_written(evaluated):
     result, text, _ = evaluated
     for source_ in ('raw', 'corrected'):
@@ -150,3 +158,78 @@ def test_report_fields_are_finite_and_written(evaluated):
     assert written['lags'] == result['lags']
     assert pathlib.Path(result['files']['plot']).stat().st_size > 10_000
     assert 'by action' in text and 'push' in text
+
+
+def _flat_person(camera, torso_m=2.9):
+    """A person-only depth image: a torso rectangle at ``torso_m``, nothing else."""
+    depth = np.zeros((camera.height, camera.width), np.uint16)
+    depth[60:200, 120:200] = int(torso_m * 1000)
+    return depth
+
+
+def test_reference_hand_keeps_the_hand_and_leaves_the_torso_out():
+    camera = source.intrinsics()
+    depth = _flat_person(camera)
+    # A forearm and hand held 0.3 m in front of the torso, pointing down the image.
+    depth[100:130, 150:160] = 2600  # forearm, above (before) the wrist
+    depth[130:150, 148:162] = 2580  # hand, beyond the wrist
+    wrist = camera.back_project(155.0, 130.0, 2.60)
+    hand = camera.back_project(155.0, 139.0, 2.59)
+    found = reference.reference_hand(depth, wrist, hand, camera)
+    rows, cols = np.mgrid[130:150, 148:162]
+    expected = camera.back_project(cols, rows, np.full(rows.shape, 2.58)).reshape(-1, 3)
+    assert found.pixels == rows.size
+    np.testing.assert_allclose(found.centre, expected.mean(axis=0), atol=1e-9)
+
+
+def test_no_reference_where_too_few_hand_pixels():
+    camera = source.intrinsics()
+    depth = _flat_person(camera)
+    depth[130:133, 150:153] = 2580  # 9 pixels of hand only
+    wrist = camera.back_project(151.0, 129.0, 2.60)
+    hand = camera.back_project(151.0, 131.0, 2.59)
+    found = reference.reference_hand(depth, wrist, hand, camera)
+    assert found.pixels < reference.MIN_PIXELS
+    assert np.isnan(found.centre).all()
+
+
+def test_the_skeleton_is_unmirrored_into_the_optical_frame_and_v2_order():
+    skeleton = np.arange(20 * 3, dtype=np.float32).reshape(1, 20, 3) / 10.0
+    optical = source.to_optical(skeleton)[0]
+    sdk = skeleton[0].astype(np.float64) * np.array([-1.0, -1.0, 1.0])
+    np.testing.assert_allclose(optical[Joint.SPINE_BASE], sdk[3])
+    np.testing.assert_allclose(optical[Joint.SPINE_SHOULDER], sdk[1])
+    np.testing.assert_allclose(optical[Joint.HAND_LEFT], sdk[7])
+    np.testing.assert_allclose(optical[Joint.FOOT_RIGHT], sdk[19])
+    np.testing.assert_allclose(optical[Joint.NECK], sdk[1] + (sdk[0] - sdk[1]) / 3.0)
+    states = source.base_states()
+    assert states[Joint.HAND_TIP_LEFT] == TrackingState.NOT_TRACKED
+    assert states[Joint.HAND_LEFT] == TrackingState.TRACKED
+
+
+def test_inferred_hands_freeze_or_drift_toward_the_hip():
+    n_frames = 200
+    joints = np.zeros((n_frames, 25, 3))
+    joints[:, :, 2] = 2.9
+    joints[:, Joint.HAND_LEFT, 1] = np.linspace(-0.3, 0.3, n_frames)  # the hand moves down
+    joints[:, Joint.HIP_LEFT] = (0.1, 0.0, 2.9)
+    front = np.zeros((n_frames, 2, 2), bool)
+    front[60:120, 0] = True  # the left hand in front of the torso for 2 s
+    modes = set()
+    for seed in range(8):
+        out = scene.tracker_output(joints, front, 30.0, seed)
+        hand = out.states[:, Joint.HAND_LEFT] == TrackingState.INFERRED
+        assert hand[60:120].all() and not hand[:45].any()
+        start = np.flatnonzero(hand)[0]
+        episode = slice(start, start + int(np.argmin(np.append(hand[start:], False))))
+        reported = out.positions[episode, Joint.HAND_LEFT]
+        sdk = joints[episode, Joint.HAND_LEFT]
+        modes.add(int(out.mode[start, 0]))
+        if out.mode[start, 0] == scene.MODE_FREEZE:
+            np.testing.assert_allclose(reported, np.broadcast_to(
+                joints[start - 1, Joint.HAND_LEFT], reported.shape))
+        else:
+            hip = joints[episode, Joint.HIP_LEFT]
+            share = np.linalg.norm(reported - sdk, axis=1) / np.linalg.norm(hip - sdk, axis=1)
+            assert (np.diff(share) >= -1e-12).all() and share[-1] <= scene.DRIFT_SHARE[1]
+    assert modes == {scene.MODE_FREEZE, scene.MODE_DRIFT}
