@@ -16,7 +16,7 @@ from kinhand_ros.core import kinematics
 from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, TRACKER_OFFSET_LIMIT_M, ArmState,
-                                        estimate, norm, tracker_estimate)
+                                        arm_offset_frame, estimate, norm, tracker_estimate)
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
@@ -42,6 +42,9 @@ _CUT_RADIUS_M = 0.10
 _CUT_DEPTH_BAND_M = 0.06
 # A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
 _MIN_HAND_DIRECTION_M = 0.015
+# A tracker whose hand joint lies this far from the hand cut beyond its wrist (the steady
+# part, over TRACKED frames) reports another point than the visible hand centre.
+_OFF_CENTRE_M = 0.025
 # Along the forearm, the depth must disagree this many times the agreement tolerance.
 _ALONG_FACTOR = 2.0
 # A segment smaller than this share of the learned hand size shows only part of the hand.
@@ -150,9 +153,46 @@ class ArmCorrector:
                                 (region.roi.top, region.roi.left), intrinsics,
                                 split.threshold_m)
         reason = '' if segment is not None else 'hand_outside_image'
+        tracked_cut = None
+        if hand_tracked and wrist_method == _PASSED_THROUGH:
+            tracked_cut = self._tracked_cut(region, intrinsics, elbow, wrist, tracked_hand,
+                                            axis, forearm_length, exclude)
         return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
                         axis, kinematic_hand, hand_tracked, all_tracked, reason, segment,
-                        stamp_s=stamp_s)
+                        stamp_s=stamp_s, tracked_cut=tracked_cut)
+
+    def _tracked_cut(self, region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
+                     wrist: np.ndarray, hand: np.ndarray, axis: np.ndarray,
+                     forearm_length: float, exclude: np.ndarray) -> Optional[HandCut]:
+        """The paper's hand beyond a TRACKED wrist, along the hand's own direction."""
+        direction = axis
+        if norm(hand - wrist) > _MIN_HAND_DIRECTION_M:
+            direction = kinematics.unit(hand - wrist)
+        points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
+                            intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
+        return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, _CUT_RADIUS_M,
+                        _CUT_DEPTH_BAND_M, self._config.wrist_cut_m, exclude,
+                        self._config.min_hand_pixels)
+
+    def _off_centre(self, state: ArmState, tracked_hand: np.ndarray, axis: np.ndarray,
+                    cut: Optional[HandCut]) -> Optional[JointEstimate]:
+        """The cut hand, where the tracker's hand joint is shown to be another point.
+
+        Some trackers' hand joint is not the visible hand centre (the Kinect v1 SDK's sits
+        near the wrist, others' at the palm or the knuckles): on TRACKED frames its distance
+        from the hand cut beyond its own wrist stays large. Then the cut is the visible
+        hand; otherwise (None) the tracker is fused with the depth as before.
+        """
+        if cut is None:
+            return None
+        gap = cut.position - tracked_hand
+        # The steady part of the gap, in the arm's frame: the tracker's noise averages out.
+        state.tracker_gaps.append(arm_offset_frame(axis) @ gap)
+        if (len(state.tracker_gaps) < self._config.forearm_min_samples
+                or norm(state.tracker_gaps.medians()) < _OFF_CENTRE_M
+                or norm(gap) > self._config.max_correction_m):
+            return None
+        return estimate(cut.position, _DEPTH_CENTROID, 'tracker_off_hand_centre')
 
     def _check_table(self, state: ArmState, alpha: float, elbow: np.ndarray,
                      upper_frame: np.ndarray, tracked_wrist: np.ndarray,
@@ -240,7 +280,12 @@ class ArmCorrector:
         count = segment.count if segment is not None else 0
         if segment is not None and not seg_reason:
             found = segment.position
-            if work.hand_tracked:
+            off_centre = (self._off_centre(state, positions[chain.hand], work.axis,
+                                            work.tracked_cut)
+                          if work.hand_tracked else None)
+            if off_centre is not None:
+                hand = off_centre
+            elif work.hand_tracked:
                 hand = self._fuse(state, positions[chain.hand], found, work.axis, count)
             else:
                 hand = estimate(found, _DEPTH_CENTROID)
@@ -268,9 +313,13 @@ class ArmCorrector:
         is passed through and only a noisy or drifting one is replaced.
         """
         difference = found - tracked_hand
+        # The steady part is learned in the arm's frame: the tracker's joint sits a steady
+        # way along the hand from the visible centre, which turns with the arm.
+        frame = arm_offset_frame(axis)
+        local = frame @ difference
         steady = np.zeros(3)
         if len(state.tracker_offsets) >= self._config.forearm_min_samples:
-            steady = state.tracker_offsets.medians()
+            steady = frame.T @ state.tracker_offsets.medians()
         residual = difference - steady
         # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
         # way: along the forearm, the depth must disagree more before it is believed.
@@ -279,8 +328,8 @@ class ArmCorrector:
         tolerance = self._config.agree_tolerance_m
         agrees = bool(abs(along) <= _ALONG_FACTOR * tolerance
                       and (np.abs(across) <= tolerance).all())
-        if (np.abs(difference) <= TRACKER_OFFSET_LIMIT_M).all():
-            state.tracker_offsets.append(difference)
+        if (np.abs(local) <= TRACKER_OFFSET_LIMIT_M).all():
+            state.tracker_offsets.append(local)
         size = count * float(found[2]) ** 2
         learned = len(state.hand_sizes) >= self._config.forearm_min_samples
         partial = learned and size < _PARTIAL_HAND * state.hand_sizes.median()
@@ -311,16 +360,22 @@ class ArmCorrector:
     def _wrist(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                usable: np.ndarray, upper_frame: np.ndarray, alpha: float,
                forearm_length: float, stamp_s: float) -> tuple[np.ndarray, Method, str]:
-        """The wrist: the TRACKED one when it is consistent, else forward kinematics."""
+        """The wrist: the TRACKED one when it is consistent, else forward kinematics.
+
+        Forward kinematics replaces the tracker's wrist only where the swing table has
+        shown on earlier TRACKED frames that it predicts this arm's wrist; otherwise the
+        tracker's own wrist is passed on.
+        """
         positions, states = skeleton.positions, skeleton.states
         elbow, tracked = positions[chain.elbow], positions[chain.wrist]
-        if usable[chain.wrist] and states[chain.wrist] == _TRACKED:
-            length = norm(tracked - elbow)
-            if abs(length - forearm_length) <= self._config.wrist_tolerance_m:
+        if usable[chain.wrist]:
+            is_tracked = states[chain.wrist] == _TRACKED
+            if is_tracked and (abs(norm(tracked - elbow) - forearm_length)
+                               <= self._config.wrist_tolerance_m):
                 return tracked.copy(), _PASSED_THROUGH, ''
+            if not self._table_trusted(state):
+                return tracked.copy(), _TRACKER_FALLBACK, 'swing_table_unproven'
         entry = state.table.lookup(alpha, state.half, stamp_s)
-        if entry is not None and not self._table_trusted(state) and usable[chain.wrist]:
-            return tracked.copy(), _TRACKER_FALLBACK, 'swing_table_unproven'
         if entry is not None:
             wrist = kinematics.wrist_from_local(elbow, upper_frame, entry.local, forearm_length)
             if wrist is not None:
@@ -367,6 +422,7 @@ class _ArmWork:
     result: Optional[ArmResult] = None
     stamp_s: float = 0.0
     depth_hand: Optional['_DepthHand'] = None
+    tracked_cut: Optional[HandCut] = None
 
 
 @dataclass(frozen=True)

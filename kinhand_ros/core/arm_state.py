@@ -13,8 +13,10 @@ from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
 
 HAND_OFFSET_RANGE_M = (0.0, 0.25)
-# A learned tracker offset larger than this (any axis, metres) is not believed.
-TRACKER_OFFSET_LIMIT_M = 0.03
+# A learned tracker offset larger than this is not believed (metres, in the arm's frame of
+# ``arm_offset_frame``): along the arm a tracker's hand joint may sit a hand's half-length
+# from the visible centre, across it only the hand's half-thickness.
+TRACKER_OFFSET_LIMIT_M = np.array([0.06, 0.03, 0.03])
 # How many recent values the arm's running medians keep.
 _TRACKER_OFFSETS = 60
 _TABLE_ERRORS = 60
@@ -40,6 +42,9 @@ class ArmState:
     track: HandTrack = field(default_factory=HandTrack)
     # How far the swing table's wrist was from the TRACKED wrist, on TRACKED frames.
     table_errors: RecentValues = field(default_factory=lambda: RecentValues(_TABLE_ERRORS))
+    # The hand cut beyond the wrist minus the TRACKED hand joint, in the arm's frame.
+    tracker_gaps: RecentValues = field(
+        default_factory=lambda: RecentValues(_TRACKER_OFFSETS, 3))
 
     def to_dict(self) -> dict:
         """What is kept across restarts, as plain values."""
@@ -83,3 +88,18 @@ def tracker_estimate(skeleton: BodySkeleton, joint: int, usable: np.ndarray,
 def norm(vector: np.ndarray) -> float:
     """``np.linalg.norm`` of a 3-vector (the same arithmetic, without its overhead)."""
     return math.sqrt(float(vector.dot(vector)))
+
+
+def arm_offset_frame(axis: np.ndarray) -> np.ndarray:
+    """(3, 3) rows: the arm's direction, across it in the image, and toward the camera.
+
+    The second row is perpendicular to the arm and the camera's viewing direction, the
+    third completes the frame; an arm pointing at the camera takes the image's y instead.
+    """
+    along = np.asarray(axis, dtype=np.float64)
+    across = np.cross(np.array([0.0, 0.0, 1.0]), along)
+    if float(across @ across) < 1e-6:
+        across = np.cross(np.array([0.0, 1.0, 0.0]), along)
+    across = across / math.sqrt(float(across @ across))
+    return np.array([along, across, np.cross(along, across)])
+
