@@ -241,7 +241,8 @@ class ArmCorrector:
         if segment is not None and not seg_reason:
             found = segment.position
             if work.hand_tracked:
-                hand = self._fuse(state, positions[chain.hand], found, work.axis, count)
+                hand = self._fuse(state, positions[chain.hand], found, work.axis,
+                                  count * state.pixel_area)
             else:
                 hand = estimate(found, _DEPTH_CENTROID)
             if work.all_tracked and work.wrist_method == _PASSED_THROUGH:

@@ -37,6 +37,9 @@ class ArmState:
     previous_alpha: Optional[float] = None
     alpha_rate: float = 0.0
     half: SwingHalf = SwingHalf.FORWARD
+    # Full-resolution pixels per pixel of the grid the body is worked on (density.py): the
+    # learned hand sizes count full-resolution pixels, whatever the decimation.
+    pixel_area: int = 1
     track: HandTrack = field(default_factory=HandTrack)
     # How far the swing table's wrist was from the TRACKED wrist, on TRACKED frames.
     table_errors: RecentValues = field(default_factory=lambda: RecentValues(_TABLE_ERRORS))

@@ -159,6 +159,13 @@ class CorrectorConfig(Settings):
         0.04, 'A TRACKED hand farther than this from the depth centroid (after the learned '
         'steady offset) is kept: the depth segment is wrong, not the tracker.', 0.01, 1.0)
 
+    # Added by the core (issue 14). A cost per body that does not grow as the body nears.
+    pixel_density_px_per_m: float = setting(
+        120.0, 'A body is worked on every s-th pixel of every s-th row, s the largest integer '
+        'keeping at least this many pixels per metre at its spine\'s depth (0 = always full '
+        'resolution); median_kernel, block_size_px and min_hand_pixels count pixels of that '
+        'grid.', 0.0, 2000.0)
+
 
 def validate_value(name: str, value: Any, config_type: type = CorrectorConfig) -> Optional[str]:
     """Check one value against the range declared for field ``name``.

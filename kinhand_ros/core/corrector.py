@@ -13,7 +13,7 @@ from typing import Optional
 
 import numpy as np
 
-from kinhand_ros.core import (arm_segmentation, body_region, hand_centroid, hand_cut,
+from kinhand_ros.core import (arm_segmentation, body_region, density, hand_centroid, hand_cut,
                               kinematics, swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
@@ -250,6 +250,10 @@ class HandCorrector:
             body.last_seen_s = stamp_s
         started = time.perf_counter()
         usable = usable_joints(skeleton)
+        frame, stride = density.body_frame(frame, skeleton, usable,
+                                           config.pixel_density_px_per_m)
+        for arm in body.arms.values():
+            arm.pixel_area = density.pixel_area(stride)
         roi = body_roi(skeleton, frame.intrinsics, config.roi_margin_m, config.arm_reach_m,
                        usable)
         if roi is None:

@@ -1,0 +1,127 @@
+"""A body's pixels at a bounded density: the depth image decimated for near bodies.
+
+Every step of the core works on the pixels a body covers, and their number grows with the
+inverse square of the body's distance: a person 1 m from a Kinect v2 covers about sixteen
+times the pixels of one at 4 m, for no gain in accuracy (a hand 1 m away is about 60 px
+long where a dozen are enough). A body nearer than the configured density needs is worked
+on a decimated view of the frame instead: every ``stride``-th pixel of every
+``stride``-th row of the depth and body index images (nearest neighbour, a numpy view, no
+copy), with intrinsics scaled to match. Every step takes the intrinsics and returns 3D
+points, so the result is in the camera's metres whatever the stride.
+
+The stride is the largest integer that keeps at least ``pixel_density_px_per_m`` pixels per
+metre at the body's depth (the median depth of its spine joints): the body is never worked
+on coarser than that density, and never finer than twice it (once decimation starts).
+
+Settings counted in pixels (``median_kernel``, ``block_size_px``, ``min_hand_pixels``) count
+pixels of the grid the body is worked on, and are left as they are on purpose. A decimated
+body is seen at the density of a body farther away at full resolution, the distance those
+settings were tuned for: a 5 px median keeps the metric reach it has for a far body
+(5 / density metres) instead of shrinking to a millimetre-sized one, and a hand segment of
+fewer than ``min_hand_pixels`` samples is as unreliable on a decimated grid as on a full one
+(counting each sample as ``stride ** 2`` pixels let one-sample segments through, measured
+worse). Only the hand's learned size, a physical area compared across frames, counts
+full-resolution pixels (each sample stands for ``pixel_area(stride)`` of them), so it still
+holds when the body's stride changes.
+"""
+
+import dataclasses
+import math
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core.joints import SPINE_JOINTS
+from kinhand_ros.core.types import BodySkeleton, Frame, Intrinsics
+
+# Beyond this the body is a few pixels whatever the density asked: a stride this large
+# only comes from a joint at a nonsensical depth.
+MAX_STRIDE = 16
+_SPINE = np.array(SPINE_JOINTS, dtype=np.int64)
+
+
+def body_depth_m(skeleton: BodySkeleton, usable: np.ndarray) -> Optional[float]:
+    """The body's depth: the median depth of its usable spine joints, else of all usable ones.
+
+    Args:
+        skeleton: the body.
+        usable: ``body_region.usable_joints(skeleton)``.
+
+    Returns:
+        Metres, or None when no joint is usable.
+    """
+    spine = _SPINE[usable[_SPINE]]
+    joints = spine if spine.size else np.flatnonzero(usable)
+    if joints.size == 0:
+        return None
+    return float(np.median(skeleton.positions[joints, 2]))
+
+
+def choose_stride(intrinsics: Intrinsics, depth_m: Optional[float],
+                  density_px_per_m: float) -> int:
+    """The largest stride that keeps ``density_px_per_m`` pixels per metre at ``depth_m``.
+
+    ``s = floor(min(fx, fy) / depth_m / density_px_per_m)``, at least 1 and at most
+    ``MAX_STRIDE``; 1 when the density is 0 (off) or the depth unknown or not positive.
+    """
+    if not density_px_per_m > 0 or depth_m is None or not depth_m > 0:
+        return 1
+    focal = min(intrinsics.fx, intrinsics.fy)
+    native = focal / depth_m
+    if not math.isfinite(native):
+        return 1
+    return int(min(max(math.floor(native / density_px_per_m), 1), MAX_STRIDE))
+
+
+def decimate_intrinsics(intrinsics: Intrinsics, stride: int) -> Intrinsics:
+    """The intrinsics of ``image[::stride, ::stride]``.
+
+    Pixel (u', v') of the decimated image is pixel (stride u', stride v') of the full one,
+    so u' = u / stride: the focal lengths and the principal point are divided by the
+    stride; the size is that of the numpy slice (rounded up).
+    """
+    if stride == 1:
+        return intrinsics
+    return Intrinsics(intrinsics.fx / stride, intrinsics.fy / stride, intrinsics.cx / stride,
+                      intrinsics.cy / stride, -(-intrinsics.width // stride),
+                      -(-intrinsics.height // stride))
+
+
+def decimate_frame(frame: Frame, stride: int) -> Frame:
+    """``frame`` with its depth and body index decimated by ``stride`` (views, no copy).
+
+    The stamp, depth unit, skeletons and body index ids are those of ``frame``; a stride of
+    1 returns ``frame`` itself.
+    """
+    if stride == 1:
+        return frame
+    body_index = frame.body_index
+    if body_index is not None:
+        body_index = body_index[::stride, ::stride]
+    return dataclasses.replace(frame, depth=frame.depth[::stride, ::stride],
+                               body_index=body_index,
+                               intrinsics=decimate_intrinsics(frame.intrinsics, stride))
+
+
+def pixel_area(stride: int) -> int:
+    """The full-resolution pixels one pixel of a grid decimated by ``stride`` stands for."""
+    return stride * stride
+
+
+def body_frame(frame: Frame, skeleton: BodySkeleton, usable: np.ndarray,
+               density_px_per_m: float) -> tuple[Frame, int]:
+    """The frame one body is worked on, and its stride.
+
+    Args:
+        frame: the full-resolution frame (already checked: 2D depth matching its intrinsics).
+        skeleton: the body.
+        usable: ``body_region.usable_joints(skeleton)``.
+        density_px_per_m: the ``pixel_density_px_per_m`` setting (0 = full resolution).
+
+    Returns:
+        (``decimate_frame(frame, stride)``, stride).
+    """
+    if not density_px_per_m > 0:
+        return frame, 1
+    stride = choose_stride(frame.intrinsics, body_depth_m(skeleton, usable), density_px_per_m)
+    return decimate_frame(frame, stride), stride
