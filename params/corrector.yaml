@@ -81,6 +81,11 @@ corrector:
     # A TRACKED hand farther than this from the depth centroid (after the learned steady offset) is
     #   kept: the depth segment is wrong, not the tracker. (range [0.01, 1.0])
     tracker_trust_m: 0.04
+    # A body is worked on every s-th pixel of every s-th row, s the largest integer keeping at
+    #   least this many pixels per metre at its spine's depth (0 = always full resolution);
+    #   median_kernel, block_size_px and min_hand_pixels count pixels of that grid. (range [0.0,
+    #   2000.0])
+    pixel_density_px_per_m: 120.0
     # --- node (kinhand_ros.node_config) ---
     # Largest stamp difference paired as one frame; 0 pairs exact stamps only. (range [0.0, 0.05])
     sync_tolerance_s: 0.0
