@@ -8,11 +8,11 @@ the hands are scored by the paper's criterion (0.02 m on every axis) against the
 
 Usage::
 
-    python tools/density_timing.py [--frames 120] [--density 0|N] [--sizes 512x424,...]
-        [--distances 0.8,1.2,2,4]
+    python tools/density_timing.py [--frames 120] [--density N] [--sizes 512x424,...]
+        [--distances 0.8,1.2,2,4] [--no-accuracy]
 
-``--density`` overrides ``CorrectorConfig.pixel_density_px_per_m`` where the field exists (default:
-the shipped value).
+Full resolution (``pixel_density_px_per_m`` 0) and ``--density`` (default: the shipped
+value) are timed side by side, frame by frame, in the same run.
 """
 
 import argparse
@@ -39,29 +39,41 @@ def still_scene(distance_m: float, n_frames: int) -> SceneConfig:
                        min_distance_m=distance_m, walking_speed_mps=0.0)
 
 
-def time_core(frames: list, config: CorrectorConfig, width: int, height: int) -> tuple:
-    """Median core and 5x5 medianBlur ms per frame, wall and process CPU time, interleaved.
+def time_core(frames: list, configs: list, width: int, height: int) -> list:
+    """Median core ms per frame for each config, and their ratios to a 5x5 medianBlur.
 
-    The first WARMUP_FRAMES frames are not timed.
+    The correctors (one per config) and the medianBlur are run one after the other on every
+    frame, so a busy host slows all alike; the clip is played twice (restamped, so time
+    never goes back) and its first WARMUP_FRAMES frames are not timed. Wall time and the
+    process's CPU time are both kept.
 
-    The clip is played twice over (restamped, so time never goes back) to time enough frames.
+    Returns:
+        Per config: ``core`` and ``core_cpu`` (ms), ``ratio`` and ``cpu_ratio`` (to the
+        medianBlur's median, wall and CPU), and ``low_ratio``, the same of the 10th
+        percentiles of wall time (on a shared host, the frames no other process disturbed).
     """
-    corrector = HandCorrector(config)
+    correctors = [HandCorrector(config) for config in configs]
     clip = [resize_frame(frame, width, height)
             for frame in restamped(frames, 2 * len(frames), frames[0].stamp_ns)]
-    times = {'core': [], 'blur': [], 'core_cpu': [], 'blur_cpu': []}
+    wall = [[] for _ in range(len(configs) + 1)]
+    cpu = [[] for _ in range(len(configs) + 1)]
     for index, frame in enumerate(clip):
-        cpu, started = time.process_time(), time.perf_counter()
-        corrector.process(frame)
-        core, core_cpu = time.perf_counter() - started, time.process_time() - cpu
-        cpu, started = time.process_time(), time.perf_counter()
-        cv2.medianBlur(frame.depth, 5)
-        blur, blur_cpu = time.perf_counter() - started, time.process_time() - cpu
-        if index >= WARMUP_FRAMES:
-            for name, value in (('core', core), ('blur', blur), ('core_cpu', core_cpu),
-                                ('blur_cpu', blur_cpu)):
-                times[name].append(value)
-    return {name: float(np.median(values) * 1e3) for name, values in times.items()}
+        calls = [corrector.process for corrector in correctors]
+        calls.append(lambda item: cv2.medianBlur(item.depth, 5))
+        for slot, call in enumerate(calls):
+            cpu_started, started = time.process_time(), time.perf_counter()
+            call(frame)
+            if index >= WARMUP_FRAMES:
+                wall[slot].append(time.perf_counter() - started)
+                cpu[slot].append(time.process_time() - cpu_started)
+    blur, blur_cpu = np.median(wall[-1]), max(np.median(cpu[-1]), 1e-9)
+    blur_low = np.percentile(wall[-1], 10)
+    return [{'core': float(np.median(wall[slot]) * 1e3),
+             'core_cpu': float(np.median(cpu[slot]) * 1e3), 'blur': float(blur * 1e3),
+             'ratio': float(np.median(wall[slot]) / blur),
+             'cpu_ratio': float(np.median(cpu[slot]) / blur_cpu),
+             'low_ratio': float(np.percentile(wall[slot], 10) / blur_low)}
+            for slot in range(len(configs))]
 
 
 def score(sims: list, config: CorrectorConfig, width: int, height: int) -> dict:
@@ -94,33 +106,37 @@ def score(sims: list, config: CorrectorConfig, width: int, height: int) -> dict:
 
 
 def main() -> None:
-    """Print one row per distance and size: core, blur, their ratio and the accuracy."""
+    """Print one row per distance and size: core against medianBlur, off and on, and accuracy."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--frames', type=int, default=120)
-    parser.add_argument('--density', type=float, default=None)
+    parser.add_argument('--density', type=float, default=CorrectorConfig().pixel_density_px_per_m,
+                        help='pixel_density_px_per_m timed against 0 (full resolution)')
     parser.add_argument('--sizes', default='512x424,320x240,640x576')
     parser.add_argument('--distances', default='0.8,1.2,2,4')
     parser.add_argument('--no-accuracy', action='store_true')
     args = parser.parse_args()
-    config = CorrectorConfig()
-    if args.density is not None:
-        config = dataclasses.replace(config, pixel_density_px_per_m=args.density)
+    configs = [CorrectorConfig(pixel_density_px_per_m=0.0),
+               CorrectorConfig(pixel_density_px_per_m=args.density)]
     sizes = [tuple(int(v) for v in size.split('x')) for size in args.sizes.split(',')]
-    print(f'{"dist":>5s} {"size":>8s} {"core ms":>8s} {"blur ms":>8s} {"ratio":>6s} {"cpu ratio":>8s} '
-          f'{"TRACKED % raw->ours":>20s} {"INFERRED % raw->ours":>20s}')
+    print(f'core over one 5x5 medianBlur, full resolution -> {args.density:g} px/m: medians of '
+          f'wall and CPU time, 10th percentiles of wall time; hands within 0.02 m, raw tracker / '
+          f'full / {args.density:g} px/m, % (n)')
+    print(f'{"dist":>4s} {"size":>7s} {"blur ms":>7s} {"core ms":>12s} {"ratio":>11s} '
+          f'{"cpu ratio":>11s} {"p10 ratio":>11s}  {"TRACKED":>20s}  {"INFERRED":>20s}')
     for distance in (float(v) for v in args.distances.split(',')):
         sims = list(generate(still_scene(distance, args.frames)))
         frames = [sim.frame for sim in sims]
         for width, height in sizes:
-            times = time_core(frames, config, width, height)
-            accuracy = ({} if args.no_accuracy else score(sims, config, width, height))
-            cells = ' '.join(f'{accuracy[name][0]:5.1f}->{accuracy[name][1]:5.1f} '
-                             f'({accuracy[name][2]:3d})'
-                             for name in ('TRACKED', 'INFERRED') if name in accuracy)
-            print(f'{distance:5.1f} {width:4d}x{height:<3d} {times["core"]:8.2f} '
-                  f'{times["blur"]:8.3f} {times["core"] / times["blur"]:6.2f} '
-                  f'{times["core_cpu"] / max(times["blur_cpu"], 1e-6):8.2f} {cells}',
-                  flush=True)
+            off, on = time_core(frames, configs, width, height)
+            cells = ''
+            if not args.no_accuracy:
+                full, ours = (score(sims, config, width, height) for config in configs)
+                cells = '  '.join(f'{full[name][0]:5.1f}/{full[name][1]:5.1f}/{ours[name][1]:5.1f}'
+                                  f' ({full[name][2]:3d})' for name in ('TRACKED', 'INFERRED'))
+            print(f'{distance:4.1f} {width:3d}x{height:<3d} {off["blur"]:7.3f} '
+                  f'{off["core"]:5.2f}->{on["core"]:5.2f} {off["ratio"]:5.2f}->{on["ratio"]:5.2f} '
+                  f'{off["cpu_ratio"]:5.2f}->{on["cpu_ratio"]:5.2f} '
+                  f'{off["low_ratio"]:5.2f}->{on["low_ratio"]:5.2f}  {cells}', flush=True)
 
 
 if __name__ == '__main__':
