@@ -160,6 +160,9 @@ class CorrectorConfig(Settings):
         'steady offset) is kept: the depth segment is wrong, not the tracker.', 0.01, 1.0)
 
     # Added by the core (issue 14). A cost per body that does not grow as the body nears.
+    # 120 px/m: a Kinect v2 body is decimated nearer than 1.52 m only, so the paper's scenes
+    # (2-4 m) are unchanged; 75 px/m (decimated from 2.44 m) met 3.5 medianBlurs everywhere
+    # but lost a third of the INFERRED hands at 2-2.4 m (tools/density_timing.py).
     pixel_density_px_per_m: float = setting(
         120.0, 'A body is worked on every s-th pixel of every s-th row, s the largest integer '
         'keeping at least this many pixels per metre at its spine\'s depth (0 = always full '

@@ -11,7 +11,9 @@ points, so the result is in the camera's metres whatever the stride.
 
 The stride is the largest integer that keeps at least ``pixel_density_px_per_m`` pixels per
 metre at the body's depth (the median depth of its spine joints): the body is never worked
-on coarser than that density, and never finer than twice it (once decimation starts).
+on coarser than that density, and never finer than twice it (once decimation starts). The
+cost is bounded by that of a body at full resolution where decimation starts
+(``min(fx, fy) / (2 * density)`` metres), not by the nearest body's.
 
 Settings counted in pixels (``median_kernel``, ``block_size_px``, ``min_hand_pixels``) count
 pixels of the grid the body is worked on, and are left as they are on purpose. A decimated
