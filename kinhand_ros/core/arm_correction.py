@@ -266,7 +266,7 @@ class ArmCorrector:
         wrist = estimate(work.wrist, work.wrist_method, work.wrist_reason)
         hand = estimate(cut.position, _DEPTH_CENTROID,
                         'arm_end_in_front' if end.in_front else 'arm_end')
-        if skeleton.states[chain.wrist] != _TRACKED:
+        if skeleton.states[chain.wrist] != _TRACKED and end.tracked:
             wrist = estimate(end.wrist, _DEPTH_REFINED, 'wrist_on_arm')
         return ArmResult(chain.side, wrist, hand, state.table.size(), cut.count)
 
@@ -370,10 +370,11 @@ class ArmCorrector:
         positions, states = skeleton.positions, skeleton.states
         elbow, tracked = positions[chain.elbow], positions[chain.wrist]
         if usable[chain.wrist]:
-            is_tracked = states[chain.wrist] == _TRACKED
-            if is_tracked and (abs(norm(tracked - elbow) - forearm_length)
-                               <= self._config.wrist_tolerance_m):
-                return tracked.copy(), _PASSED_THROUGH, ''
+            if states[chain.wrist] == _TRACKED:
+                # A TRACKED wrist is never replaced; an unexpected forearm length is noted.
+                consistent = (abs(norm(tracked - elbow) - forearm_length)
+                              <= self._config.wrist_tolerance_m)
+                return tracked.copy(), _PASSED_THROUGH, '' if consistent else 'forearm_length_off'
             if not self._table_trusted(state):
                 return tracked.copy(), _TRACKER_FALLBACK, 'swing_table_unproven'
         entry = state.table.lookup(alpha, state.half, stamp_s)

@@ -43,6 +43,7 @@ class ArmEnd:
         direction: (3,) unit direction from the wrist toward the hand.
         count: points of the arm's end.
         in_front: True when the end was found among the points in front of the body.
+        tracked: True when the end lies where the hand's track expected it.
     """
 
     hand: np.ndarray
@@ -50,6 +51,7 @@ class ArmEnd:
     direction: np.ndarray
     count: int
     in_front: bool
+    tracked: bool = False
 
 
 @dataclass(frozen=True)
@@ -141,11 +143,11 @@ def follow_arm(arm: ArmPoints, geometry: ArmGeometry, prediction: Optional[np.nd
             return None
     if count < min_pixels:
         return None
-    return _end_of(geometry, hand, count, in_front)
+    return _end_of(geometry, hand, count, in_front, prediction is not None)
 
 
-def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool
-            ) -> Optional[ArmEnd]:
+def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool,
+            tracked: bool) -> Optional[ArmEnd]:
     """The wrist on the line from the elbow to the hand, at the forearm length."""
     toward = hand - geometry.elbow
     reach = float(np.linalg.norm(toward))
@@ -157,4 +159,4 @@ def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool
     direction = hand - wrist
     norm = float(np.linalg.norm(direction))
     direction = direction / norm if norm > 1e-3 else along
-    return ArmEnd(hand, wrist, direction, count, in_front)
+    return ArmEnd(hand, wrist, direction, count, in_front, tracked)
