@@ -17,7 +17,7 @@ import numpy as np
 from kinhand_ros.bench.frames import resize_frame, restamped
 from kinhand_ros.bench.stats import summarize
 from kinhand_ros.core.corrector import HandCorrector
-from kinhand_ros.core.types import Frame
+from kinhand_ros.core.types import Frame, FrameResult, Method
 
 FLOOR_KERNEL = 5
 STEPS = ('region', 'split', 'arms')
@@ -39,7 +39,10 @@ def time_core(frames: Sequence[Frame], warmup: int,
         ``core`` and ``median_blur`` wall-time summaries (ms), ``ratio`` (median core /
         median blur), the same as CPU time (``core_cpu``, ``median_blur_cpu``, ``cpu_ratio``),
         per-step medians ``steps_ms``, the mean ``bodies`` per timed frame, the median
-        ``table_entries`` per arm at the end, and ``pixels`` of the depth image.
+        ``table_entries`` per arm at the end, ``pixels`` of the depth image, and what the
+        core found: ``arms`` per body and frame, the share of those arms whose hand came from
+        the depth (``hands_from_depth``) and the median ``hand_pixels`` of the arms whose hand
+        the core segmented (how large the hands are in the image).
     """
     if not 0 <= warmup < len(frames):
         raise ValueError(f'warmup must leave frames to time: {warmup} of {len(frames)}')
@@ -51,12 +54,13 @@ def time_core(frames: Sequence[Frame], warmup: int,
         corrector.process(transform(frame))
     core_s, blur_s, core_cpu_s, blur_cpu_s, bodies = [], [], [], [], []
     steps = {name: [] for name in STEPS}
+    results = []
     pixels = 0
     for frame in clip[warmup:]:
         frame = transform(frame)
         _idle(idle_s)
         cpu, started = time.process_time(), time.perf_counter()
-        corrector.process(frame)
+        results.append(corrector.process(frame))
         core_s.append(time.perf_counter() - started)
         core_cpu_s.append(time.process_time() - cpu)
         _idle(idle_s)
@@ -80,7 +84,17 @@ def time_core(frames: Sequence[Frame], warmup: int,
         'cpu_ratio': core_cpu['median_ms'] / max(blur_cpu['median_ms'], 1e-6),
         'steps_ms': {name: float(np.median(values) * 1e3) for name, values in steps.items()},
         'bodies': float(np.mean(bodies)), 'pixels': pixels,
-        'table_entries': float(np.median(sizes)) if sizes else 0.0}
+        'table_entries': float(np.median(sizes)) if sizes else 0.0, **_hands(results)}
+
+
+def _hands(results: Sequence[FrameResult]) -> dict:
+    arms = [arm for result in results for body in result.bodies for arm in body.arms.values()]
+    bodies = sum(len(result.bodies) for result in results)
+    from_depth = sum(arm.hand.method == Method.DEPTH_CENTROID for arm in arms)
+    segmented = [arm.hand_pixel_count for arm in arms if arm.hand_pixel_count > 0]
+    return {'arms': len(arms) / max(bodies, 1),
+            'hands_from_depth': from_depth / max(len(arms), 1),
+            'hand_pixels': float(np.median(segmented)) if segmented else 0.0}
 
 
 def _idle(seconds: float) -> None:
@@ -139,6 +153,21 @@ def body_scaling(clips: dict[int, Sequence[Frame]], warmup: int, idle_s: float =
             figures['per_extra_body_ms'] = extra
             figures['frame_part_ms'] = reference - extra
     return results
+
+
+def range_grid(clips: dict[str, dict[str, Sequence[Frame]]], warmup: int) -> dict:
+    """Core time per frame over the medianBlur floor, for each depth size and distance.
+
+    Args:
+        clips: ``'WxH'`` -> distance (``'0.8'``, metres as text) or any other name of a
+            scene -> its clip.
+        warmup: frames processed before timing.
+
+    Returns:
+        The same keys -> ``time_core`` figures.
+    """
+    return {size: {name: time_core(frames, warmup) for name, frames in scenes.items()}
+            for size, scenes in clips.items()}
 
 
 def pixel_scaling(frames: Sequence[Frame], sizes: Sequence[tuple[int, int]],

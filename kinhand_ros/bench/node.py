@@ -1,15 +1,11 @@
-"""The node over real DDS: end-to-end latency, sustained and maximum rate, CPU use, memory.
+"""The node over real DDS: latency, loss, sustained and maximum rate, CPU use, memory.
 
-The corrector runs in its own process (``kinhand_ros.evaluation.replay.start_node``), as a
-user runs it. This process publishes pre-serialized frames (``bench.messages``) on the
-contract's input topics, re-stamped for every frame, and subscribes to the outputs raw (only
-the header stamp is read), so both sides of the measurement stay cheap. Latency is from just
-before a frame's last skeleton is published to the receipt of each of its PointStamped
-outputs (``latency``, taken in this process's callback; ``latency_dds`` is the same to the
-moment this process's DDS layer received the output, before its executor dispatched it).
-This process's receiving side stays lean (no parameter services, one wait for outputs that
-arrived together) so that its own executor adds as little as it can to the figure. A frame
-is lost when no ``skeleton_corrected`` with its stamp comes back.
+The measurements run on ``bench.harness`` (the node in its own process, fed pre-serialized
+frames from this one). ``python -m kinhand_ros.bench.node`` is the child process the bench
+starts once per Fast DDS transport (Fast DDS reads its profile once per process): it runs
+the 30 Hz latency and loss, optionally the rate ladder and the memory run, the node's own
+share of latency against the pass-through node, and the run with the reliable QoS override
+(``bench.share``), and writes its figures as JSON.
 """
 
 import argparse
@@ -20,235 +16,18 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections import defaultdict
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-from kinhand_ros.bench.frames import FRAME_PERIOD_NS, paper_frames
-from kinhand_ros.bench.messages import TOPIC_TYPES, SerializedFrame, serialize_frame, stamp_of
-from kinhand_ros.bench.stats import cpu_seconds, rss_bytes, summarize
+from kinhand_ros.bench.frames import paper_frames, standing_frames
+from kinhand_ros.bench.harness import NodeHarness, paced_run
+from kinhand_ros.bench.messages import SerializedFrame, serialize_frame
+from kinhand_ros.bench.share import reliable_override_benchmark, share_benchmark
+from kinhand_ros.bench.stats import rss_bytes
 from kinhand_ros.bench.transport import PROFILE_ENV, environment
-from kinhand_ros.evaluation.replay import (PARAMS_FILE, input_publishers, message_class,
-                                           start_node, stop_node)
 
-POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
-FRAME_TOPIC = 'skeleton_corrected'
-# A new stamp base per run keeps every run's stamps ahead of the previous one's.
-START_STAMP_NS = 1_800_000_000_000_000_000
-
-
-class NodeHarness:
-    """A corrector node in its own process, with publishers and raw output subscriptions.
-
-    Use as a context manager; ``publish`` sends one frame, ``outputs`` and ``latency_s``
-    collect what came back.
-    """
-
-    def __init__(self, ros_args: Sequence[str] = (), params_file=PARAMS_FILE,
-                 connect_timeout_s: float = 30.0) -> None:
-        """Prepare (not start) a node.
-
-        Args:
-            ros_args: extra node arguments after ``--ros-args``.
-            params_file: the parameters YAML.
-            connect_timeout_s: how long DDS discovery may take.
-        """
-        self.ros_args = tuple(ros_args)
-        self.params_file = params_file
-        self.connect_timeout_s = connect_timeout_s
-        self.process = None
-        self.context = None
-        self.node = None
-        self.executor = None
-        self.publish_time: dict[int, float] = {}
-        # The same instant on the system clock, which DDS receive timestamps are on.
-        self.publish_system_ns: dict[int, int] = {}
-        self.completed: dict[int, float] = {}
-        self.latency_s: dict[int, list[float]] = defaultdict(list)
-        self.dds_latency_s: dict[int, list[float]] = defaultdict(list)
-        self.diagnostics: dict[str, str] = {}
-        self.last_output = time.monotonic()
-        self.node_stderr = ''
-        self.node_returncode: Optional[int] = None
-        self._next_stamp_ns = START_STAMP_NS
-        self._callbacks = 0
-
-    def __enter__(self) -> 'NodeHarness':
-        self.process = start_node(self.ros_args, self.params_file)
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        try:
-            self._connect()
-        except BaseException:
-            self.__exit__(None, None, None)
-            raise
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        if self.executor is not None:
-            self.executor.shutdown()
-            self.executor = None
-        if self.node is not None:
-            self.node.destroy_node()
-            self.node = None
-        if self.context is not None:
-            rclpy.shutdown(context=self.context)
-            self.context = None
-        if self.process is not None:
-            self.node_returncode, stderr = stop_node(self.process)
-            self.node_stderr = stderr[-4000:]
-
-    def _connect(self) -> None:
-        # No parameter services: fewer entities in every wait of this process's executor,
-        # whose time would otherwise count into each received output's latency.
-        self.node = rclpy.create_node('kinhand_bench', context=self.context,
-                                      start_parameter_services=False)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.publishers = input_publishers(self.node, TOPIC_TYPES)
-        point_class = message_class('geometry_msgs/msg/PointStamped')
-        self.subscriptions = [
-            self.node.create_subscription(point_class, topic, self._on_point, reliable,
-                                          raw=True) for topic in POINT_TOPICS]
-        self.subscriptions.append(self.node.create_subscription(
-            message_class('kinhand_msgs/msg/Skeleton'), FRAME_TOPIC, self._on_frame, reliable,
-            raw=True))
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                      reliable)
-        deadline = time.monotonic() + self.connect_timeout_s
-        if not self.spin(deadline, self._connected):
-            raise RuntimeError(f'the corrector node did not connect within '
-                               f'{self.connect_timeout_s:.0f} s (exit code {self.process.poll()})')
-        # The node checks once per poll period whether the body index has a publisher.
-        self.spin(time.monotonic() + 0.3)
-
-    def _connected(self) -> bool:
-        if self.process.poll() is not None:
-            raise RuntimeError(f'the corrector node exited with {self.process.returncode}')
-        return (all(pub.get_subscription_count() > 0 for pub in self.publishers.values())
-                and all(sub.get_publisher_count() > 0 for sub in self.subscriptions))
-
-    def _on_point(self, raw: bytes, info: dict) -> None:
-        received = time.monotonic()
-        self._callbacks += 1
-        stamp = stamp_of(raw)
-        published = self.publish_time.get(stamp)
-        if published is not None:
-            self.latency_s[stamp].append(received - published)
-            self.dds_latency_s[stamp].append(
-                (info['received_timestamp'] - self.publish_system_ns[stamp]) / 1e9)
-        self.last_output = received
-
-    def _on_frame(self, raw: bytes) -> None:
-        received = time.monotonic()
-        self._callbacks += 1
-        self.completed.setdefault(stamp_of(raw), received)
-        self.last_output = received
-
-    def _on_diagnostics(self, message: DiagnosticArray) -> None:
-        self._callbacks += 1
-        for status in message.status:
-            self.diagnostics = {item.key: item.value for item in status.values}
-
-    @property
-    def pid(self) -> int:
-        """The node's process id."""
-        return self.process.pid
-
-    def publish(self, frame: SerializedFrame) -> int:
-        """Publish one frame with the next stamp; return the stamp."""
-        stamp_ns = self._next_stamp_ns
-        self._next_stamp_ns += FRAME_PERIOD_NS
-        messages = frame.stamped(stamp_ns)
-        for index, (topic, raw) in enumerate(messages):
-            if index == len(messages) - 1:
-                self.publish_system_ns[stamp_ns] = time.time_ns()
-                self.publish_time[stamp_ns] = time.monotonic()
-            self.publishers[topic].publish(raw)
-        return stamp_ns
-
-    def spin(self, deadline: float, condition: Callable[[], bool] = lambda: False) -> bool:
-        """Handle callbacks until ``condition()`` holds or the monotonic ``deadline`` passes.
-
-        Returns:
-            True when the condition held.
-        """
-        while not condition():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return False
-            self.executor.spin_once(timeout_sec=min(remaining, 0.05))
-            self._handle_ready(condition)
-        return True
-
-    def _handle_ready(self, condition: Callable[[], bool]) -> None:
-        # rclpy starts a new wait whenever spin_once's timeout changes, so the outputs that
-        # arrived together would each wait for a wait set of their own; a zero timeout
-        # handles them from one wait.
-        while not condition():
-            handled = self._callbacks
-            self.executor.spin_once(timeout_sec=0)
-            if self._callbacks == handled:
-                return
-
-    def drain(self, quiet_s: float = 0.5, limit_s: float = 10.0) -> None:
-        """Handle callbacks until no output came for ``quiet_s`` (at most ``limit_s``)."""
-        self.last_output = time.monotonic()
-        self.spin(time.monotonic() + limit_s,
-                  lambda: time.monotonic() - self.last_output > quiet_s)
-
-    def alive(self) -> None:
-        """Raise RuntimeError when the node process has exited."""
-        if self.process.poll() is not None:
-            stderr = self.process.stderr.read()[-2000:] if self.process.stderr else ''
-            raise RuntimeError(
-                f'the corrector node exited with {self.process.returncode}: {stderr}')
-
-
-def paced_run(harness: NodeHarness, frames: Sequence[SerializedFrame], count: int,
-              rate_hz: float) -> dict:
-    """Publish ``count`` frames at ``rate_hz``, wait for the outputs, and summarize.
-
-    Returns:
-        ``rate_hz``; ``achieved_hz`` (the publishing rate reached); ``frames``; ``lost``
-        (published frames without output); ``latency`` summary (ms) over every PointStamped,
-        to its callback here; ``latency_dds`` the same to its DDS receive timestamp (before
-        this process's executor dispatched it; system clock);
-        ``node_cpu`` (node CPU seconds over wall seconds, 1.0 = one core busy) and
-        ``bench_cpu`` (the same for this publishing process).
-    """
-    stamps = []
-    period = 1.0 / rate_hz
-    cpu_node, cpu_bench = cpu_seconds(harness.pid), time.process_time()
-    started = time.monotonic()
-    for index in range(count):
-        harness.spin(started + index * period)
-        stamps.append(harness.publish(frames[index % len(frames)]))
-        harness.alive()
-    published_s = time.monotonic() - started
-    harness.last_output = time.monotonic()
-    harness.spin(time.monotonic() + 10.0,
-                 lambda: all(stamp in harness.completed for stamp in stamps)
-                 or time.monotonic() - harness.last_output > 0.5)
-    done = max([harness.completed.get(stamp, started) for stamp in stamps] + [started])
-    wall = max(done, started + published_s) - started
-    node_cpu = (cpu_seconds(harness.pid) - cpu_node) / wall
-    bench_cpu = (time.process_time() - cpu_bench) / wall
-    latency = [value for stamp in stamps for value in harness.latency_s.get(stamp, [])]
-    latency_dds = [value for stamp in stamps for value in harness.dds_latency_s.get(stamp, [])]
-    lost = sum(stamp not in harness.completed for stamp in stamps)
-    harness.drain(0.3)
-    achieved = (count - 1) / published_s if count > 1 and published_s > 0 else float(rate_hz)
-    return {'rate_hz': float(rate_hz), 'achieved_hz': achieved,
-            'frames': count, 'lost': int(lost), 'latency': summarize(latency),
-            'latency_dds': summarize(latency_dds),
-            'node_cpu': float(node_cpu), 'bench_cpu': float(bench_cpu)}
+# The camera of the node-share scenes (one person standing).
+SHARE_CAMERA = 'kinect_v2'
 
 
 def node_benchmark(frames: Sequence[SerializedFrame], warmup: int, sustained: int,
@@ -378,8 +157,7 @@ def run_child(arguments: Sequence[str], profile, timeout_s: float = 1800.0) -> d
         return json.loads(out.read_text())
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Command line of the child process: run the node benchmarks, write JSON to ``--out``."""
+def _arguments(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description='node benchmarks (run by kinhand_ros.bench)')
     parser.add_argument('--frames', type=int, default=300, help='rendered clip length')
     parser.add_argument('--warmup', type=int, default=60)
@@ -389,10 +167,23 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--min-step-frames', type=int, default=60)
     parser.add_argument('--memory', default='', help='RSS checkpoints in frames, e.g. '
                         '1000,10000; empty skips the memory run')
+    parser.add_argument('--share', default='', help='distances (m) of the node-share runs '
+                        'against the pass-through node, e.g. 1,4; empty skips them')
+    parser.add_argument('--share-frames', type=int, default=72,
+                        help='rendered clip length of the node-share scenes')
+    parser.add_argument('--reliable-override', action='store_true',
+                        help='also run the corrector with its inputs overridden to reliable')
     parser.add_argument('--out', type=Path, required=True)
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Command line of the child process: run the node benchmarks, write JSON to ``--out``."""
+    args = _arguments(argv)
     clip = [serialize_frame(frame) for frame in paper_frames(args.frames)]
-    # The clip and the rendering live to the end: out of the cyclic collector's full
+    share_clips = {f'{float(d):g}': [serialize_frame(frame) for frame in standing_frames(
+        float(d), SHARE_CAMERA, args.share_frames)] for d in args.share.split(',') if d}
+    # The clips and the rendering live to the end: out of the cyclic collector's full
     # passes, which would otherwise stall a receipt now and then.
     gc.freeze()
     ladder = [float(rate) for rate in args.ladder.split(',') if rate]
@@ -400,6 +191,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     figures['latency'] = node_benchmark(
         clip, args.warmup, args.sustained, ladder,
         lambda rate: max(args.min_step_frames, int(round(rate * args.step_s))))
+    if args.reliable_override:
+        figures['reliable_override'] = reliable_override_benchmark(clip, args.warmup,
+                                                                   args.sustained)
+    if share_clips:
+        figures['share'] = share_benchmark(share_clips, args.warmup, args.sustained)
     if args.memory:
         figures['memory'] = memory_benchmark(clip, [int(c) for c in args.memory.split(',')])
     args.out.write_text(json.dumps(figures))

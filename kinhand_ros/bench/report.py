@@ -1,38 +1,33 @@
-"""The benchmark table: figures against the issue's targets, as Markdown, and as JSON."""
+"""The benchmark tables: figures against the issues' targets, as Markdown, and as JSON.
+
+``rows`` is the main table (every figure, its target and whether it was met); ``range_rows``
+is the grid of core time over the medianBlur floor by distance and depth size.
+"""
 
 import json
 import math
 from pathlib import Path
-from typing import Optional
 
 from kinhand_ros.bench.frames import FRAME_PERIOD_NS
+from kinhand_ros.bench.report_node import Row, ms as _ms, node_rows, verdict as _verdict
 
-# The targets of issue 6.
+# Issue 14's targets (issue 6's 6-bodies-over-one-body ratio is replaced by the budget of
+# six bodies over the medianBlur floor; the absolute latency target by the node's share).
 CORE_FLOOR_RATIO = 3.5
-SIX_BODY_RATIO = 2.5
-# "Linear in the pixel count": the time ratio may exceed the pixel ratio by this factor.
+SIX_BODY_FLOOR_RATIO = 6.0
+OFFLINE_OTHER_OVER_CORE = 1.0
+# Issue 6's: "linear in the pixel count" (the time ratio may exceed the pixel ratio by this
+# factor) and the offline rate.
 LINEARITY_TOLERANCE = 1.25
-LATENCY_P99_MS = 10.0
 OFFLINE_FPS = 300.0
-# "RSS does not grow": growth from the first to the last checkpoint within this share.
-RSS_GROWTH_PERCENT = 5.0
 FRAME_PERIOD_MS = FRAME_PERIOD_NS * 1e-6
 
 
-def _ms(value: float) -> str:
-    return f'{value:.2f} ms' if math.isfinite(value) else 'n/a'
-
-
-def _verdict(ok: Optional[bool]) -> str:
-    return '' if ok is None else ('met' if ok else '**missed**')
-
-
-def rows(figures: dict) -> list[tuple[str, str, str, str]]:
-    """(figure, value, target, verdict) rows of every figure that was measured."""
+def _core_rows(figures: dict) -> list[Row]:
     table = []
     core = figures.get('core')
     if core:
-        table.append(('core per frame, 1 body, 512x424 (median / p99)',
+        table.append(('core per frame, 1 body, 512x424, paper scene (median / p99)',
                       f'{_ms(core["core"]["median_ms"])} / {_ms(core["core"]["p99_ms"])}',
                       '', ''))
         table.append(('5x5 medianBlur of the same frame (median)',
@@ -54,18 +49,23 @@ def rows(figures: dict) -> list[tuple[str, str, str, str]]:
         table.append(('the machine waking: one tiny numpy call after 1/30 s idle vs warm',
                       f'{control["after_idle_us"]:.0f} us vs {control["warm_us"]:.1f} us', '',
                       ''))
+    return table
+
+
+def _body_rows(figures: dict) -> list[Row]:
+    table = []
     bodies = figures.get('bodies') or {}
     for count, item in bodies.items():
-        target, verdict = '', ''
-        if count == '6':
-            target = f'<= {SIX_BODY_RATIO}x'
-            verdict = _verdict(item['vs_one_body'] <= SIX_BODY_RATIO)
         noun = 'body' if count == '1' else 'bodies'
-        table.append((f'{count} {noun} ({item["bodies"]:.1f} reported), median / p99',
+        table.append((f'{count} {noun} walking at 2.9-4.6 m ({item["bodies"]:.1f} reported), '
+                      'median / p99',
                       f'{_ms(item["core"]["median_ms"])} / {_ms(item["core"]["p99_ms"])}, '
-                      f'{item["vs_one_body"]:.2f}x one body', target, verdict))
+                      f'{item["vs_one_body"]:.2f}x one body', '', ''))
     six = bodies.get('6') or {}
-    if 'per_extra_body_ms' in six:
+    if six:
+        table.append(('6 bodies walking at 2.9-4.6 m / medianBlur', f'{six["ratio"]:.1f}x',
+                      f'<= {SIX_BODY_FLOOR_RATIO:g}x',
+                      _verdict(six['ratio'] <= SIX_BODY_FLOOR_RATIO)))
         table.append(('6 bodies: per extra body / per-frame part',
                       f'{_ms(six["per_extra_body_ms"])} / {_ms(six["frame_part_ms"])}', '', ''))
         table.append(('6 bodies: share of the 30 Hz frame period',
@@ -77,69 +77,103 @@ def rows(figures: dict) -> list[tuple[str, str, str, str]]:
             value += f', 6 = {paced_bodies["6"]["vs_one_body"]:.2f}x one body'
         table.append((f'{" / ".join(paced_bodies)} bodies after 1/30 s idle (median)', value,
                       '', ''))
-    pixels = figures.get('pixels') or {}
-    for size, item in pixels.items():
+    return table
+
+
+def _pixel_rows(figures: dict) -> list[Row]:
+    table = []
+    for size, item in (figures.get('pixels') or {}).items():
         ok = item['linearity'] <= LINEARITY_TOLERANCE if item['pixel_ratio'] > 1 else None
         blur = _ms(item['median_blur']['median_ms'])
-        table.append((f'{size} depth, median (medianBlur)',
+        table.append((f'paper scene resized to {size}, median (medianBlur)',
                       f'{_ms(item["core"]["median_ms"])} ({blur}), {item["time_ratio"]:.2f}x '
                       f'time for {item["pixel_ratio"]:.2f}x pixels',
                       f'<= {LINEARITY_TOLERANCE:.2f} x pixel ratio' if ok is not None else '',
                       _verdict(ok)))
-    for transport, item in (figures.get('node') or {}).items():
-        if 'error' in item:
-            table.append((f'node ({transport} transport)', f'failed: {item["error"][:80]}',
-                          '', '**missed**'))
-            continue
-        latency = item['latency']
-        at_30 = latency['at_30hz']
-        ok = at_30['latency']['p99_ms'] <= LATENCY_P99_MS and at_30['lost'] == 0
-        table.append((f'node end-to-end at 30 Hz, {transport} transport (p50 / p99)',
-                      f'{_ms(at_30["latency"]["median_ms"])} / {_ms(at_30["latency"]["p99_ms"])},'
-                      f' {at_30["lost"]} of {at_30["frames"]} frames lost',
-                      f'p99 <= {LATENCY_P99_MS:.0f} ms, none lost', _verdict(ok)))
-        table.append((f'node CPU at 30 Hz, {transport} transport',
-                      f'{100 * at_30["node_cpu"]:.0f}% of one core', '', ''))
-        best = latency.get('max_rate_run')
-        if latency.get('ladder'):
-            tried = ', '.join(f'{run["rate_hz"]:.0f} Hz: {run["lost"]} lost'
-                              for run in latency['ladder'])
-            value = (f'{latency["max_rate_hz"]:.0f} Hz, CPU {100 * best["node_cpu"]:.0f}%, '
-                     f'p99 {_ms(best["latency"]["p99_ms"])} ({tried})' if best else
-                     f'none ({tried})')
-            table.append((f'node max rate without loss, {transport} transport', value, '', ''))
-        memory = item.get('memory')
-        if memory:
-            rss = memory['rss_mib']
-            first, last = str(memory['first']), str(memory['last'])
-            ok = memory['growth_percent'] <= RSS_GROWTH_PERCENT and memory['lost'] == 0
-            table.append((f'node RSS after {first} / {last} frames',
-                          f'{rss[first]:.1f} / {rss[last]:.1f} MiB '
-                          f'({memory["growth_mib"]:+.1f} MiB, {memory["growth_percent"]:+.1f}%), '
-                          f'swing table {memory["table_entries"][first]} / '
-                          f'{memory["table_entries"][last]} entries, {memory["lost"]} lost',
-                          f'growth <= {RSS_GROWTH_PERCENT:.0f}%', _verdict(ok)))
-    offline = figures.get('offline')
-    if offline:
-        if 'error' in offline:
-            table.append(('offline bag correction', f'failed: {offline["error"][:80]}', '',
-                          '**missed**'))
-        else:
-            table.append(('offline bag correction (output bag written)',
-                          f'{offline["fps"]:.0f} frames/s ({offline["frames"]} frames; core '
-                          f'{offline["core_ms_per_frame"]:.2f} ms + other '
-                          f'{offline["other_ms_per_frame"]:.2f} ms per frame)',
-                          f'>= {OFFLINE_FPS:.0f} frames/s',
-                          _verdict(offline['fps'] >= OFFLINE_FPS)))
-            table.append(('offline bag correction (no output bag)',
-                          f'{offline["fps_no_write"]:.0f} frames/s', '', ''))
     return table
 
 
+def _range_summary(figures: dict) -> list[Row]:
+    ranges = figures.get('ranges') or {}
+    singles = [(item['ratio'], f'{name} m, {size}') for size, scenes in ranges.items()
+               for name, item in scenes.items() if name != 'mix6']
+    table = []
+    if singles:
+        worst, where = max(singles)
+        met = sum(ratio <= CORE_FLOOR_RATIO for ratio, _ in singles)
+        table.append(('core / medianBlur, 1 standing body, every distance and size (worst)',
+                      f'{worst:.1f}x at {where}; {met} of {len(singles)} cells within',
+                      f'<= {CORE_FLOOR_RATIO}x', _verdict(met == len(singles))))
+    for size, scenes in ranges.items():
+        mix = scenes.get('mix6')
+        if mix:
+            table.append((f'6 bodies at 1.5-2.75 m, {size} ({mix["bodies"]:.1f} reported) / '
+                          'medianBlur',
+                          f'{mix["ratio"]:.1f}x ({_ms(mix["core"]["median_ms"])} / '
+                          f'{_ms(mix["median_blur"]["median_ms"])})',
+                          f'<= {SIX_BODY_FLOOR_RATIO:g}x',
+                          _verdict(mix['ratio'] <= SIX_BODY_FLOOR_RATIO)))
+    return table
+
+
+def _offline_rows(figures: dict) -> list[Row]:
+    offline = figures.get('offline')
+    if not offline:
+        return []
+    if 'error' in offline:
+        return [('offline bag correction', f'failed: {offline["error"][:80]}', '',
+                 '**missed**')]
+    other_over_core = offline['other_ms_per_frame'] / offline['core_ms_per_frame']
+    return [('offline bag correction (output bag written)',
+             f'{offline["fps"]:.0f} frames/s ({offline["frames"]} frames)',
+             f'>= {OFFLINE_FPS:.0f} frames/s', _verdict(offline['fps'] >= OFFLINE_FPS)),
+            ('offline: cost outside the core (read, decode, encode, write) / the core',
+             f'{other_over_core:.2f} ({_ms(offline["other_ms_per_frame"])} / '
+             f'{_ms(offline["core_ms_per_frame"])} per frame)',
+             f'<= {OFFLINE_OTHER_OVER_CORE:g}',
+             _verdict(other_over_core <= OFFLINE_OTHER_OVER_CORE)),
+            ('offline bag correction (no output bag)',
+             f'{offline["fps_no_write"]:.0f} frames/s', '', '')]
+
+
+def rows(figures: dict) -> list[Row]:
+    """(figure, value, target, verdict) rows of every figure that was measured."""
+    return (_core_rows(figures) + _body_rows(figures) + _pixel_rows(figures)
+            + _range_summary(figures) + node_rows(figures) + _offline_rows(figures))
+
+
+def _cell(item: dict) -> str:
+    verdict = 'met' if item['ratio'] <= CORE_FLOOR_RATIO else '**missed**'
+    return (f'{item["ratio"]:.1f}x {verdict} ({_ms(item["core"]["median_ms"])} / '
+            f'{_ms(item["median_blur"]["median_ms"])}; hands from depth '
+            f'{100 * item["hands_from_depth"]:.0f}%, {item["hand_pixels"]:.0f} px)')
+
+
+def range_rows(figures: dict) -> list[list[str]]:
+    """The grid: a header row of sizes, then one row per distance (``mix6``: six bodies)."""
+    ranges = figures.get('ranges') or {}
+    if not ranges:
+        return []
+    sizes = list(ranges)
+    names = list(next(iter(ranges.values())))
+    grid = [['distance'] + sizes]
+    for name in names:
+        label = '6 bodies, 1.5-2.75 m' if name == 'mix6' else f'{name} m'
+        grid.append([label] + [_cell(ranges[size][name]) for size in sizes])
+    return grid
+
+
 def markdown(figures: dict) -> str:
-    """The table as Markdown, preceded by the machine."""
+    """The tables as Markdown, followed by the machine."""
     lines = ['| figure | value | target | |', '|---|---|---|---|']
     lines += [f'| {a} | {b} | {c} | {d} |' for a, b, c, d in rows(figures)]
+    grid = range_rows(figures)
+    if grid:
+        lines += ['', 'Core per frame over one 5x5 medianBlur of the same frame (median core /'
+                  f' median medianBlur; target <= {CORE_FLOOR_RATIO}x for one body, '
+                  f'<= {SIX_BODY_FLOOR_RATIO:g}x for six):', '',
+                  '| ' + ' | '.join(grid[0]) + ' |', '|' + '---|' * len(grid[0])]
+        lines += ['| ' + ' | '.join(row) + ' |' for row in grid[1:]]
     machine = figures.get('machine') or {}
     if machine:
         lines += ['', 'Machine: ' + ', '.join(f'{key} {value}' for key, value in machine.items())]

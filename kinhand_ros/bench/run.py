@@ -12,7 +12,7 @@ from kinhand_ros.bench import core, frames, messages, node, offline, stats, tran
 PIXEL_SIZES = ((512, 424), (640, 576), (1024, 1024))
 BODY_COUNTS = (1, 2, 6)
 TRANSPORTS = ('default', 'large_shm')
-SECTIONS = ('core', 'bodies', 'pixels', 'node', 'offline')
+SECTIONS = ('core', 'bodies', 'pixels', 'ranges', 'node', 'offline')
 # The idle between two frames of a 30 Hz camera, for the paced core figure.
 IDLE_S = frames.FRAME_PERIOD_NS * 1e-9
 
@@ -36,6 +36,12 @@ class Plan:
         transports: DDS transports the node runs over ('default', 'large_shm').
         offline_frames: frames of the offline bag.
         control_repeats: tiny numpy calls timed after idle and warm (the wake-up cost).
+        range_frames: rendered frames of each standing scene (a clip that loops).
+        range_plays: how often each standing clip is played: the first play is the
+            warm-up, the others are timed.
+        range_distances: distances (m) of the one standing person.
+        share_distances: distances (m) of the node-share runs (corrector vs pass-through).
+        share_frames: rendered frames of each node-share scene.
     """
 
     core_frames: int = 330
@@ -52,22 +58,48 @@ class Plan:
     transports: tuple[str, ...] = TRANSPORTS
     offline_frames: int = 600
     control_repeats: int = 150
+    range_frames: int = frames.LOOP_FRAMES
+    range_plays: int = 3
+    range_distances: tuple[float, ...] = frames.RANGES_M
+    share_distances: tuple[float, ...] = (1.0, 4.0)
+    share_frames: int = frames.LOOP_FRAMES
 
 
 QUICK = Plan(core_frames=6, core_warmup=2, crowd_frames=4, crowd_warmup=1, node_frames=6,
              node_warmup=3, node_sustained=6, ladder=(60,), step_s=0.1, min_step_frames=6,
-             memory=(8, 16), transports=('large_shm',), offline_frames=6,
-             control_repeats=4)
+             memory=(8, 16), offline_frames=6,
+             control_repeats=4, range_frames=3, range_plays=2, range_distances=(0.8,),
+             share_distances=(1.0,), share_frames=3)
 
 
-def _node_arguments(plan: Plan, memory: bool) -> list[str]:
+def _node_arguments(plan: Plan, large_shm: bool) -> list[str]:
+    """The child's arguments: the shipped profile also gets the rate ladder, the memory run
+    and the node's share; the default transport the reliable override."""
     arguments = ['--frames', str(plan.node_frames), '--warmup', str(plan.node_warmup),
                  '--sustained', str(plan.node_sustained), '--step-s', str(plan.step_s),
                  '--min-step-frames', str(plan.min_step_frames)]
-    if memory:
+    if large_shm:
         arguments += ['--ladder', ','.join(f'{rate:g}' for rate in plan.ladder),
-                      '--memory', ','.join(str(c) for c in plan.memory)]
+                      '--memory', ','.join(str(c) for c in plan.memory),
+                      '--share', ','.join(f'{d:g}' for d in plan.share_distances),
+                      '--share-frames', str(plan.share_frames)]
+    else:
+        arguments.append('--reliable-override')
     return arguments
+
+
+def _ranges(plan: Plan, log: Callable[[str], None]) -> dict:
+    """One person standing at each distance, and six at a mix, at each depth size."""
+    clips: dict[str, dict[str, list]] = {}
+    for size, camera in frames.CAMERA_SIZES.items():
+        log(f'standing scenes at {size} (rendered once into the fixture cache)')
+        clips[size] = {f'{d:g}': frames.standing_frames(d, camera, plan.range_frames)
+                       for d in plan.range_distances}
+        clips[size]['mix6'] = frames.mixed_crowd_frames(camera, plan.range_frames)
+    log('core per frame against the medianBlur floor at every distance and size')
+    played = {size: {name: clip * plan.range_plays for name, clip in scenes.items()}
+              for size, scenes in clips.items()}
+    return core.range_grid(played, plan.range_frames)
 
 
 def run(plan: Plan, sections: tuple[str, ...] = SECTIONS,
@@ -103,9 +135,13 @@ def run(plan: Plan, sections: tuple[str, ...] = SECTIONS,
     if 'pixels' in sections:
         log('core scaling with the depth size')
         figures['pixels'] = core.pixel_scaling(paper, PIXEL_SIZES, plan.core_warmup)
+    if 'ranges' in sections:
+        figures['ranges'] = _ranges(plan, log)
     if 'node' in sections:
         figures['node'] = {}
         profile = transport.large_shm_profile()
+        for distance in plan.share_distances:  # into the fixture cache, for the child
+            frames.standing_frames(distance, node.SHARE_CAMERA, plan.share_frames)
         for name in plan.transports:
             log(f'node over DDS, {name} transport')
             figures['node'][name] = node.run_child(

@@ -9,6 +9,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from kinhand_ros.core.types import Intrinsics
+
 
 @dataclass(frozen=True)
 class SceneConfig:
@@ -47,6 +49,9 @@ class SceneConfig:
         hand_noise_m: per-axis sigma of the TRACKED hand joint's noise at 2 m.
         joint_noise_m: per-axis sigma of the other joints' noise at 2 m.
         noise_time_constant_s: time constant of the tracker noise's correlation.
+        camera: the depth camera's size and intrinsics, a key of ``CAMERAS``
+            (``kinect_v2``, 512x424, is the default; the others render the same scene at
+            another resolution and field of view).
     """
 
     seed: int = 0
@@ -79,6 +84,8 @@ class SceneConfig:
     hand_noise_m: float = 0.0065
     joint_noise_m: float = 0.008
     noise_time_constant_s: float = 0.15
+    # The depth camera (issue 14: the bench's three depth sizes).
+    camera: str = 'kinect_v2'
 
     @property
     def n_bodies(self) -> int:
@@ -107,10 +114,16 @@ class SceneConfig:
             (0.0 <= self.out_of_plane_deg <= 60.0, 'out_of_plane_deg must be 0-60'),
             (1 <= self.n_bodies <= 6, 'a Kinect tracks 1-6 bodies'),
             (self.warmup_s >= 0.0, 'warmup_s must be >= 0'),
+            (self.camera in CAMERAS, f'camera must be one of {", ".join(CAMERAS)}'),
         ]
         for ok, reason in checks:
             if not ok:
                 raise ValueError(reason)
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        """Return the depth camera's intrinsics (``CAMERAS[camera]``)."""
+        return CAMERAS[self.camera]
 
     def replace(self, **changes: Any) -> 'SceneConfig':
         """Return a copy with ``changes`` applied."""
@@ -131,6 +144,16 @@ class SceneConfig:
             kept['lateral_offsets_m'] = tuple(float(x) for x in kept['lateral_offsets_m'])
         return cls(**kept)
 
+
+# The depth cameras a scene can be seen by (issue 14). Kinect v1 at 320x240 as its SDK
+# projects (the UTD-MHAD recordings; cx 159 once the image is un-mirrored); the Azure
+# Kinect's narrow field of view, unbinned, with one real device's calibration (its
+# principal point sits off the image centre, as on every unit).
+CAMERAS: dict[str, Intrinsics] = {
+    'kinect_v1': Intrinsics(285.63, 285.63, 159.0, 120.0, 320, 240),
+    'kinect_v2': Intrinsics.kinect_v2(),
+    'azure_kinect_nfov': Intrinsics(503.93, 503.98, 332.06, 325.88, 640, 576),
+}
 
 SCENES: dict[str, SceneConfig] = {
     # The paper's protocol: one person, 4 m away, walking toward a camera 0.8 m high,

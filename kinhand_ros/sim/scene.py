@@ -103,7 +103,7 @@ def part_label(slot: int, part: Part) -> int:
 
 def body_plans(cfg: SceneConfig, rng: np.random.Generator) -> list[BodyPlan]:
     """Return the people of a scene: the walkers toward the camera, then the crossing one."""
-    intrinsics = Intrinsics.kinect_v2()
+    intrinsics = cfg.intrinsics
     ids = KINECT_ID_BASE + rng.choice(np.arange(1, 5000), size=cfg.n_bodies, replace=False)
     plans = []
     for index, offset in enumerate(cfg.lateral_offsets_m):
@@ -196,7 +196,7 @@ def generate(config: SceneConfig, labels: bool = False) -> Iterator[SimFrame]:
     seeds = np.random.SeedSequence(config.seed).spawn(3)
     plan_rng, tracker_rng, sensor_rng = (np.random.default_rng(s) for s in seeds)
     plans = body_plans(config, plan_rng)
-    intrinsics = Intrinsics.kinect_v2()
+    intrinsics = config.intrinsics
     grid = RayGrid(intrinsics)
     radial = _radial(intrinsics)
     tracker = KinectTracker(config, tracker_rng)

@@ -1,0 +1,140 @@
+"""A pass-through node: the corrector's floor over DDS, for the node's own share of latency.
+
+    python -m kinhand_ros.bench.passthrough [--ros-args ...]
+
+A benchmark tool, not a shipped node. It subscribes to the corrector's inputs with the same
+QoS (sensor data, the same queue depths), decodes them with the same ``conversions`` CDR
+readers, pairs them with the same ``StampSynchronizer`` (the same settings, the same 20 ms
+poll of its bounded waits and of whether the body index has a publisher), and, as soon as a
+frame is complete, publishes the raw tracker's hands and wrists of the frame's first body on
+``hand_*``/``wrist_*`` (PointStamped, serialized as the corrector's are) and every raw
+skeleton on ``skeleton_corrected``. No core, no correction. The corrector's end-to-end
+latency less this node's, measured in the same run over the same transport, is what the
+corrector itself adds (the core, the conversion to a frame, its outputs).
+"""
+
+import gc
+import signal
+import sys
+import threading
+import time
+from typing import Any, Optional
+
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import CameraInfo, Image
+
+from kinhand_msgs.msg import Skeleton
+from kinhand_ros import conversions
+from kinhand_ros.core.joints import ARMS, Side
+from kinhand_ros.node import POINT_TOPICS, SYNC_POLL_PERIOD_S, _sensor_qos
+from kinhand_ros.node_config import NodeConfig
+from kinhand_ros.sync import StampSynchronizer, SyncedFrame
+
+NODE_NAME = 'passthrough'
+# topic -> the raw skeleton's joint published on it.
+POINT_JOINTS = {f'{kind}_{side.name.lower()}': int(getattr(ARMS[side], kind))
+                for kind in ('hand', 'wrist') for side in Side}
+
+
+class PassThroughNode(Node):
+    """Pairs the corrector's inputs as it does and publishes the raw hands and wrists."""
+
+    def __init__(self, settings: NodeConfig = NodeConfig()) -> None:
+        """Connect every topic with the corrector's QoS and synchronizer settings."""
+        super().__init__(NODE_NAME)
+        self._settings = settings
+        self._sync = StampSynchronizer(settings.sync_tolerance_ns, settings.sync_max_wait_ns,
+                                       settings.sync_buffer_frames)
+        self.frames_published = 0
+        sensor_qos = _sensor_qos(settings.input_queue_depth)
+        self.create_subscription(Image, 'depth/image_raw', self._on_depth, sensor_qos,
+                                 raw=True)
+        self.create_subscription(CameraInfo, 'depth/camera_info', self._on_camera_info,
+                                 sensor_qos, raw=True)
+        self.create_subscription(Skeleton, 'skeleton', self._on_skeleton,
+                                 _sensor_qos(settings.skeleton_queue_depth), raw=True)
+        self._body_index_sub = self.create_subscription(
+            Image, 'body_index/image_raw', self._on_body_index, sensor_qos, raw=True)
+        output_qos = QoSProfile(depth=settings.output_queue_depth,
+                                reliability=ReliabilityPolicy.RELIABLE)
+        self._point_pubs = {topic: self.create_publisher(PointStamped, topic, output_qos)
+                            for topic in POINT_TOPICS}
+        self._skeleton_pub = self.create_publisher(Skeleton, 'skeleton_corrected', output_qos)
+        self.create_timer(SYNC_POLL_PERIOD_S, self._on_poll)
+
+    def _on_depth(self, raw: bytes) -> None:
+        msg = conversions.image_from_cdr(raw)
+        self._publish(self._sync.add_depth(conversions.stamp_to_ns(msg.header.stamp), raw,
+                                           time.monotonic_ns()))
+
+    def _on_body_index(self, raw: bytes) -> None:
+        msg = conversions.image_from_cdr(raw)
+        self._publish(self._sync.add_body_index(conversions.stamp_to_ns(msg.header.stamp), raw,
+                                                time.monotonic_ns()))
+
+    def _on_skeleton(self, raw: bytes) -> None:
+        msg = conversions.skeleton_from_cdr(raw)
+        self._publish(self._sync.add_skeleton(conversions.stamp_to_ns(msg.header.stamp),
+                                              int(msg.body_id), (raw, msg),
+                                              time.monotonic_ns()))
+
+    def _on_camera_info(self, raw: bytes) -> None:
+        conversions.camera_info_from_cdr(raw)  # read, as the corrector reads a new one
+
+    def _on_poll(self) -> None:
+        expect = (self._settings.body_index_mode == 'auto'
+                  and self._body_index_sub.get_publisher_count() > 0)
+        self._sync.expect_body_index = expect
+        self._publish(self._sync.poll(time.monotonic_ns()))
+
+    def _publish(self, frames: list[SyncedFrame]) -> None:
+        for synced in frames:
+            if not synced.skeletons or not self.context.ok():
+                continue
+            first_raw, first = synced.skeletons[0]
+            prefix = conversions.cdr_header(conversions.make_header(
+                synced.stamp_ns, first.header.frame_id))
+            for topic, joint in POINT_JOINTS.items():
+                self._point_pubs[topic].publish(
+                    conversions.point_payload(prefix, first.positions[joint]))
+            for raw, _ in synced.skeletons:
+                self._skeleton_pub.publish(raw)
+            self.frames_published += 1
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    """Run the pass-through node until SIGINT/SIGTERM; return the exit code."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    node = None
+    try:
+        node = PassThroughNode()
+        wake = node.create_guard_condition(lambda: None)
+
+        def request_stop(signum: int, frame: Any) -> None:
+            stop.set()
+            wake.trigger()
+
+        signal.signal(signal.SIGINT, request_stop)
+        signal.signal(signal.SIGTERM, request_stop)
+        gc.freeze()  # as the corrector does
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=1.0)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
