@@ -4,14 +4,26 @@ finite. Timings are never asserted (they belong to BENCHMARKS.md, not to CI)."""
 import json
 import math
 import os
+import time
 
 import numpy as np
 import pytest
+import rclpy
+import yaml
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import SingleThreadedExecutor
 
 from kinhand_ros.bench import frames, messages, stats
 from kinhand_ros.bench.__main__ import main
-from kinhand_ros.bench.report import markdown, rows
-from kinhand_ros.bench.run import BODY_COUNTS, PIXEL_SIZES, QUICK
+from kinhand_ros.bench.passthrough import PassThroughNode
+from kinhand_ros.bench.report import markdown, range_rows, rows
+from kinhand_ros.bench.run import BODY_COUNTS, PIXEL_SIZES, QUICK, TRANSPORTS
+from kinhand_ros.bench.share import OVERRIDDEN_TOPICS, override_params
+from kinhand_ros.core.joints import Joint
+from kinhand_ros.core.types import Intrinsics
+from kinhand_ros.evaluation.replay import input_publishers
+from kinhand_ros.sim import SceneConfig
+from kinhand_ros.sim.config import CAMERAS
 
 
 def _numbers(value, path='figures'):
@@ -36,16 +48,22 @@ def quick_run(tmp_path_factory):
 
 
 def test_every_section_is_measured(quick_run):
-    for section in ('machine', 'core', 'core_paced', 'bodies', 'bodies_paced', 'pixels', 'node',
-                    'offline'):
+    for section in ('machine', 'core', 'core_paced', 'bodies', 'bodies_paced', 'pixels',
+                    'ranges', 'node', 'offline'):
         assert section in quick_run, section
     assert set(quick_run['bodies']) == {str(count) for count in BODY_COUNTS}
     assert set(quick_run['pixels']) == {f'{w}x{h}' for w, h in PIXEL_SIZES}
-    assert set(quick_run['node']) == set(QUICK.transports)
+    assert set(quick_run['ranges']) == set(frames.CAMERA_SIZES)
+    for scenes in quick_run['ranges'].values():
+        assert set(scenes) == {f'{d:g}' for d in QUICK.range_distances} | {'mix6'}
+    assert set(quick_run['node']) == set(QUICK.transports) == set(TRANSPORTS)
     for item in quick_run['node'].values():
         assert 'error' not in item, item.get('error')
         assert {'at_30hz', 'ladder', 'max_rate_hz'} <= set(item['latency'])
-        assert set(item['memory']['rss_mib']) == {str(c) for c in QUICK.memory}
+    shipped, default = quick_run['node']['large_shm'], quick_run['node']['default']
+    assert set(shipped['memory']['rss_mib']) == {str(c) for c in QUICK.memory}
+    assert set(shipped['share']) == {f'{d:g}' for d in QUICK.share_distances}
+    assert 'reliable_override' in default and 'share' not in default
     assert 'error' not in quick_run['offline']
 
 
@@ -60,7 +78,20 @@ def test_every_figure_is_finite_and_none_is_missing(quick_run):
         elif isinstance(value, list):
             for index, item in enumerate(value):
                 yield from nulls(item, f'{path}[{index}]')
-    assert list(nulls(quick_run)) == []
+    # Except where the default transport lost frames: no best rate without loss when even
+    # 30 Hz lost some, and no latency for a run that lost every frame.
+    expected = []
+    for name, item in quick_run['node'].items():
+        runs = {'latency.at_30hz': item['latency']['at_30hz']}
+        if 'reliable_override' in item:
+            runs['reliable_override.at_30hz'] = item['reliable_override']['at_30hz']
+        if runs['latency.at_30hz']['lost'] > 0:
+            expected.append(f'figures.node.{name}.latency.max_rate_run')
+        expected += [f'figures.node.{name}.{where}.{summary}.{figure}'
+                     for where, run in runs.items() if run['lost'] == run['frames']
+                     for summary in ('latency', 'latency_dds')
+                     for figure in ('median_ms', 'p99_ms', 'mean_ms')]
+    assert sorted(nulls(quick_run)) == sorted(expected)
     numbers = dict(_numbers(quick_run))
     assert all(math.isfinite(value) for value in numbers.values())
 
@@ -88,15 +119,121 @@ def test_the_quick_run_really_ran(quick_run):
     assert quick_run['offline']['frames'] == QUICK.offline_frames
 
 
+def test_every_range_cell_timed_its_own_size(quick_run):
+    timed = QUICK.range_frames * (QUICK.range_plays - 1)
+    for size, scenes in quick_run['ranges'].items():
+        width, height = (int(side) for side in size.split('x'))
+        for name, item in scenes.items():
+            assert item['pixels'] == width * height, (size, name)
+            assert item['core']['n'] == timed and item['median_blur']['n'] == timed
+            assert item['bodies'] == (6.0 if name == 'mix6' else 1.0), (size, name)
+            assert item['arms'] > 0 and 0 <= item['hands_from_depth'] <= 1
+
+
+def test_the_share_compares_the_corrector_with_the_pass_through(quick_run):
+    for item in quick_run['node']['large_shm']['share'].values():
+        mine, floor = item['corrector'], item['passthrough']
+        for run in (mine, floor):
+            assert run['frames'] == QUICK.node_sustained and run['latency']['n'] > 0
+        assert item['share_p99_ms'] == pytest.approx(
+            mine['latency']['p99_ms'] - floor['latency']['p99_ms'])
+        assert item['p99_ratio'] == pytest.approx(
+            mine['latency']['p99_ms'] / floor['latency']['p99_ms'])
+
+
+def test_the_reliable_override_reports_what_the_node_applied(quick_run):
+    override = quick_run['node']['default']['reliable_override']
+    reliability = override['subscription_reliability']
+    # Every input the override names was found on the graph, with the node's QoS.
+    assert set(reliability) == set(OVERRIDDEN_TOPICS)
+    assert set(reliability.values()) <= {'reliable', 'best_effort'}, reliability
+    assert override['override_applied'] == all(v == 'reliable' for v in reliability.values())
+    assert override['at_30hz']['frames'] == QUICK.node_sustained
+    row = next(value for name, value, _, _ in rows(quick_run) if 'overridden' in name)
+    assert ('NOT APPLIED' in row) != override['override_applied']
+
+
 def test_the_table_has_a_row_per_figure_with_a_verdict_for_each_target(quick_run):
     table = rows(quick_run)
     verdicts = [verdict for _, _, target, verdict in table if target]
-    # core ratio, six bodies, two larger depth sizes, latency, memory, offline.
-    assert len(verdicts) == 7
+    sizes = len(frames.CAMERA_SIZES)
+    # core ratio, six walking bodies, two larger resized sizes, every range cell (one row),
+    # six mixed bodies per size, loss under the shipped profile and under the override, the
+    # share per distance, memory, offline rate and offline ratio.
+    assert len(verdicts) == 1 + 1 + 2 + 1 + sizes + 2 + len(QUICK.share_distances) + 1 + 2
     assert all(verdict in ('met', '**missed**') for verdict in verdicts)
+    grid = range_rows(quick_run)
+    assert grid[0] == ['distance', *frames.CAMERA_SIZES]
+    assert len(grid) == 1 + len(QUICK.range_distances) + 1
+    assert all(cell.split()[1] in ('met', '**missed**') for row in grid[1:] for cell in row[1:])
     text = markdown(quick_run)
     assert text.startswith('| figure | value | target |')
+    assert '| distance | 320x240 | 512x424 | 640x576 |' in text
     assert 'nproc' in text
+
+
+def test_the_override_params_file_names_the_ros_parameters(tmp_path):
+    def flatten(tree, prefix=''):
+        for key, value in tree.items():
+            name = f'{prefix}.{key}' if prefix else key
+            yield from flatten(value, name) if isinstance(value, dict) else [(name, value)]
+    loaded = yaml.safe_load(override_params(tmp_path / 'override.yaml').read_text())
+    parameters = dict(flatten(loaded['corrector']['ros__parameters']))
+    assert parameters == {f'qos_overrides.{topic}.subscription.reliability': 'reliable'
+                          for topic in OVERRIDDEN_TOPICS}
+
+
+def test_the_pass_through_publishes_the_raw_hands_and_wrists_of_a_complete_frame():
+    frame = frames.paper_frames(1)[0]
+    serialized = messages.serialize_frame(frame)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    received = {}
+    try:
+        node = PassThroughNode(context=context)
+        feeder = rclpy.create_node('kinhand_bench_test_feeder', context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.add_node(feeder)
+        publishers = input_publishers(feeder, messages.TOPIC_TYPES)
+        for topic in ('hand_left', 'wrist_right'):
+            feeder.create_subscription(PointStamped, topic,
+                                       lambda msg, topic=topic: received.setdefault(topic, msg),
+                                       10)
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and not all(
+                p.get_subscription_count() for p in publishers.values()):
+            executor.spin_once(timeout_sec=0.05)
+        for topic, raw in serialized.messages:
+            publishers[topic].publish(raw)
+        while time.monotonic() < deadline and len(received) < 2:
+            executor.spin_once(timeout_sec=0.05)
+        executor.shutdown()
+        node.destroy_node()
+        feeder.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    assert set(received) == {'hand_left', 'wrist_right'}
+    body = frame.skeletons[0]
+    for topic, joint in (('hand_left', Joint.HAND_LEFT), ('wrist_right', Joint.WRIST_RIGHT)):
+        point = received[topic].point
+        assert [point.x, point.y, point.z] == pytest.approx(body.positions[joint])
+        assert received[topic].header.stamp.sec * 10**9 + received[
+            topic].header.stamp.nanosec == frame.stamp_ns
+
+
+def test_the_sim_cameras_render_their_own_size():
+    assert SceneConfig().intrinsics == Intrinsics.kinect_v2()  # the default is unchanged
+    assert CAMERAS['kinect_v1'] == Intrinsics(285.63, 285.63, 159.0, 120.0, 320, 240)
+    for camera, intrinsics in CAMERAS.items():
+        clip = frames.standing_frames(2.0, camera, 2)
+        assert clip[0].depth.shape == (intrinsics.height, intrinsics.width), camera
+        assert clip[0].intrinsics == intrinsics
+        # The person is there: their spine projects onto their own body index.
+        uv = np.rint(intrinsics.project(clip[0].skeletons[0].positions[Joint.SPINE_MID]))
+        assert clip[0].body_index[int(uv[1]), int(uv[0])] != 255, camera
+    with pytest.raises(ValueError, match='camera'):
+        SceneConfig(camera='kinect_v3').validate()
 
 
 def test_restamping_changes_only_the_stamp():

@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from kinhand_ros.bench.soak import soak_scene
+from kinhand_ros.bench.soak_driver import soak_scene
 from kinhand_ros.core.config import CorrectorConfig
 
 SECONDS = 10

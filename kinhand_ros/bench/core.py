@@ -58,16 +58,9 @@ def time_core(frames: Sequence[Frame], warmup: int,
     pixels = 0
     for frame in clip[warmup:]:
         frame = transform(frame)
-        _idle(idle_s)
-        cpu, started = time.process_time(), time.perf_counter()
-        results.append(corrector.process(frame))
-        core_s.append(time.perf_counter() - started)
-        core_cpu_s.append(time.process_time() - cpu)
-        _idle(idle_s)
-        cpu, started = time.process_time(), time.perf_counter()
-        cv2.medianBlur(frame.depth, FLOOR_KERNEL)
-        blur_s.append(time.perf_counter() - started)
-        blur_cpu_s.append(time.process_time() - cpu)
+        results.append(_timed(corrector.process, frame, idle_s, core_s, core_cpu_s))
+        _timed(lambda item: cv2.medianBlur(item.depth, FLOOR_KERNEL), frame, idle_s, blur_s,
+               blur_cpu_s)
         timings = corrector.timings()
         for name in STEPS:
             steps[name].append(timings.get(name, 0.0))
@@ -95,6 +88,16 @@ def _hands(results: Sequence[FrameResult]) -> dict:
     return {'arms': len(arms) / max(bodies, 1),
             'hands_from_depth': from_depth / max(len(arms), 1),
             'hand_pixels': float(np.median(segmented)) if segmented else 0.0}
+
+
+def _timed(call: Callable, frame: Frame, idle_s: float, wall_s: list, cpu_s: list):
+    """``call(frame)`` after ``idle_s`` of sleep; its wall and CPU times are appended."""
+    _idle(idle_s)
+    cpu, started = time.process_time(), time.perf_counter()
+    result = call(frame)
+    wall_s.append(time.perf_counter() - started)
+    cpu_s.append(time.process_time() - cpu)
+    return result
 
 
 def _idle(seconds: float) -> None:

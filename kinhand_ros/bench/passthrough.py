@@ -44,9 +44,14 @@ POINT_JOINTS = {f'{kind}_{side.name.lower()}': int(getattr(ARMS[side], kind))
 class PassThroughNode(Node):
     """Pairs the corrector's inputs as it does and publishes the raw hands and wrists."""
 
-    def __init__(self, settings: NodeConfig = NodeConfig()) -> None:
-        """Connect every topic with the corrector's QoS and synchronizer settings."""
-        super().__init__(NODE_NAME)
+    def __init__(self, settings: NodeConfig = NodeConfig(), **kwargs: Any) -> None:
+        """Connect every topic with the corrector's QoS and synchronizer settings.
+
+        Args:
+            settings: the corrector's settings whose QoS and synchronizer are mirrored.
+            **kwargs: passed to ``rclpy.node.Node`` (a context, for instance).
+        """
+        super().__init__(NODE_NAME, **kwargs)
         self._settings = settings
         self._sync = StampSynchronizer(settings.sync_tolerance_ns, settings.sync_max_wait_ns,
                                        settings.sync_buffer_frames)

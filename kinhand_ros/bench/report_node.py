@@ -14,9 +14,9 @@ TRANSPORT_NAMES = {'default': 'default Fast DDS transport (512 KB shm segment)',
                    'large_shm': 'shipped profile params/fastdds_kinect.xml'}
 
 
-def ms(value: float) -> str:
-    """A duration in milliseconds as the table prints it."""
-    return f'{value:.2f} ms' if math.isfinite(value) else 'n/a'
+def ms(value: Optional[float]) -> str:
+    """A duration in milliseconds as the table prints it (None: JSON's NaN, none measured)."""
+    return f'{value:.2f} ms' if value is not None and math.isfinite(value) else 'n/a'
 
 
 def verdict(ok: Optional[bool]) -> str:

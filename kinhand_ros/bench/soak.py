@@ -26,37 +26,21 @@ alive without a traceback), 1 otherwise.
 """
 
 import argparse
-import collections
 import json
 import os
-import signal
-import subprocess
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from kinhand_ros.bench.messages import TOPIC_TYPES, SerializedFrame, serialize_frame, stamp_of
+from kinhand_ros.bench.soak_driver import SoakDriver, render_clip, start_node, stop_node
 from kinhand_ros.bench.stats import cpu_seconds, rss_bytes
 from kinhand_ros.bench.transport import PROFILE_ENV, large_shm_profile
 from kinhand_ros.core.config import CorrectorConfig
-from kinhand_ros.evaluation.replay import input_publishers, message_class
 from kinhand_ros.node_config import NodeConfig
-from kinhand_ros.sim import SceneConfig
-from kinhand_ros.sim.bag import cached_scene, read_frames
 
-REPO = Path(__file__).resolve().parents[2]
-# People side by side, standing 2.4-2.8 m from the camera (so they stay in view for ever).
-LATERAL_OFFSETS_M = (-0.55, 0.6, 0.0, -1.2)
-# The clip is two swing periods long (the default period is 1.2 s), so it loops seamlessly.
-CLIP_FRAMES = 72
 # The soak's stamps start here; a new run's stamps never go back behind an older run's.
 START_STAMP_NS = 1_900_000_000_000_000_000
 # RSS growth after the warm-up that still counts as flat (allocator noise, DDS pools).
@@ -107,148 +91,6 @@ class SoakResult:
         return values
 
 
-def soak_scene(bodies: int, seed: int = 21) -> SceneConfig:
-    """A scene of ``bodies`` people standing side by side, swinging both arms."""
-    if not 1 <= bodies <= len(LATERAL_OFFSETS_M):
-        raise ValueError(f'bodies must be 1-{len(LATERAL_OFFSETS_M)}, got {bodies}')
-    return SceneConfig(seed=seed, n_frames=CLIP_FRAMES, lateral_offsets_m=LATERAL_OFFSETS_M[
-        :bodies], start_distance_m=2.4, min_distance_m=2.4, walking_speed_mps=0.0,
-        warmup_s=0.0, height_m=1.75)
-
-
-def render_clip(bodies: int) -> list[SerializedFrame]:
-    """The clip every soak plays, serialized once; every frame holds ``bodies`` skeletons.
-
-    It is rendered once into the simulator's fixture cache (``.cache/kinhand``) and read
-    back from there afterwards.
-    """
-    path = cached_scene(soak_scene(bodies), f'soak{bodies}')
-    clip = [serialize_frame(frame) for frame in read_frames(path)]
-    counts = {sum(topic == 'skeleton' for topic, _ in frame.messages) for frame in clip}
-    if counts != {bodies}:
-        raise RuntimeError(f'the soak clip does not show {bodies} bodies in every frame: '
-                           f'{sorted(counts)}')
-    return clip
-
-
-def start_node(log_path: Path, env: dict[str, str], namespace: str,
-               ros_args: Sequence[str] = ()) -> subprocess.Popen:
-    """Start the corrector in ``namespace`` in its own process, its output into ``log_path``.
-
-    The node runs with its declared defaults (those of ``params/corrector.yaml``); a
-    namespace of its own keeps it apart from any other corrector on the DDS domain.
-    """
-    command = [sys.executable, '-m', 'kinhand_ros.node', '--ros-args', '-r',
-               f'__ns:={namespace}', *ros_args]
-    log = open(log_path, 'w')
-    try:
-        return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, cwd=REPO,
-                                env=dict(env, PYTHONUNBUFFERED='1'))
-    finally:
-        log.close()
-
-
-def stop_node(process: subprocess.Popen, timeout_s: float = 20.0) -> int:
-    """SIGINT, then SIGKILL when it hangs; return the exit code."""
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-    try:
-        return process.wait(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        return process.wait(timeout=10)
-
-
-class SoakDriver:
-    """Publishes the clip on the input topics and records what the node sends back."""
-
-    def __init__(self, bodies: int, namespace: str, connect_timeout_s: float = 40.0) -> None:
-        self.bodies = bodies
-        self.connect_timeout_s = connect_timeout_s
-        self.status_name = f'{namespace}/corrector: hand correction'
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('kinhand_soak', namespace=namespace,
-                                      context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.publishers = input_publishers(self.node, TOPIC_TYPES)
-        self.outputs = self.node.create_subscription(
-            message_class('kinhand_msgs/msg/Skeleton'), 'skeleton_corrected', self._on_output,
-            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE), raw=True)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-        self.publish_time: dict[int, float] = {}
-        self.received: collections.Counter = collections.Counter()
-        self.latency_s: list[float] = []
-        self.diagnostics: dict[str, str] = {}
-        self.diagnostics_count = 0
-        self.table_sizes_max: dict[str, int] = {}
-        self.core_ms_max = {'p50': float('nan'), 'p99': float('nan')}
-        self.last_output = time.monotonic()
-
-    def _on_output(self, raw: bytes) -> None:
-        stamp = stamp_of(raw)
-        self.received[stamp] += 1
-        now = time.monotonic()
-        self.last_output = now
-        if self.received[stamp] == self.bodies and stamp in self.publish_time:
-            self.latency_s.append(now - self.publish_time[stamp])
-
-    def _on_diagnostics(self, message) -> None:
-        for status in message.status:
-            if status.name != self.status_name:
-                continue  # another corrector on this domain
-            values = {item.key: item.value for item in status.values}
-            self.diagnostics = values
-            self.diagnostics_count += 1
-            for key, value in values.items():
-                if key.startswith('swing table') and value.isdigit():
-                    self.table_sizes_max[key] = max(self.table_sizes_max.get(key, 0),
-                                                    int(value))
-            for name in self.core_ms_max:
-                try:
-                    value = float(values.get(f'core time {name} (ms)', 'nan'))
-                except ValueError:
-                    continue
-                if np.isfinite(value):
-                    self.core_ms_max[name] = np.nanmax([self.core_ms_max[name], value])
-
-    def spin_until(self, deadline: float, condition=lambda: False) -> bool:
-        """Handle callbacks until ``condition()`` holds or the monotonic ``deadline``."""
-        while not condition():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return False
-            self.executor.spin_once(timeout_sec=min(remaining, 0.005))
-        return True
-
-    def connect(self, process: subprocess.Popen) -> None:
-        """Wait until every input has a subscriber and the outputs a publisher."""
-        def connected() -> bool:
-            if process.poll() is not None:
-                raise RuntimeError(f'the corrector exited with {process.returncode}')
-            return (all(p.get_subscription_count() > 0 for p in self.publishers.values())
-                    and self.outputs.get_publisher_count() > 0)
-        if not self.spin_until(time.monotonic() + self.connect_timeout_s, connected):
-            raise RuntimeError('the corrector did not connect within '
-                               f'{self.connect_timeout_s:.0f} s')
-        # The node checks every 20 ms whether the body index has a publisher.
-        self.spin_until(time.monotonic() + 0.5)
-
-    def publish(self, frame: SerializedFrame, stamp_ns: int) -> None:
-        """Publish one frame's messages with ``stamp_ns`` (skeletons last)."""
-        messages = frame.stamped(stamp_ns)
-        self.publish_time[stamp_ns] = time.monotonic()
-        for topic, raw in messages:
-            self.publishers[topic].publish(raw)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
-
-
 def _rss_figures(samples: list[tuple[float, float]], warmup_s: float) -> tuple[float, ...]:
     """RSS figures of the samples after the warm-up: baseline (median of their first fifth),
     final (median of their last fifth), growth, and slope (MiB/min, least squares)."""
@@ -263,6 +105,112 @@ def _rss_figures(samples: list[tuple[float, float]], warmup_s: float) -> tuple[f
     slope = float(np.polyfit(times, values, 1)[0] * 60.0) if len(after) >= 3 and np.ptp(
         times) > 0 else 0.0
     return baseline, final, final - baseline, slope
+
+
+def _environment(large_shm: bool) -> dict[str, str]:
+    """This process's environment with the soak's transport, set for this process too."""
+    env = dict(os.environ)
+    env.pop('FASTDDS_DEFAULT_PROFILES_FILE', None)
+    if large_shm:
+        env[PROFILE_ENV] = str(large_shm_profile())
+    else:
+        env.pop(PROFILE_ENV, None)
+    # Fast DDS reads its profile when this process's first participant is made: set it now.
+    os.environ.clear()
+    os.environ.update(env)
+    return env
+
+
+def _publish(driver: SoakDriver, process, clip: list, result: SoakResult,
+             sample_period_s: float, progress: bool) -> list[int]:
+    """Publish the run's frames on schedule, sampling the node's RSS; return the stamps."""
+    period = 1.0 / result.rate_hz
+    total = int(round(result.duration_s * result.rate_hz))
+    stamps: list[int] = []
+    lateness = 0.0
+    started = time.monotonic()
+    next_sample = 0.0
+    for index in range(total):
+        due = started + (index - index % result.burst) * period
+        driver.spin_until(due)
+        lateness = max(lateness, time.monotonic() - due)
+        stamp = START_STAMP_NS + index * 33_333_333
+        driver.publish(clip[index % len(clip)], stamp)
+        stamps.append(stamp)
+        elapsed = time.monotonic() - started
+        if elapsed >= next_sample:
+            if process.poll() is not None:
+                raise RuntimeError(f'the corrector exited with {process.returncode}')
+            mib = rss_bytes(process.pid) / 2 ** 20
+            result.rss_mib.append((round(elapsed, 2), round(mib, 2)))
+            next_sample += sample_period_s
+            if progress:
+                answered = sum(driver.received[s] >= result.bodies for s in stamps[:-30])
+                print(f'  {elapsed:7.1f} s  {index + 1:6d} frames  rss {mib:7.1f} MiB  '
+                      f'unanswered (older than 1 s) {max(0, len(stamps) - 30) - answered}',
+                      flush=True)
+        # Keep this process's bookkeeping small: forget frames answered long ago.
+        if index % 300 == 299:
+            for old in stamps[:-300]:
+                driver.publish_time.pop(old, None)
+    published_s = time.monotonic() - started
+    result.frames_published = total
+    result.achieved_hz = (total - 1) / published_s if total > 1 else result.rate_hz
+    result.publisher_max_lateness_ms = lateness * 1e3
+    return stamps
+
+
+def _finish(driver: SoakDriver, process, result: SoakResult, stamps: list[int],
+            started: float, cpu_before: float) -> None:
+    """Wait for the last outputs and one more diagnostics report; take the figures."""
+    bodies = result.bodies
+    driver.last_output = time.monotonic()
+    # The last outputs: until all came (or none came for a second: those are lost).
+    driver.spin_until(time.monotonic() + 10.0, lambda: (all(
+        driver.received[s] >= bodies for s in stamps[-30:])
+        and time.monotonic() - driver.last_output > 0.3)
+        or time.monotonic() - driver.last_output > 1.0)
+    wall = time.monotonic() - started
+    result.node_cpu = (cpu_seconds(process.pid) - cpu_before) / wall
+    reports = driver.diagnostics_count
+    driver.spin_until(time.monotonic() + 3.0, lambda: driver.diagnostics_count > reports)
+    result.rss_mib.append((round(time.monotonic() - started, 2),
+                           round(rss_bytes(process.pid) / 2 ** 20, 2)))
+    lost = [s for s in stamps if driver.received[s] < bodies]
+    result.frames_lost = len(lost)
+    result.lost_stamps = lost[:20]
+    if driver.latency_s:
+        latency = np.array(driver.latency_s) * 1e3
+        result.latency_p50_ms = float(np.median(latency))
+        result.latency_p99_ms = float(np.percentile(latency, 99))
+        result.latency_max_ms = float(latency.max())
+    result.core_time_p50_ms_max = float(driver.core_ms_max['p50'])
+    result.core_time_p99_ms_max = float(driver.core_ms_max['p99'])
+    result.table_sizes_max = dict(sorted(driver.table_sizes_max.items()))
+    result.node_dropped = {key[len('dropped '):]: int(value)
+                           for key, value in driver.diagnostics.items()
+                           if key.startswith('dropped ') and value.isdigit()}
+    result.node_alive = process.poll() is None
+
+
+def _judge(result: SoakResult, warmup_s: float) -> None:
+    """RSS figures, the tables' bound, whether the node kept up and whether the soak passed."""
+    (result.rss_baseline_mib, result.rss_final_mib, result.rss_growth_mib,
+     result.rss_slope_mib_per_min) = _rss_figures(result.rss_mib, warmup_s)
+    result.table_entry_bound = 2 * CorrectorConfig().swing_table_bins
+    result.tables_bounded = (len(result.table_sizes_max) <= 2 * result.bodies and all(
+        size <= result.table_entry_bound for size in result.table_sizes_max.values()))
+    # Kept up: this publisher stayed on schedule, the node's typical frame fits the period,
+    # and no answered frame waited as long as the input queue lasts (5 frames by default):
+    # a stall that long pushes frames out of the best-effort queue before the node sees them.
+    period_ms = 1e3 / result.rate_hz
+    queue_ms = NodeConfig().input_queue_depth * period_ms
+    result.kept_up = bool(result.publisher_max_lateness_ms < period_ms * result.burst
+                          and result.core_time_p50_ms_max < period_ms
+                          and result.latency_max_ms < queue_ms)
+    result.passed = bool(result.frames_lost == 0 and result.node_alive
+                         and not result.node_traceback and result.tables_bounded
+                         and result.rss_growth_mib <= RSS_GROWTH_LIMIT_MIB)
 
 
 def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
@@ -287,15 +235,7 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     warmup_s = min(60.0, 0.2 * duration_s) if warmup_s is None else warmup_s
-    env = dict(os.environ)
-    env.pop('FASTDDS_DEFAULT_PROFILES_FILE', None)
-    if large_shm:
-        env[PROFILE_ENV] = str(large_shm_profile())
-    else:
-        env.pop(PROFILE_ENV, None)
-    # Fast DDS reads its profile when this process's first participant is made: set it now.
-    os.environ.clear()
-    os.environ.update(env)
+    env = _environment(large_shm)
     result = SoakResult(duration_s, rate_hz, bodies, 'large_shm' if large_shm else 'default',
                         burst=burst)
     clip = render_clip(bodies)
@@ -306,68 +246,10 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
     try:
         driver = SoakDriver(bodies, namespace)
         driver.connect(process)
-        period = 1.0 / rate_hz
-        total = int(round(duration_s * rate_hz))
-        stamps = []
-        lateness = 0.0
         cpu_before = cpu_seconds(process.pid)
         started = time.monotonic()
-        next_sample = 0.0
-        for index in range(total):
-            due = started + (index - index % burst) * period
-            driver.spin_until(due)
-            lateness = max(lateness, time.monotonic() - due)
-            stamp = START_STAMP_NS + index * 33_333_333
-            driver.publish(clip[index % len(clip)], stamp)
-            stamps.append(stamp)
-            elapsed = time.monotonic() - started
-            if elapsed >= next_sample:
-                if process.poll() is not None:
-                    raise RuntimeError(f'the corrector exited with {process.returncode}')
-                mib = rss_bytes(process.pid) / 2 ** 20
-                result.rss_mib.append((round(elapsed, 2), round(mib, 2)))
-                next_sample += sample_period_s
-                if progress:
-                    answered = sum(driver.received[s] >= bodies for s in stamps[:-30])
-                    print(f'  {elapsed:7.1f} s  {index + 1:6d} frames  rss {mib:7.1f} MiB  '
-                          f'unanswered (older than 1 s) {max(0, len(stamps) - 30) - answered}',
-                          flush=True)
-            # Keep this process's bookkeeping small: forget frames answered long ago.
-            if index % 300 == 299:
-                for old in stamps[:-300]:
-                    driver.publish_time.pop(old, None)
-        published_s = time.monotonic() - started
-        driver.last_output = time.monotonic()
-        # The last outputs: until all came (or none came for a second: those are lost).
-        driver.spin_until(time.monotonic() + 10.0, lambda: (all(
-            driver.received[s] >= bodies for s in stamps[-30:])
-            and time.monotonic() - driver.last_output > 0.3)
-            or time.monotonic() - driver.last_output > 1.0)
-        wall = time.monotonic() - started
-        result.node_cpu = (cpu_seconds(process.pid) - cpu_before) / wall
-        # One more diagnostics report after the last frame.
-        reports = driver.diagnostics_count
-        driver.spin_until(time.monotonic() + 3.0, lambda: driver.diagnostics_count > reports)
-        result.rss_mib.append((round(time.monotonic() - started, 2),
-                               round(rss_bytes(process.pid) / 2 ** 20, 2)))
-        result.frames_published = total
-        lost = [s for s in stamps if driver.received[s] < bodies]
-        result.frames_lost = len(lost)
-        result.lost_stamps = lost[:20]
-        result.achieved_hz = (total - 1) / published_s if total > 1 else rate_hz
-        result.publisher_max_lateness_ms = lateness * 1e3
-        if driver.latency_s:
-            latency = np.array(driver.latency_s) * 1e3
-            result.latency_p50_ms = float(np.median(latency))
-            result.latency_p99_ms = float(np.percentile(latency, 99))
-            result.latency_max_ms = float(latency.max())
-        result.core_time_p50_ms_max = float(driver.core_ms_max['p50'])
-        result.core_time_p99_ms_max = float(driver.core_ms_max['p99'])
-        result.table_sizes_max = dict(sorted(driver.table_sizes_max.items()))
-        result.node_dropped = {key[len('dropped '):]: int(value)
-                               for key, value in driver.diagnostics.items()
-                               if key.startswith('dropped ') and value.isdigit()}
-        result.node_alive = process.poll() is None
+        stamps = _publish(driver, process, clip, result, sample_period_s, progress)
+        _finish(driver, process, result, stamps, started, cpu_before)
     finally:
         if driver is not None:
             driver.close()
@@ -376,23 +258,7 @@ def run_soak(duration_s: float, bodies: int = 2, rate_hz: float = 30.0,
     result.node_traceback = 'Traceback' in log
     result.node_log = str(log_path)
     result.load_average = [round(v, 2) for v in os.getloadavg()]
-    (result.rss_baseline_mib, result.rss_final_mib, result.rss_growth_mib,
-     result.rss_slope_mib_per_min) = _rss_figures(result.rss_mib, warmup_s)
-    bins = CorrectorConfig().swing_table_bins
-    result.table_entry_bound = 2 * bins
-    result.tables_bounded = (len(result.table_sizes_max) <= 2 * bodies and all(
-        size <= result.table_entry_bound for size in result.table_sizes_max.values()))
-    # Kept up: this publisher stayed on schedule, the node's typical frame fits the period,
-    # and no answered frame waited as long as the input queue lasts (5 frames by default):
-    # a stall that long pushes frames out of the best-effort queue before the node sees them.
-    period_ms = 1e3 / rate_hz
-    queue_ms = NodeConfig().input_queue_depth * period_ms
-    result.kept_up = bool(result.publisher_max_lateness_ms < period_ms * burst
-                          and result.core_time_p50_ms_max < period_ms
-                          and result.latency_max_ms < queue_ms)
-    result.passed = bool(result.frames_lost == 0 and result.node_alive
-                         and not result.node_traceback and result.tables_bounded
-                         and result.rss_growth_mib <= RSS_GROWTH_LIMIT_MIB)
+    _judge(result, warmup_s)
     return result
 
 
