@@ -28,6 +28,7 @@ alive without a traceback), 1 otherwise.
 import argparse
 import json
 import os
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
