@@ -10,8 +10,8 @@ from kinhand_ros.sim import SCENES, SceneConfig, generate
 from kinhand_ros.sim.bag import cached_scene, read_frames
 
 FRAME_PERIOD_NS = 33_333_333
-# A standing scene's clip: two arm-swing periods (1.2 s each) at 30 Hz, so it loops.
-LOOP_FRAMES = 72
+# A standing scene's clip: one arm-swing period (1.2 s) at 30 Hz, so it loops.
+LOOP_FRAMES = 36
 # People side by side for the body-count scaling; the first n walk in every n-body scene, so
 # the one-body reference sees the same person as the six-body scene.
 LATERAL_OFFSETS_M = (0.0, -0.65, 0.65, -1.3, 1.3, -1.95)

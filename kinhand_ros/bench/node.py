@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
-from kinhand_ros.bench.frames import paper_frames, standing_frames
+from kinhand_ros.bench.frames import LOOP_FRAMES, paper_frames, standing_frames
 from kinhand_ros.bench.harness import NodeHarness, paced_run
 from kinhand_ros.bench.messages import SerializedFrame, serialize_frame
 from kinhand_ros.bench.share import reliable_override_benchmark, share_benchmark
@@ -169,7 +169,7 @@ def _arguments(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         '1000,10000; empty skips the memory run')
     parser.add_argument('--share', default='', help='distances (m) of the node-share runs '
                         'against the pass-through node, e.g. 1,4; empty skips them')
-    parser.add_argument('--share-frames', type=int, default=72,
+    parser.add_argument('--share-frames', type=int, default=LOOP_FRAMES,
                         help='rendered clip length of the node-share scenes')
     parser.add_argument('--reliable-override', action='store_true',
                         help='also run the corrector with its inputs overridden to reliable')

@@ -59,7 +59,7 @@ class Plan:
     offline_frames: int = 600
     control_repeats: int = 150
     range_frames: int = frames.LOOP_FRAMES
-    range_plays: int = 3
+    range_plays: int = 5
     range_distances: tuple[float, ...] = frames.RANGES_M
     share_distances: tuple[float, ...] = (1.0, 4.0)
     share_frames: int = frames.LOOP_FRAMES
