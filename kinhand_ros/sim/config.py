@@ -20,6 +20,9 @@ class SceneConfig:
         seed: seed of every random draw (noise, holes, tracker, extra bodies' heights).
         n_frames: number of depth frames.
         fps: frame rate; the stamps are ``start_stamp_ns + k / fps``.
+        camera: the depth camera's size and intrinsics, a key of ``CAMERAS``
+            (``kinect_v2``, 512x424, is the default; the others render the same scene at
+            another resolution and field of view).
         start_stamp_ns: stamp of the first frame.
         camera_height_m: height of the sensor above the floor (the paper: 0.8 m).
         wall_distance_m: depth of the back wall.
@@ -49,14 +52,13 @@ class SceneConfig:
         hand_noise_m: per-axis sigma of the TRACKED hand joint's noise at 2 m.
         joint_noise_m: per-axis sigma of the other joints' noise at 2 m.
         noise_time_constant_s: time constant of the tracker noise's correlation.
-        camera: the depth camera's size and intrinsics, a key of ``CAMERAS``
-            (``kinect_v2``, 512x424, is the default; the others render the same scene at
-            another resolution and field of view).
     """
 
     seed: int = 0
     n_frames: int = 300
     fps: float = 30.0
+    # The depth camera (issue 14: the bench's three depth sizes).
+    camera: str = 'kinect_v2'
     start_stamp_ns: int = 1_700_000_000_000_000_000
     camera_height_m: float = 0.8
     wall_distance_m: float = 5.5
@@ -84,8 +86,6 @@ class SceneConfig:
     hand_noise_m: float = 0.0065
     joint_noise_m: float = 0.008
     noise_time_constant_s: float = 0.15
-    # The depth camera (issue 14: the bench's three depth sizes).
-    camera: str = 'kinect_v2'
 
     @property
     def n_bodies(self) -> int:
@@ -102,6 +102,7 @@ class SceneConfig:
         checks = [
             (self.n_frames >= 1, 'n_frames must be >= 1'),
             (1.0 <= self.fps <= 120.0, 'fps must be within 1-120'),
+            (self.camera in CAMERAS, f'camera must be one of {", ".join(CAMERAS)}'),
             (1.60 <= self.height_m <= 1.95, 'height_m must be within 1.60-1.95'),
             (0.3 <= self.camera_height_m <= 2.0, 'camera_height_m must be within 0.3-2.0'),
             (0.8 <= self.min_distance_m <= self.start_distance_m,
@@ -114,7 +115,6 @@ class SceneConfig:
             (0.0 <= self.out_of_plane_deg <= 60.0, 'out_of_plane_deg must be 0-60'),
             (1 <= self.n_bodies <= 6, 'a Kinect tracks 1-6 bodies'),
             (self.warmup_s >= 0.0, 'warmup_s must be >= 0'),
-            (self.camera in CAMERAS, f'camera must be one of {", ".join(CAMERAS)}'),
         ]
         for ok, reason in checks:
             if not ok:
