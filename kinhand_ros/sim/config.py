@@ -97,6 +97,11 @@ class SceneConfig:
         """Return the length of the scene in seconds."""
         return self.n_frames / self.fps
 
+    @property
+    def intrinsics(self) -> Intrinsics:
+        """Return the depth camera's intrinsics (``CAMERAS[camera]``)."""
+        return CAMERAS[self.camera]
+
     def validate(self) -> None:
         """Raise ValueError when a setting is outside its sensible range."""
         checks = [
@@ -119,11 +124,6 @@ class SceneConfig:
         for ok, reason in checks:
             if not ok:
                 raise ValueError(reason)
-
-    @property
-    def intrinsics(self) -> Intrinsics:
-        """Return the depth camera's intrinsics (``CAMERAS[camera]``)."""
-        return CAMERAS[self.camera]
 
     def replace(self, **changes: Any) -> 'SceneConfig':
         """Return a copy with ``changes`` applied."""
