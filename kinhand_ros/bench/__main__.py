@@ -18,7 +18,7 @@ from kinhand_ros.bench.run import QUICK, SECTIONS, Plan, run
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the benchmarks, print the Markdown table, write the JSON figures."""
     parser = argparse.ArgumentParser(prog='python -m kinhand_ros.bench',
-                                     description='kinhand_ros benchmarks (issue 6)')
+                                     description='kinhand_ros benchmarks (issues 6 and 14)')
     parser.add_argument('--quick', action='store_true', help='tiny sizes, few frames')
     parser.add_argument('--only', default=','.join(SECTIONS),
                         help=f'comma-separated sections of {",".join(SECTIONS)}')
