@@ -14,18 +14,15 @@ corrector itself adds (the core, the conversion to a frame, its outputs).
 """
 
 import gc
-import signal
 import sys
-import threading
 import time
 from typing import Any, Optional
 
 import rclpy
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import CameraInfo, Image
 
 from kinhand_msgs.msg import Skeleton
@@ -114,29 +111,15 @@ class PassThroughNode(Node):
 
 def main(args: Optional[list[str]] = None) -> int:
     """Run the pass-through node until SIGINT/SIGTERM; return the exit code."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    node = None
+    rclpy.init(args=args)
+    node = PassThroughNode()
+    gc.freeze()  # as the corrector does: its start-up objects out of the full collections
     try:
-        node = PassThroughNode()
-        wake = node.create_guard_condition(lambda: None)
-
-        def request_stop(signum: int, frame: Any) -> None:
-            stop.set()
-            wake.trigger()
-
-        signal.signal(signal.SIGINT, request_stop)
-        signal.signal(signal.SIGTERM, request_stop)
-        gc.freeze()  # as the corrector does
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=1.0)
+        rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
+        node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
