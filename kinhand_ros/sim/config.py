@@ -9,6 +9,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from kinhand_ros.core.types import Intrinsics
+
 
 @dataclass(frozen=True)
 class SceneConfig:
@@ -18,6 +20,9 @@ class SceneConfig:
         seed: seed of every random draw (noise, holes, tracker, extra bodies' heights).
         n_frames: number of depth frames.
         fps: frame rate; the stamps are ``start_stamp_ns + k / fps``.
+        camera: the depth camera's size and intrinsics, a key of ``CAMERAS``
+            (``kinect_v2``, 512x424, is the default; the others render the same scene at
+            another resolution and field of view).
         start_stamp_ns: stamp of the first frame.
         camera_height_m: height of the sensor above the floor (the paper: 0.8 m).
         wall_distance_m: depth of the back wall.
@@ -52,6 +57,8 @@ class SceneConfig:
     seed: int = 0
     n_frames: int = 300
     fps: float = 30.0
+    # The depth camera (issue 14: the bench's three depth sizes).
+    camera: str = 'kinect_v2'
     start_stamp_ns: int = 1_700_000_000_000_000_000
     camera_height_m: float = 0.8
     wall_distance_m: float = 5.5
@@ -90,11 +97,17 @@ class SceneConfig:
         """Return the length of the scene in seconds."""
         return self.n_frames / self.fps
 
+    @property
+    def intrinsics(self) -> Intrinsics:
+        """Return the depth camera's intrinsics (``CAMERAS[camera]``)."""
+        return CAMERAS[self.camera]
+
     def validate(self) -> None:
         """Raise ValueError when a setting is outside its sensible range."""
         checks = [
             (self.n_frames >= 1, 'n_frames must be >= 1'),
             (1.0 <= self.fps <= 120.0, 'fps must be within 1-120'),
+            (self.camera in CAMERAS, f'camera must be one of {", ".join(CAMERAS)}'),
             (1.60 <= self.height_m <= 1.95, 'height_m must be within 1.60-1.95'),
             (0.3 <= self.camera_height_m <= 2.0, 'camera_height_m must be within 0.3-2.0'),
             (0.8 <= self.min_distance_m <= self.start_distance_m,
@@ -131,6 +144,16 @@ class SceneConfig:
             kept['lateral_offsets_m'] = tuple(float(x) for x in kept['lateral_offsets_m'])
         return cls(**kept)
 
+
+# The depth cameras a scene can be seen by (issue 14). Kinect v1 at 320x240 as its SDK
+# projects (the UTD-MHAD recordings; cx 159 once the image is un-mirrored); the Azure
+# Kinect's narrow field of view, unbinned, with one real device's calibration (its
+# principal point sits off the image centre, as on every unit).
+CAMERAS: dict[str, Intrinsics] = {
+    'kinect_v1': Intrinsics(285.63, 285.63, 159.0, 120.0, 320, 240),
+    'kinect_v2': Intrinsics.kinect_v2(),
+    'azure_kinect_nfov': Intrinsics(503.93, 503.98, 332.06, 325.88, 640, 576),
+}
 
 SCENES: dict[str, SceneConfig] = {
     # The paper's protocol: one person, 4 m away, walking toward a camera 0.8 m high,
