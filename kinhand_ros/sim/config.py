@@ -10,6 +10,13 @@ from dataclasses import dataclass
 from typing import Any
 
 
+TRACKER_HAND_MODELS = ('visible', 'palm', 'knuckles')
+TRACKER_INFERRED_MODELS = ('drift', 'freeze', 'close')
+FLYING_MODELS = ('classic', 'mixed')
+FLYING_SIDES = ('both', 'near', 'far')
+POSTURES = ('standing', 'sitting')
+
+
 @dataclass(frozen=True)
 class SceneConfig:
     """Settings of a synthetic Kinect v2 scene (lengths in metres, angles in degrees).
@@ -47,6 +54,26 @@ class SceneConfig:
         hand_noise_m: per-axis sigma of the TRACKED hand joint's noise at 2 m.
         joint_noise_m: per-axis sigma of the other joints' noise at 2 m.
         noise_time_constant_s: time constant of the tracker noise's correlation.
+        tracker_hand_model: (this and the fields below are issue 13's matrix models; each
+            default reproduces the scenes of before byte for byte) where the tracker puts a
+            hand joint: ``visible`` (the centre of the hand's visible surface, a little
+            inside), ``palm`` (the palm centre on the hand's axis, behind the visible
+            surface) or ``knuckles`` (on the axis, toward the fingers).
+        tracker_inferred_model: what an INFERRED hand and wrist do: ``drift`` toward the
+            body (``tracker_pull``), ``freeze`` at the last position reported before the
+            episode, or stay ``close`` to the truth (TRACKED noise, no drift).
+        flying_model: ``classic`` (a share of the 3x3 edge pixels takes a depth anywhere
+            between the edge's two sides) or ``mixed`` (each pixel within
+            ``flying_width_px`` of an edge, on ``flying_side``, mixes its own depth with
+            the other side's at a uniform 0-1 ratio, with probability ``flying_share``).
+        flying_side: for ``mixed``: ``near`` (the foreground's rim, e.g. a hand over the
+            background, flies back), ``far`` (the background beside a foreground flies
+            forward) or ``both``.
+        flying_width_px: for ``mixed``: how many pixels from an edge can be mixed.
+        flying_share: for ``mixed``: probability that such a pixel is mixed.
+        motion: ``walk`` (the swing generator) or a name of ``sim.motion.MOTIONS``
+            (keyframed arm poses, torso still).
+        posture: for a motion: ``standing`` or ``sitting`` (on a seat, thighs forward).
     """
 
     seed: int = 0
@@ -79,6 +106,16 @@ class SceneConfig:
     hand_noise_m: float = 0.0065
     joint_noise_m: float = 0.008
     noise_time_constant_s: float = 0.15
+    # --- matrix models (issue 13): defaults reproduce the scenes above ---
+    tracker_hand_model: str = 'visible'
+    tracker_inferred_model: str = 'drift'
+    flying_model: str = 'classic'
+    flying_side: str = 'both'
+    flying_width_px: int = 1
+    flying_share: float = 0.35
+    motion: str = 'walk'
+    posture: str = 'standing'
+    # --- end of the matrix models ---
 
     @property
     def n_bodies(self) -> int:
@@ -108,9 +145,28 @@ class SceneConfig:
             (1 <= self.n_bodies <= 6, 'a Kinect tracks 1-6 bodies'),
             (self.warmup_s >= 0.0, 'warmup_s must be >= 0'),
         ]
-        for ok, reason in checks:
+        for ok, reason in checks + self._model_checks():
             if not ok:
                 raise ValueError(reason)
+
+    def _model_checks(self) -> list[tuple[bool, str]]:
+        """Return the range checks of the matrix models' settings."""
+        from kinhand_ros.sim.motion import MOTIONS  # motion imports this module
+        return [
+            (self.tracker_hand_model in TRACKER_HAND_MODELS,
+             f'tracker_hand_model must be one of {", ".join(TRACKER_HAND_MODELS)}'),
+            (self.tracker_inferred_model in TRACKER_INFERRED_MODELS,
+             f'tracker_inferred_model must be one of {", ".join(TRACKER_INFERRED_MODELS)}'),
+            (self.flying_model in FLYING_MODELS,
+             f'flying_model must be one of {", ".join(FLYING_MODELS)}'),
+            (self.flying_side in FLYING_SIDES,
+             f'flying_side must be one of {", ".join(FLYING_SIDES)}'),
+            (1 <= self.flying_width_px <= 3, 'flying_width_px must be 1-3'),
+            (0.0 <= self.flying_share <= 1.0, 'flying_share must be 0-1'),
+            (self.motion == 'walk' or self.motion in MOTIONS,
+             f'motion must be walk or one of {", ".join(sorted(MOTIONS))}'),
+            (self.posture in POSTURES, f'posture must be one of {", ".join(POSTURES)}'),
+        ]
 
     def replace(self, **changes: Any) -> 'SceneConfig':
         """Return a copy with ``changes`` applied."""

@@ -157,25 +157,11 @@ def _arm(side_sign: float, shoulder: np.ndarray, left: np.ndarray, forward: np.n
     return elbow, wrist, hand_dir, swing_forward
 
 
-def pose(plan: BodyPlan, cfg: SceneConfig, t: float) -> Pose:
-    """Return the person's joints and parts at time ``t``.
-
-    Args:
-        plan: the person's path and build.
-        cfg: the scene (swing, elbow flex, camera height).
-        t: seconds since the start of the scene.
-
-    Returns:
-        The pose, in the depth camera's optical frame.
-    """
-    height = plan.height_m
-    left, forward = body_frame(plan.heading_deg)
-    phase = 2.0 * np.pi * t / cfg.swing_period_s + plan.phase
-    walking = plan.velocity != (0.0, 0.0)
+def walk_legs(cfg: SceneConfig, forward: np.ndarray, phase: float, walking: bool
+              ) -> dict[Side, tuple[float, np.ndarray, np.ndarray]]:
+    """Return per side (sign, thigh direction, shank direction) of the walking gait."""
     leg_amp = np.radians(LEG_SWING_DEG if walking else 4.0)
-    x, z = root_position(plan, t)
-
-    # Legs: hip flexion in anti-phase with the same side's arm; the knee bends in the swing.
+    # Hip flexion in anti-phase with the same side's arm; the knee bends in the swing.
     legs = {}
     for side, sign in ((Side.LEFT, 1.0), (Side.RIGHT, -1.0)):
         hip_flex = -sign * leg_amp * np.sin(phase)
@@ -184,12 +170,21 @@ def pose(plan: BodyPlan, cfg: SceneConfig, t: float) -> Pose:
         thigh_dir = _planar(-UP, forward, hip_flex)
         shank_dir = _planar(-UP, forward, hip_flex - knee_flex)
         legs[side] = (sign, thigh_dir, shank_dir)
-    # The pelvis height puts the lower ankle at ankle height above the floor.
+    return legs
+
+
+def standing_pelvis(legs: dict, cfg: SceneConfig, height: float, x: float,
+                    z: float) -> np.ndarray:
+    """Return the pelvis that puts the lower ankle at ankle height above the floor."""
     drop = max(-(THIGH * height * thigh @ UP + SHANK * height * shank @ UP)
                for _, thigh, shank in legs.values())
     floor = np.array([x, cfg.camera_height_m, z])
-    pelvis = floor + UP * (drop + ANKLE_HEIGHT * height)
+    return floor + UP * (drop + ANKLE_HEIGHT * height)
 
+
+def trunk_and_legs(pelvis: np.ndarray, left: np.ndarray, forward: np.ndarray,
+                   legs: dict, height: float) -> tuple[np.ndarray, dict]:
+    """Return the joints of the spine, head and legs, and the legs' parts."""
     joints = np.zeros((JOINT_COUNT, 3))
     joints[Joint.SPINE_BASE] = pelvis + UP * 0.02 * height
     joints[Joint.SPINE_MID] = pelvis + UP * 0.17 * height
@@ -197,8 +192,6 @@ def pose(plan: BodyPlan, cfg: SceneConfig, t: float) -> Pose:
     joints[Joint.NECK] = pelvis + UP * 0.325 * height
     joints[Joint.HEAD] = pelvis + UP * 0.39 * height
     parts: dict[Part, Capsule | Ellipsoid] = {}
-    frame_axes = np.stack([left, UP, forward])
-
     for side, (sign, thigh_dir, shank_dir) in legs.items():
         hip = pelvis + sign * left * HIP_HALF_WIDTH * height
         knee = hip + THIGH * height * thigh_dir
@@ -215,36 +208,55 @@ def pose(plan: BodyPlan, cfg: SceneConfig, t: float) -> Pose:
         parts[thigh_part] = Capsule(hip + UP * 0.02 * height, knee, 0.038 * height)
         parts[shank_part] = Capsule(knee, ankle, 0.027 * height)
         parts[foot_part] = Capsule(ankle - forward * 0.02 * height, toe, 0.02 * height)
+    return joints, parts
 
-    swing = np.radians(cfg.swing_amplitude_deg) * np.sin(phase)
-    for side, sign in ((Side.LEFT, 1.0), (Side.RIGHT, -1.0)):
-        flexion = sign * swing
-        front = 0.5 * (1.0 + flexion / max(np.radians(cfg.swing_amplitude_deg), 1e-6))
-        elbow_flex = np.radians(cfg.elbow_flex_deg + cfg.elbow_flex_gain_deg * front)
-        shoulder = (pelvis + UP * SHOULDER_RISE * height
-                    + sign * left * SHOULDER_HALF_WIDTH * height)
-        elbow, wrist, hand_dir, swing_forward = _arm(
-            sign, shoulder, left, forward, height, flexion, elbow_flex, cfg)
-        hand_centre = wrist + 0.5 * HAND * height * hand_dir
-        width_dir = _unit(swing_forward - (swing_forward @ hand_dir) * hand_dir)
-        thickness_dir = np.cross(hand_dir, width_dir)
-        chain = (Joint.SHOULDER_LEFT, Joint.ELBOW_LEFT, Joint.WRIST_LEFT, Joint.HAND_LEFT,
-                 Joint.HAND_TIP_LEFT, Joint.THUMB_LEFT)
-        if side is Side.RIGHT:
-            chain = (Joint.SHOULDER_RIGHT, Joint.ELBOW_RIGHT, Joint.WRIST_RIGHT,
-                     Joint.HAND_RIGHT, Joint.HAND_TIP_RIGHT, Joint.THUMB_RIGHT)
-        tip = wrist + HAND * height * hand_dir
-        thumb = wrist + 0.04 * height * hand_dir + 0.025 * height * width_dir
-        for name, point in zip(chain, (shoulder, elbow, wrist, hand_centre, tip, thumb)):
-            joints[name] = point
-        upper, fore, hand = ((Part.UPPER_ARM_LEFT, Part.FOREARM_LEFT, Part.HAND_LEFT)
-                             if side is Side.LEFT else
-                             (Part.UPPER_ARM_RIGHT, Part.FOREARM_RIGHT, Part.HAND_RIGHT))
-        parts[upper] = Capsule(shoulder, elbow, 0.022 * height)
-        parts[fore] = Capsule(elbow, wrist - 0.01 * height * hand_dir, 0.017 * height)
-        parts[hand] = Ellipsoid(hand_centre, np.stack([hand_dir, width_dir, thickness_dir]),
-                                np.array([0.5 * HAND, 0.025, 0.013]) * height)
 
+def shoulder_point(pelvis: np.ndarray, left: np.ndarray, sign: float,
+                   height: float) -> np.ndarray:
+    """Return the shoulder joint of the side with ``sign`` (+1 left, -1 right)."""
+    return pelvis + UP * SHOULDER_RISE * height + sign * left * SHOULDER_HALF_WIDTH * height
+
+
+def add_arm(joints: np.ndarray, parts: dict, side: Side, chain_points: tuple,
+            hand_axes: tuple[np.ndarray, np.ndarray], fore_end: np.ndarray,
+            height: float) -> None:
+    """Write one arm's joints and parts.
+
+    Args:
+        joints: (25, 3) joints, filled in place.
+        parts: the body's parts, filled in place.
+        side: which arm.
+        chain_points: (shoulder, elbow, wrist).
+        hand_axes: the hand's (length, width) unit directions.
+        fore_end: where the forearm's capsule ends (just short of the wrist).
+        height: the person's height.
+    """
+    shoulder, elbow, wrist = chain_points
+    hand_dir, width_dir = hand_axes
+    hand_centre = wrist + 0.5 * HAND * height * hand_dir
+    thickness_dir = np.cross(hand_dir, width_dir)
+    chain = (Joint.SHOULDER_LEFT, Joint.ELBOW_LEFT, Joint.WRIST_LEFT, Joint.HAND_LEFT,
+             Joint.HAND_TIP_LEFT, Joint.THUMB_LEFT)
+    if side is Side.RIGHT:
+        chain = (Joint.SHOULDER_RIGHT, Joint.ELBOW_RIGHT, Joint.WRIST_RIGHT,
+                 Joint.HAND_RIGHT, Joint.HAND_TIP_RIGHT, Joint.THUMB_RIGHT)
+    tip = wrist + HAND * height * hand_dir
+    thumb = wrist + 0.04 * height * hand_dir + 0.025 * height * width_dir
+    for name, point in zip(chain, (shoulder, elbow, wrist, hand_centre, tip, thumb)):
+        joints[name] = point
+    upper, fore, hand = ((Part.UPPER_ARM_LEFT, Part.FOREARM_LEFT, Part.HAND_LEFT)
+                         if side is Side.LEFT else
+                         (Part.UPPER_ARM_RIGHT, Part.FOREARM_RIGHT, Part.HAND_RIGHT))
+    parts[upper] = Capsule(shoulder, elbow, 0.022 * height)
+    parts[fore] = Capsule(elbow, fore_end, 0.017 * height)
+    parts[hand] = Ellipsoid(hand_centre, np.stack([hand_dir, width_dir, thickness_dir]),
+                            np.array([0.5 * HAND, 0.025, 0.013]) * height)
+
+
+def add_core_parts(joints: np.ndarray, parts: dict, pelvis: np.ndarray, left: np.ndarray,
+                   forward: np.ndarray, height: float) -> None:
+    """Write the torso, pelvis, shoulders, neck and head parts (after the arms)."""
+    frame_axes = np.stack([left, UP, forward])
     parts[Part.TORSO] = Ellipsoid(pelvis + UP * 0.17 * height, frame_axes,
                                   np.array([0.092, 0.15, 0.058]) * height)
     parts[Part.PELVIS] = Ellipsoid(pelvis + UP * 0.01 * height, frame_axes,
@@ -256,4 +268,40 @@ def pose(plan: BodyPlan, cfg: SceneConfig, t: float) -> Pose:
                                height, 0.03 * height)
     parts[Part.HEAD] = Ellipsoid(joints[Joint.HEAD] + UP * 0.01 * height, frame_axes,
                                  np.array([0.044, 0.066, 0.056]) * height)
+
+
+def pose(plan: BodyPlan, cfg: SceneConfig, t: float) -> Pose:
+    """Return the person's joints and parts at time ``t``.
+
+    Args:
+        plan: the person's path and build.
+        cfg: the scene (swing or motion, elbow flex, camera height).
+        t: seconds since the start of the scene.
+
+    Returns:
+        The pose, in the depth camera's optical frame.
+    """
+    if cfg.motion != 'walk':
+        from kinhand_ros.sim.motion import motion_pose  # motion builds on this module
+        return motion_pose(plan, cfg, t)
+    height = plan.height_m
+    left, forward = body_frame(plan.heading_deg)
+    phase = 2.0 * np.pi * t / cfg.swing_period_s + plan.phase
+    x, z = root_position(plan, t)
+    legs = walk_legs(cfg, forward, phase, plan.velocity != (0.0, 0.0))
+    pelvis = standing_pelvis(legs, cfg, height, x, z)
+    joints, parts = trunk_and_legs(pelvis, left, forward, legs, height)
+
+    swing = np.radians(cfg.swing_amplitude_deg) * np.sin(phase)
+    for side, sign in ((Side.LEFT, 1.0), (Side.RIGHT, -1.0)):
+        flexion = sign * swing
+        front = 0.5 * (1.0 + flexion / max(np.radians(cfg.swing_amplitude_deg), 1e-6))
+        elbow_flex = np.radians(cfg.elbow_flex_deg + cfg.elbow_flex_gain_deg * front)
+        shoulder = shoulder_point(pelvis, left, sign, height)
+        elbow, wrist, hand_dir, swing_forward = _arm(
+            sign, shoulder, left, forward, height, flexion, elbow_flex, cfg)
+        width_dir = _unit(swing_forward - (swing_forward @ hand_dir) * hand_dir)
+        add_arm(joints, parts, side, (shoulder, elbow, wrist), (hand_dir, width_dir),
+                wrist - 0.01 * height * hand_dir, height)
+    add_core_parts(joints, parts, pelvis, left, forward, height)
     return Pose(joints, parts)

@@ -8,6 +8,10 @@
   frames and differs from episode to episode, as in the paper's Table 1.
 - Joints off the image or hidden behind another person are INFERRED and noisier.
 - During the warm-up every joint is TRACKED (the paper's protocol).
+
+The matrix models (``SceneConfig.tracker_hand_model`` and ``tracker_inferred_model``) move
+the hand joint to the palm centre or the knuckles, and make an INFERRED hand and wrist
+freeze at their last reported position or stay close to the truth instead of drifting.
 """
 
 from dataclasses import dataclass, field
@@ -32,6 +36,9 @@ PULL_TIME_CONSTANT_S = 0.25
 WRIST_PULL_SHARE = 0.7
 SURFACE_INSET_M = 0.006
 INFERRED_NOISE_GAIN = 1.2
+# Where the palm and knuckle models put the hand joint: this share of the way from the
+# wrist to the hand tip, on the hand's axis (mid-thickness, so behind the visible surface).
+HAND_AXIS_SHARE = {'palm': 0.3, 'knuckles': 0.62}
 
 
 @dataclass(frozen=True)
@@ -69,6 +76,9 @@ class _BodyState:
     # The drift toward the spine (metres) of the current INFERRED episode, and its goal.
     pull_level: dict[Side, float] = field(default_factory=lambda: {s: 0.0 for s in Side})
     pull_target: dict[Side, float] = field(default_factory=lambda: {s: 0.0 for s in Side})
+    # The freeze model: the hand chain's last reported positions, and the frozen ones.
+    last_chain: dict[Side, np.ndarray] = field(default_factory=dict)
+    frozen_chain: dict[Side, np.ndarray] = field(default_factory=dict)
 
 
 def _distance_gain(depth_m: np.ndarray) -> np.ndarray:
@@ -161,14 +171,14 @@ class KinectTracker:
                 state.pull_level[side] = 0.0
             level = state.pull_level[side]
 
-            if hand.visible_pixels > 0:
-                ray = hand.visible_centre / np.linalg.norm(hand.visible_centre)
-                positions[arm.hand] = hand.visible_centre + SURFACE_INSET_M * ray
+            self._place_hand(positions, view, side)
             hand_sigma = cfg.hand_noise_m * _distance_gain(np.array(view.joints[arm.hand, 2]))
             sigma[arm.hand] = hand_sigma
             if inferred:
                 states[[arm.wrist, arm.hand, arm.hand_tip, arm.thumb]] = TrackingState.INFERRED
+            if inferred and cfg.tracker_inferred_model != 'close':
                 sigma[[arm.wrist, arm.hand, arm.hand_tip, arm.thumb]] *= INFERRED_NOISE_GAIN
+            if inferred and cfg.tracker_inferred_model == 'drift':
                 drift = _toward(positions[arm.hand], _closest_on_segment(
                     positions[arm.hand], *spine), level)
                 positions[arm.hand] += drift
@@ -178,7 +188,35 @@ class KinectTracker:
                     positions[arm.wrist], *spine), WRIST_PULL_SHARE * level)
         if cfg.tracker_noise:
             positions = positions + state.noise * sigma[:, None]
+        if cfg.tracker_inferred_model == 'freeze':
+            self._freeze(state, positions)
         return positions, states
+
+    def _place_hand(self, positions: np.ndarray, view: BodyView, side: Side) -> None:
+        """Put the hand joint where the tracker's hand model says (before noise)."""
+        arm, hand = ARMS[side], view.hands[side]
+        model = self._cfg.tracker_hand_model
+        if model == 'visible':
+            if hand.visible_pixels > 0:
+                ray = hand.visible_centre / np.linalg.norm(hand.visible_centre)
+                positions[arm.hand] = hand.visible_centre + SURFACE_INSET_M * ray
+            return
+        wrist, tip = view.joints[arm.wrist], view.joints[arm.hand_tip]
+        positions[arm.hand] = wrist + HAND_AXIS_SHARE[model] * (tip - wrist)
+
+    def _freeze(self, state: _BodyState, positions: np.ndarray) -> None:
+        """Hold an INFERRED hand chain at its last position reported before the episode."""
+        for side in Side:
+            arm = ARMS[side]
+            chain = [arm.wrist, arm.hand, arm.hand_tip, arm.thumb]
+            if state.inferred[side]:
+                if side not in state.frozen_chain:
+                    state.frozen_chain[side] = state.last_chain.get(
+                        side, positions[chain].copy())
+                positions[chain] = state.frozen_chain[side]
+            else:
+                state.frozen_chain.pop(side, None)
+            state.last_chain[side] = positions[chain].copy()
 
     def forget(self, body_id: int) -> None:
         """Drop a body that left the view (a new episode starts if it returns)."""
