@@ -4,6 +4,7 @@
     python -m kinhand_ros.evaluation --scene out_of_plane --speed 2
     python -m kinhand_ros.evaluation --scene crossing --offline
     python -m kinhand_ros.evaluation --bag path/to/scene_bag  # a bag written by kinhand_ros.sim
+    python -m kinhand_ros.evaluation --matrix [--quick]        # the simulator's model matrix
 
 Prints the paper's Table 2 and Table 3 beside ours, the wrist error, the latency and the frames
 without output, and writes report.json and report.png.
@@ -105,11 +106,17 @@ def main(argv: Optional[list[str]] = None) -> int:
     source.add_argument('--scene', choices=sorted(SCENES), default='paper',
                         help='a built-in scene (generated and cached on first use)')
     source.add_argument('--bag', type=pathlib.Path, help='a scene bag written by kinhand_ros.sim')
+    source.add_argument('--matrix', action='store_true',
+                        help='every cell of the model matrix, offline (kinhand_ros.evaluation'
+                             '.matrix); writes matrix.json')
+    parser.add_argument('--quick', action='store_true', help='with --matrix: fewer, shorter cells')
     parser.add_argument('--offline', action='store_true', help='run the core without DDS')
     parser.add_argument('--speed', type=float, default=1.0,
                         help='replay pace factor (1 = recorded rate)')
     parser.add_argument('--out', type=pathlib.Path, help='report folder')
     args = parser.parse_args(argv)
+    if args.matrix:
+        return _matrix(args.out or REPO_ROOT / 'out' / 'matrix', args.quick)
     if args.bag is None:
         print(f'evaluation: scene {args.scene!r} (generated on first use, then cached)',
               file=sys.stderr)
@@ -120,6 +127,17 @@ def main(argv: Optional[list[str]] = None) -> int:
     figures, text = evaluate_bag(bag, out_dir, offline=args.offline, speed=args.speed)
     print(text)
     print(f'plot: {figures["files"]["plot"]}\njson: {figures["files"]["json"]}')
+    return 0
+
+
+def _matrix(out_dir: pathlib.Path, quick: bool) -> int:
+    from kinhand_ros.evaluation.matrix import JSON_FILE, run_matrix
+    print('evaluation: the model matrix (scenes generated on first use, then cached)',
+          file=sys.stderr)
+    report, text = run_matrix(out_dir, quick, progress=progress_bar('matrix cells'))
+    print(text)
+    print(f'{len(report["cells"])} cells in {report["elapsed_s"]:.0f} s\n'
+          f'json: {out_dir / JSON_FILE}')
     return 0
 
 
