@@ -134,9 +134,10 @@ def _matrix(out_dir: pathlib.Path, quick: bool) -> int:
     from kinhand_ros.evaluation.matrix import JSON_FILE, run_matrix
     print('evaluation: the model matrix (scenes generated on first use, then cached)',
           file=sys.stderr)
-    report, text = run_matrix(out_dir, quick, progress=progress_bar('matrix cells'))
+    report, text = run_matrix(out_dir, quick, progress=lambda stage: progress_bar(f'matrix {stage}'))
     print(text)
-    print(f'{len(report["cells"])} cells in {report["elapsed_s"]:.0f} s\n'
+    print(f'{len(report["cells"])} cells in {report["elapsed_s"]:.0f} s (scenes '
+          f'{report["stage_s"]["scenes"]:.0f} s, cells {report["stage_s"]["cells"]:.0f} s)\n'
           f'json: {out_dir / JSON_FILE}')
     return 0
 

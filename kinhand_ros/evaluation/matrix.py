@@ -27,9 +27,10 @@ from kinhand_ros.core.joints import ARMS, TrackingState
 from kinhand_ros.evaluation import metrics
 from kinhand_ros.evaluation.offline import correct_bag
 from kinhand_ros.evaluation.outputs import OutputTable, samples
-from kinhand_ros.sim.bag import cached_scene, read_truth
+from kinhand_ros.sim.bag import cached_scene, cached_scenes, read_truth
 from kinhand_ros.sim.config import SCENES, SceneConfig
 from kinhand_ros.sim.motion import desk_scene
+from kinhand_ros.sim.scene import tracker_variant_of
 from kinhand_ros.sim.truth import SIDES, TruthArrays
 
 INFERRED_HAND_TARGET = 92.0
@@ -147,11 +148,33 @@ def flags(figures: dict[str, Any]) -> list[str]:
     return found
 
 
-def run_cell(cell: Cell) -> dict[str, Any]:
-    """Generate (or reuse) a cell's scene, correct it offline and score it."""
+def _cache_name(cell: Cell) -> str:
+    return 'matrix-' + cell.name.replace('/', '-')
+
+
+def scene_groups(cells: list[Cell]) -> list[list[Cell]]:
+    """Group the cells whose scenes differ only in the tracker (one rendering each)."""
+    groups: list[list[Cell]] = []
+    for cell in cells:
+        for group in groups:
+            if tracker_variant_of(cell.config, group[0].config):
+                group.append(cell)
+                break
+        else:
+            groups.append([cell])
+    return groups
+
+
+def render_group(group: list[Cell]) -> float:
+    """Generate (or reuse) the cached scenes of one group; return the seconds it took."""
     started = time.perf_counter()
-    bag = cached_scene(cell.config, 'matrix-' + cell.name.replace('/', '-'))
-    generated_s = time.perf_counter() - started
+    cached_scenes(tuple((_cache_name(cell), cell.config) for cell in group))
+    return time.perf_counter() - started
+
+
+def run_cell(cell: Cell) -> dict[str, Any]:
+    """Correct a cell's (cached) scene offline and score it."""
+    bag = cached_scene(cell.config, _cache_name(cell))
     truth = read_truth(bag)
     outputs = OutputTable(truth)
     result = correct_bag(bag, None)
@@ -159,8 +182,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     figures = score(truth, outputs)
     return {'name': cell.name, 'family': cell.family, 'config': cell.config.to_dict(),
             'figures': figures, 'flags': flags(figures), 'frames': truth.n_frames,
-            'problems': dict(result.problems),
-            'scene_s': round(generated_s, 2), 'correct_s': round(result.elapsed_s, 2)}
+            'problems': dict(result.problems), 'correct_s': round(result.elapsed_s, 2)}
 
 
 def _pair(entry: dict[str, float], digits: int) -> str:
@@ -189,26 +211,51 @@ def format_matrix(rows: list[dict[str, Any]]) -> str:
     return '\n'.join(lines)
 
 
+def _map(function: Callable, items: list, workers: int,
+         progress: Optional[Callable[[int, int], None]]) -> list:
+    """Return ``[function(item) ...]`` in order, over ``workers`` processes."""
+    results: list = [None] * len(items)
+    if workers <= 1:
+        for index, item in enumerate(items):
+            results[index] = function(item)
+            if progress:
+                progress(index + 1, len(items))
+        return results
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(function, item): index for index, item in enumerate(items)}
+        for done, future in enumerate(as_completed(futures), start=1):
+            results[futures[future]] = future.result()
+            if progress:
+                progress(done, len(items))
+    return results
+
+
 def run_matrix(out_dir: pathlib.Path, quick: bool = False, workers: int = MATRIX_WORKERS,
-               progress: Optional[Callable[[int, int], None]] = None
+               progress: Optional[Callable[[str], Callable[[int, int], None]]] = None
                ) -> tuple[dict[str, Any], str]:
-    """Run every cell (``workers`` processes), write ``matrix.json`` and return it and the table."""
+    """Render the missing scenes, correct and score every cell, and write ``matrix.json``.
+
+    Args:
+        out_dir: where ``matrix.json`` goes.
+        quick: the quick matrix (fewer, shorter cells).
+        workers: processes (scenes are rendered, and cells corrected, in parallel).
+        progress: given a stage name, returns a callable(done, total) for that stage.
+
+    Returns:
+        The JSON-ready report and the text table.
+    """
     started = time.perf_counter()
     cells = matrix_cells(quick)
-    rows: list[Optional[dict[str, Any]]] = [None] * len(cells)
-    if workers <= 1:
-        for index, cell in enumerate(cells):
-            rows[index] = run_cell(cell)
-            if progress:
-                progress(index + 1, len(cells))
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run_cell, cell): index for index, cell in enumerate(cells)}
-            for done, future in enumerate(as_completed(futures), start=1):
-                rows[futures[future]] = future.result()
-                if progress:
-                    progress(done, len(cells))
-    report = {'quick': quick, 'cells': rows, 'elapsed_s': round(time.perf_counter() - started, 1),
+    groups = scene_groups(cells)
+    render_s = _map(render_group, groups, workers, progress('scenes') if progress else None)
+    rendered = time.perf_counter()
+    rows = _map(run_cell, cells, workers, progress('cells') if progress else None)
+    report = {'quick': quick, 'cells': rows, 'workers': workers,
+              'scene_groups': [[cell.name for cell in group] for group in groups],
+              'render_s': [round(value, 1) for value in render_s],
+              'stage_s': {'scenes': round(rendered - started, 1),
+                          'cells': round(time.perf_counter() - rendered, 1)},
+              'elapsed_s': round(time.perf_counter() - started, 1),
               'inferred_hand_target': INFERRED_HAND_TARGET}
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

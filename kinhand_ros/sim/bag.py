@@ -7,6 +7,7 @@ and one ``/skeleton`` (kinhand_msgs/msg/Skeleton) per body. ``truth.npz`` and
 ``scene.json`` sit in the same directory.
 """
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -24,7 +25,7 @@ from kinhand_ros import conversions
 from kinhand_ros.bag_types import typestore
 from kinhand_ros.core.types import BodySkeleton, Frame, Intrinsics
 from kinhand_ros.sim.config import SCENES, SceneConfig
-from kinhand_ros.sim.scene import generate
+from kinhand_ros.sim.scene import generate, tracker_variant_of
 from kinhand_ros.sim.truth import TRUTH_FILE, TruthArrays, TruthRecorder
 
 FRAME_ID = 'kinect2_ir_optical_frame'
@@ -104,37 +105,51 @@ def frame_messages(frame: Frame) -> list[tuple[str, Any]]:
 
 
 def write_scene(config: SceneConfig, out: pathlib.Path,
-                progress: Optional[Callable[[int, int], None]] = None) -> pathlib.Path:
+                progress: Optional[Callable[[int, int], None]] = None,
+                variants: tuple[tuple[SceneConfig, pathlib.Path], ...] = ()) -> pathlib.Path:
     """Generate a scene and write it as an MCAP bag with ``truth.npz`` beside it.
 
     Args:
         config: the scene.
         out: the bag directory to create; it must not exist.
         progress: called with (frames done, frames total) after each frame.
+        variants: (config, bag directory) of tracker variants of ``config`` (see
+            ``scene.generate``), written in the same pass from the same rendering.
 
     Returns:
         ``out``.
     """
-    out = pathlib.Path(out)
     store = typestore()
-    recorder = TruthRecorder(config)
-    with Writer(out, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = {key: writer.add_connection(topic, msgtype, typestore=store)
-                       for key, (topic, msgtype) in TOPICS.items()}
-        for done, sim_frame in enumerate(generate(config), start=1):
-            for key, message in frame_messages(sim_frame.frame):
-                data = store.serialize_cdr(message, TOPICS[key][1])
-                writer.write(connections[key], sim_frame.frame.stamp_ns, data)
-            recorder.add(sim_frame)
+    targets = [(config, pathlib.Path(out)), *((c, pathlib.Path(p)) for c, p in variants)]
+    recorders = [TruthRecorder(target) for target, _ in targets]
+    writers = [Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) for _, path in targets]
+    for writer in writers:
+        writer.open()
+    try:
+        connections = [{key: writer.add_connection(topic, msgtype, typestore=store)
+                        for key, (topic, msgtype) in TOPICS.items()} for writer in writers]
+        scene = generate(config, tracker_variants=tuple(c for c, _ in variants))
+        for done, sim_frame in enumerate(scene, start=1):
+            frames = (sim_frame.frame, *sim_frame.variants)
+            for frame, writer, links, recorder in zip(frames, writers, connections, recorders):
+                for key, message in frame_messages(frame):
+                    data = store.serialize_cdr(message, TOPICS[key][1])
+                    writer.write(links[key], frame.stamp_ns, data)
+                recorder.add(dataclasses.replace(sim_frame, frame=frame))
             if progress:
                 progress(done, config.n_frames)
-    truth = recorder.finish()
-    truth.save(out / TRUTH_FILE)
-    summary = {'config': config.to_dict(), 'topics': {k: list(v) for k, v in TOPICS.items()},
-               'frame_id': FRAME_ID, 'body_ids': [int(b) for b in truth.body_ids],
-               'n_frames': truth.n_frames}
-    (out / SCENE_FILE).write_text(json.dumps(summary, indent=2) + '\n')
-    return out
+    finally:
+        for writer in writers:
+            writer.close()
+    for (target, path), recorder in zip(targets, recorders):
+        truth = recorder.finish()
+        truth.save(path / TRUTH_FILE)
+        summary = {'config': target.to_dict(),
+                   'topics': {k: list(v) for k, v in TOPICS.items()},
+                   'frame_id': FRAME_ID, 'body_ids': [int(b) for b in truth.body_ids],
+                   'n_frames': truth.n_frames}
+        (path / SCENE_FILE).write_text(json.dumps(summary, indent=2) + '\n')
+    return pathlib.Path(out)
 
 
 @dataclass
@@ -221,25 +236,59 @@ def cached_scene(config: SceneConfig, name: str = 'scene',
         name: the cache entry's name (its folder is ``<name>-<digest>``).
         progress: called with (frames done, frames total) while generating.
     """
-    target = cache_dir() / f'{name}-{config_digest(config)}'
-    if (target / TRUTH_FILE).is_file():
-        return target
-    target.parent.mkdir(parents=True, exist_ok=True)
-    staging = pathlib.Path(tempfile.mkdtemp(prefix=f'.{name}-', dir=target.parent))
+    return cached_scenes(((name, config),), progress)[name]
+
+
+def cached_scenes(scenes: tuple[tuple[str, SceneConfig], ...],
+                  progress: Optional[Callable[[int, int], None]] = None
+                  ) -> dict[str, pathlib.Path]:
+    """Return the bags of several scenes, generating the missing ones into the cache.
+
+    Scenes after the first that are tracker variants of the first (``scene.generate``) are
+    generated in the same pass, from one rendering.
+
+    Args:
+        scenes: (cache name, config) pairs; the first is the one the others vary.
+        progress: called with (frames done, frames total) while generating.
+    """
+    targets = {name: cache_dir() / f'{name}-{config_digest(config)}' for name, config in scenes}
+    missing = [(name, config) for name, config in scenes
+               if not (targets[name] / TRUTH_FILE).is_file()]
+    while missing:
+        base_name, base = missing[0]
+        batch = [(name, config) for name, config in missing[1:]
+                 if tracker_variant_of(config, base)]
+        _generate_into(base, [(base_name, base), *batch], targets, progress)
+        done = {name for name, _ in [(base_name, base), *batch]}
+        missing = [(name, config) for name, config in missing if name not in done]
+    return targets
+
+
+def _generate_into(base: SceneConfig, batch: list[tuple[str, SceneConfig]],
+                   targets: dict[str, pathlib.Path],
+                   progress: Optional[Callable[[int, int], None]]) -> None:
+    """Write the scenes of ``batch`` (``base`` first) into their cache folders."""
+    parent = targets[batch[0][0]].parent
+    parent.mkdir(parents=True, exist_ok=True)
+    staging = pathlib.Path(tempfile.mkdtemp(prefix=f'.{batch[0][0]}-', dir=parent))
     try:
-        write_scene(config, staging / 'bag', progress)
-        try:
-            os.rename(staging / 'bag', target)
-        except OSError:
-            if not (target / TRUTH_FILE).is_file():
-                raise
+        staged = {name: staging / f'bag{index}' for index, (name, _) in enumerate(batch)}
+        write_scene(base, staged[batch[0][0]], progress,
+                    tuple((config, staged[name]) for name, config in batch[1:]))
+        for name, _ in batch:
+            try:
+                os.rename(staged[name], targets[name])
+            except OSError:
+                if not (targets[name] / TRUTH_FILE).is_file():
+                    raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    # Versions of this fixture from an older simulator or config are never used again.
-    for stale in target.parent.glob(f'{name}-*'):
-        if stale != target and len(stale.name) == len(target.name):
-            shutil.rmtree(stale, ignore_errors=True)
-    return target
+    # Versions of these entries from an older simulator or config are never used again.
+    for name, _ in batch:
+        target = targets[name]
+        for stale in target.parent.glob(f'{name}-*'):
+            if stale != target and len(stale.name) == len(target.name):
+                shutil.rmtree(stale, ignore_errors=True)
 
 
 def fixture_bag(name: str, progress: Optional[Callable[[int, int], None]] = None

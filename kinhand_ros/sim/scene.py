@@ -26,6 +26,9 @@ KEEP_BODY_PIXELS = 60
 # A hand pixel is "in front of the body" when the torso or legs lie this far behind it.
 IN_FRONT_MARGIN_M = 0.03
 KINECT_ID_BASE = 72057594037927936
+# The settings only the tracker reads (tracker variants of a scene share its rendering).
+TRACKER_FIELDS = ('tracker_noise', 'tracker_pull', 'hand_noise_m', 'joint_noise_m',
+                  'noise_time_constant_s', 'tracker_hand_model', 'tracker_inferred_model')
 PARTS_PER_BODY = 32
 
 
@@ -89,11 +92,14 @@ class SimFrame:
         truth: what it is scored against.
         labels: with ``generate(..., labels=True)``, (H, W) int16 ``part_label(slot, part)``
             of each pixel's nearest surface (noise-free), -1 for the floor and wall.
+        variants: with ``generate(..., tracker_variants=...)``, the same frame as each
+            variant's tracker reports it (same depth and body index, other skeletons).
     """
 
     frame: Frame
     truth: FrameTruth
     labels: Optional[np.ndarray] = None
+    variants: tuple[Frame, ...] = ()
 
 
 def part_label(slot: int, part: Part) -> int:
@@ -179,12 +185,21 @@ def _radial(intrinsics: Intrinsics) -> np.ndarray:
     return np.hypot(u, v) / half_diagonal
 
 
-def generate(config: SceneConfig, labels: bool = False) -> Iterator[SimFrame]:
+def tracker_variant_of(variant: SceneConfig, config: SceneConfig) -> bool:
+    """Return True when ``variant`` differs from ``config`` only in the tracker's settings."""
+    return variant.replace(**{name: getattr(config, name) for name in TRACKER_FIELDS}) == config
+
+
+def generate(config: SceneConfig, labels: bool = False,
+             tracker_variants: tuple[SceneConfig, ...] = ()) -> Iterator[SimFrame]:
     """Render a scene frame by frame.
 
     Args:
         config: the scene; the same config always yields byte-identical frames.
         labels: also return each pixel's body part (for tests and debugging).
+        tracker_variants: scenes that differ from ``config`` only in the tracker's settings;
+            each frame's ``variants`` holds their frames, byte-identical to generating each
+            on its own, for the cost of one rendering.
 
     Yields:
         One SimFrame per depth frame.
@@ -193,6 +208,9 @@ def generate(config: SceneConfig, labels: bool = False) -> Iterator[SimFrame]:
         ValueError: when the config is out of range.
     """
     config.validate()
+    if not all(tracker_variant_of(variant, config) for variant in tracker_variants):
+        raise ValueError('a tracker variant may differ from its scene only in '
+                         + ', '.join(TRACKER_FIELDS))
     seeds = np.random.SeedSequence(config.seed).spawn(3)
     plan_rng, tracker_rng, sensor_rng = (np.random.default_rng(s) for s in seeds)
     plans = body_plans(config, plan_rng)
@@ -200,6 +218,9 @@ def generate(config: SceneConfig, labels: bool = False) -> Iterator[SimFrame]:
     grid = RayGrid(intrinsics)
     radial = _radial(intrinsics)
     tracker = KinectTracker(config, tracker_rng)
+    # Each variant's tracker draws from the stream its scene would have on its own.
+    variant_trackers = [KinectTracker(variant, np.random.default_rng(
+        np.random.SeedSequence(variant.seed).spawn(3)[1])) for variant in tracker_variants]
     period_ns = 1e9 / config.fps
     tracked: set[int] = set()
     for index in range(config.n_frames):
@@ -217,6 +238,7 @@ def generate(config: SceneConfig, labels: bool = False) -> Iterator[SimFrame]:
         warmup = t < config.warmup_s
 
         skeletons, truths, index_ids = [], {}, {}
+        variant_skeletons = [[] for _ in variant_trackers]
         for plan, body in zip(plans, poses):
             mine = np.nonzero(slots == plan.slot)[0]
             core = [int(i) for i in mine if Part(parts[i]) in CORE_PARTS]
@@ -235,10 +257,14 @@ def generate(config: SceneConfig, labels: bool = False) -> Iterator[SimFrame]:
                                                             grid), hands)
                 positions, states = tracker.observe(plan.body_id, view, warmup)
                 skeletons.append(BodySkeleton(plan.body_id, positions, states))
+                for variant, reports in zip(variant_trackers, variant_skeletons):
+                    reports.append(BodySkeleton(plan.body_id, *variant.observe(
+                        plan.body_id, view, warmup)))
                 index_ids[plan.slot] = plan.body_id
                 tracked.add(plan.body_id)
             else:
-                tracker.forget(plan.body_id)
+                for forgetting in (tracker, *variant_trackers):
+                    forgetting.forget(plan.body_id)
                 tracked.discard(plan.body_id)
             truths[plan.body_id] = BodyTruth(plan.body_id, plan.slot, body.joints, {
                 side: HandTruth(view.visible_centre, view.visible_pixels,
@@ -259,7 +285,9 @@ def generate(config: SceneConfig, labels: bool = False) -> Iterator[SimFrame]:
         if labels:
             label_map = np.where(scene.owner >= 0, owner_slot * PARTS_PER_BODY + owner_part,
                                  -1).astype(np.int16)
-        yield SimFrame(frame, FrameTruth(stamp_ns, index, warmup, truths), label_map)
+        variants = tuple(Frame(stamp_ns, depth, 0.001, intrinsics, tuple(reports), body_index,
+                               index_ids) for reports in variant_skeletons)
+        yield SimFrame(frame, FrameTruth(stamp_ns, index, warmup, truths), label_map, variants)
 
 
 def _hair(owner_slot: np.ndarray, owner_part: np.ndarray, plans: list[BodyPlan],
