@@ -70,11 +70,11 @@ def _still(key: ArmKey = REST) -> tuple[ArmKey, ...]:
 
 def _wave_keys() -> tuple[ArmKey, ...]:
     up = ArmKey(0.0, (80.0, 70.0), (145.0, 70.0), (90.0, 0.0))
-    keys = [_at(REST, 0.0), _at(up, 0.7)]
+    keys = [_at(REST, 0.0), _at(up, 1.0)]
     for index in range(5):
         azimuth = -30.0 if index % 2 == 0 else 70.0
-        keys.append(replace(up, time_s=0.95 + 0.25 * index, fore=(145.0, azimuth)))
-    keys.append(_at(up, 2.3))
+        keys.append(replace(up, time_s=1.3 + 0.3 * index, fore=(145.0, azimuth)))
+    keys.append(_at(up, 2.8))
     return tuple(keys)
 
 
@@ -82,7 +82,7 @@ _POINT_A = ArmKey(0.0, (80.0, -5.0), (85.0, -5.0))
 _POINT_B = ArmKey(0.0, (70.0, 35.0), (72.0, 35.0))
 _REACH = ArmKey(0.0, (55.0, 0.0), (80.0, 0.0))
 _CHEST_A = ArmKey(0.0, (25.0, 10.0), (105.0, -40.0), (90.0, 180.0))
-_CHEST_B = ArmKey(0.0, (30.0, 15.0), (95.0, -30.0), (90.0, 180.0), 15.0)
+_CHEST_B = ArmKey(0.0, (38.0, 20.0), (85.0, -15.0), (90.0, 180.0), 15.0)
 _CROSS_LEFT = ArmKey(0.0, (20.0, 20.0), (95.0, -80.0), (90.0, 180.0))
 _CROSS_RIGHT = ArmKey(0.0, (22.0, 20.0), (102.0, -80.0), (90.0, 180.0))
 _FACE = ArmKey(0.0, (30.0, -25.0), (160.0, -60.0), (90.0, 180.0), 20.0)
@@ -94,7 +94,7 @@ MOTIONS: dict[str, Motion] = {
     'point': Motion(4.0, _still(), (_at(REST, 0.0), _at(_POINT_A, 0.8), _at(_POINT_A, 1.8),
                                     _at(_POINT_B, 2.4), _at(_POINT_B, 3.2))),
     # The right hand is raised beside the head and waves from side to side.
-    'wave': Motion(3.0, _still(), _wave_keys()),
+    'wave': Motion(3.8, _still(), _wave_keys()),
     # Each arm in turn reaches forward toward the camera.
     'reach': Motion(4.0, (_at(REST, 0.0), _at(REST, 2.0), _at(_REACH, 3.0), _at(_REACH, 3.5)),
                     (_at(REST, 0.0), _at(_REACH, 1.0), _at(_REACH, 1.6), _at(REST, 2.4))),
@@ -105,10 +105,10 @@ MOTIONS: dict[str, Motion] = {
     'cross': Motion(4.0, (_at(REST, 0.0), _at(_CROSS_LEFT, 1.0), _at(_CROSS_LEFT, 3.0)),
                     (_at(REST, 0.0), _at(_CROSS_RIGHT, 1.1), _at(_CROSS_RIGHT, 3.0))),
     # The right hand goes to the face, then the left to the chin.
-    'face': Motion(4.0, (_at(REST, 0.0), _at(REST, 2.0), _at(_CHIN, 2.8), _at(_CHIN, 3.6)),
+    'face': Motion(4.4, (_at(REST, 0.0), _at(REST, 1.8), _at(_CHIN, 2.7), _at(_CHIN, 3.4)),
                    (_at(REST, 0.0), _at(_FACE, 1.0), _at(replace(_FACE, fore=(155.0, -50.0)),
-                                                        1.8), _at(_FACE, 2.6),
-                    _at(REST, 3.4))),
+                                                        1.6), _at(_FACE, 2.2),
+                    _at(REST, 3.2))),
     # Forearms forward, the hands bend up and down at the wrist by up to 70 degrees.
     'wrist': Motion(3.0, (_at(_BENT, 0.0), replace(_BENT, time_s=0.75, wrist_deg=70.0),
                           _at(_BENT, 1.5), replace(_BENT, time_s=2.25, wrist_deg=-70.0)),
@@ -124,8 +124,8 @@ def _ease(first: float, second: float, weight: float) -> float:
     return first + weight * (second - first)
 
 
-def arm_key(motion: Motion, side: Side, t: float) -> ArmKey:
-    """Return the arm's pose at time ``t``, eased between the keyframes around it."""
+def _span(motion: Motion, side: Side, t: float) -> tuple[ArmKey, ArmKey, float]:
+    """Return the keyframes around ``t`` and the eased weight of the second one."""
     keys = motion.arm(side)
     loop_t = t % motion.period_s
     index = max(i for i, key in enumerate(keys) if key.time_s <= loop_t)
@@ -134,12 +134,33 @@ def arm_key(motion: Motion, side: Side, t: float) -> ArmKey:
     end_t = end.time_s if index + 1 < len(keys) else motion.period_s
     span = end_t - start.time_s
     share = (loop_t - start.time_s) / span if span > 0 else 0.0
-    weight = 0.5 - 0.5 * np.cos(np.pi * share)
-    return ArmKey(loop_t,
+    return start, end, 0.5 - 0.5 * np.cos(np.pi * share)
+
+
+def arm_key(motion: Motion, side: Side, t: float) -> ArmKey:
+    """Return the arm's angles at time ``t``, eased between the keyframes around it."""
+    start, end, weight = _span(motion, side, t)
+    return ArmKey(t % motion.period_s,
                   tuple(_ease(a, b, weight) for a, b in zip(start.upper, end.upper)),
                   tuple(_ease(a, b, weight) for a, b in zip(start.fore, end.fore)),
                   tuple(_ease(a, b, weight) for a, b in zip(start.palm, end.palm)),
                   _ease(start.wrist_deg, end.wrist_deg, weight))
+
+
+def _perpendicular(vector: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    normal = vector - (vector @ axis) * axis
+    return normal / np.linalg.norm(normal)
+
+
+def palm_normal(motion: Motion, side: Side, t: float, fore_dir: np.ndarray,
+                forward: np.ndarray, outward: np.ndarray) -> np.ndarray:
+    """Return the palm's normal at ``t``: each keyframe's, made perpendicular to its own
+    forearm, eased, then made perpendicular to the forearm at ``t`` (so the palm turns
+    with the forearm instead of flipping through it)."""
+    start, end, weight = _span(motion, side, t)
+    normals = [_perpendicular(direction(key.palm, forward, outward),
+                              direction(key.fore, forward, outward)) for key in (start, end)]
+    return _perpendicular(normals[0] + weight * (normals[1] - normals[0]), fore_dir)
 
 
 def direction(angles: Angles, forward: np.ndarray, outward: np.ndarray) -> np.ndarray:
@@ -149,11 +170,9 @@ def direction(angles: Angles, forward: np.ndarray, outward: np.ndarray) -> np.nd
     return -UP * np.cos(elevation) + horizontal * np.sin(elevation)
 
 
-def hand_axes(fore_dir: np.ndarray, palm_dir: np.ndarray, wrist_deg: float,
+def hand_axes(fore_dir: np.ndarray, normal: np.ndarray, wrist_deg: float,
               sign: float) -> tuple[np.ndarray, np.ndarray]:
-    """Return the hand's (length, width) directions after bending at the wrist."""
-    normal = palm_dir - (palm_dir @ fore_dir) * fore_dir
-    normal /= np.linalg.norm(normal)
+    """Return the hand's (length, width) directions after bending toward the palm's normal."""
     bend = np.radians(wrist_deg)
     hand_dir = fore_dir * np.cos(bend) + normal * np.sin(bend)
     bent_normal = normal * np.cos(bend) - fore_dir * np.sin(bend)
@@ -187,7 +206,8 @@ def motion_pose(plan: BodyPlan, cfg: SceneConfig, t: float) -> Pose:
         elbow = shoulder + UPPER_ARM * height * direction(key.upper, forward, outward)
         fore_dir = direction(key.fore, forward, outward)
         wrist = elbow + FOREARM * height * fore_dir
-        axes = hand_axes(fore_dir, direction(key.palm, forward, outward), key.wrist_deg, sign)
+        normal = palm_normal(motion, side, t, fore_dir, forward, outward)
+        axes = hand_axes(fore_dir, normal, key.wrist_deg, sign)
         add_arm(joints, parts, side, (shoulder, elbow, wrist), axes,
                 wrist - 0.01 * height * fore_dir, height)
     add_core_parts(joints, parts, pelvis, left, forward, height)
