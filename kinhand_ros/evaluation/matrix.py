@@ -230,7 +230,7 @@ def _map(function: Callable, items: list, workers: int,
     return results
 
 
-def run_matrix(out_dir: pathlib.Path, quick: bool = False, workers: int = MATRIX_WORKERS,
+def run_matrix(out_dir: pathlib.Path, quick: bool = False, workers: Optional[int] = None,
                progress: Optional[Callable[[str], Callable[[int, int], None]]] = None
                ) -> tuple[dict[str, Any], str]:
     """Render the missing scenes, correct and score every cell, and write ``matrix.json``.
@@ -238,13 +238,15 @@ def run_matrix(out_dir: pathlib.Path, quick: bool = False, workers: int = MATRIX
     Args:
         out_dir: where ``matrix.json`` goes.
         quick: the quick matrix (fewer, shorter cells).
-        workers: processes (scenes are rendered, and cells corrected, in parallel).
+        workers: processes (scenes are rendered, and cells corrected, in parallel);
+            ``MATRIX_WORKERS`` by default.
         progress: given a stage name, returns a callable(done, total) for that stage.
 
     Returns:
         The JSON-ready report and the text table.
     """
     started = time.perf_counter()
+    workers = MATRIX_WORKERS if workers is None else workers
     cells = matrix_cells(quick)
     groups = scene_groups(cells)
     render_s = _map(render_group, groups, workers, progress('scenes') if progress else None)
