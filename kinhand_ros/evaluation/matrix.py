@@ -30,11 +30,11 @@ from kinhand_ros.evaluation.outputs import OutputTable, samples
 from kinhand_ros.sim.bag import cached_scene, cached_scenes, read_truth
 from kinhand_ros.sim.config import SCENES, SceneConfig
 from kinhand_ros.sim.motion import desk_scene
-from kinhand_ros.sim.scene import tracker_variant_of
+from kinhand_ros.sim.scene import variant_of
 from kinhand_ros.sim.truth import SIDES, TruthArrays
 
 INFERRED_HAND_TARGET = 92.0
-FULL_FRAMES = 180
+FULL_FRAMES = 150
 QUICK_FRAMES = 120
 JSON_FILE = 'matrix.json'
 MATRIX_WORKERS = 2
@@ -79,17 +79,19 @@ def matrix_cells(quick: bool = False) -> list[Cell]:
     ``quick`` keeps fewer, shorter cells (a first look in about a minute once cached).
     """
     frames = QUICK_FRAMES if quick else FULL_FRAMES
+    motions = {f'desk_{motion}/{posture}': desk_scene(motion, posture, seed=21 + index,
+                                                      n_frames=frames)
+               for index, (motion, posture) in enumerate(DESK_MOTIONS)}
     bases = {'walk': _walk(frames), 'desk_reach': desk_scene('reach', n_frames=frames)}
     cells = [Cell(f'{base}/{model}', 'tracker', config.replace(**changes))
              for base, config in bases.items()
              for model, changes in TRACKER_MODELS.items()]
-    flying_bases = {'walk': bases['walk'], 'desk_wave': desk_scene('wave', n_frames=frames)}
+    # The flying-pixel cells vary scenes of the matrix (so they share their renderings).
+    flying_bases = {'walk': bases['walk'], 'desk_wave': motions['desk_wave/sitting']}
     cells += [Cell(f'{base}/{model}', 'flying', config.replace(**changes))
               for base, config in flying_bases.items()
               for model, changes in FLYING_MODELS.items()]
-    cells += [Cell(f'desk_{motion}/{posture}', 'motion',
-                   desk_scene(motion, posture, seed=21 + index, n_frames=frames))
-              for index, (motion, posture) in enumerate(DESK_MOTIONS)]
+    cells += [Cell(name, 'motion', config) for name, config in motions.items()]
     if quick:
         keep = {'walk/default', 'walk/palm', 'desk_reach/default', 'desk_reach/freeze',
                 'walk/mixed_near', 'desk_wave/mixed_far', 'desk_face/sitting',
@@ -153,11 +155,11 @@ def _cache_name(cell: Cell) -> str:
 
 
 def scene_groups(cells: list[Cell]) -> list[list[Cell]]:
-    """Group the cells whose scenes differ only in the tracker (one rendering each)."""
+    """Group the cells whose scenes differ only in tracker or sensor (one rendering each)."""
     groups: list[list[Cell]] = []
     for cell in cells:
         for group in groups:
-            if tracker_variant_of(cell.config, group[0].config):
+            if variant_of(cell.config, group[0].config):
                 group.append(cell)
                 break
         else:

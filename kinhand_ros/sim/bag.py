@@ -25,7 +25,7 @@ from kinhand_ros import conversions
 from kinhand_ros.bag_types import typestore
 from kinhand_ros.core.types import BodySkeleton, Frame, Intrinsics
 from kinhand_ros.sim.config import SCENES, SceneConfig
-from kinhand_ros.sim.scene import generate, tracker_variant_of
+from kinhand_ros.sim.scene import generate, variant_of
 from kinhand_ros.sim.truth import TRUTH_FILE, TruthArrays, TruthRecorder
 
 FRAME_ID = 'kinect2_ir_optical_frame'
@@ -113,8 +113,8 @@ def write_scene(config: SceneConfig, out: pathlib.Path,
         config: the scene.
         out: the bag directory to create; it must not exist.
         progress: called with (frames done, frames total) after each frame.
-        variants: (config, bag directory) of tracker variants of ``config`` (see
-            ``scene.generate``), written in the same pass from the same rendering.
+        variants: (config, bag directory) of variants of ``config`` (``scene.variant_of``),
+            written in the same pass from the same rendering.
 
     Returns:
         ``out``.
@@ -128,7 +128,7 @@ def write_scene(config: SceneConfig, out: pathlib.Path,
     try:
         connections = [{key: writer.add_connection(topic, msgtype, typestore=store)
                         for key, (topic, msgtype) in TOPICS.items()} for writer in writers]
-        scene = generate(config, tracker_variants=tuple(c for c, _ in variants))
+        scene = generate(config, variants=tuple(c for c, _ in variants))
         for done, sim_frame in enumerate(scene, start=1):
             frames = (sim_frame.frame, *sim_frame.variants)
             for frame, writer, links, recorder in zip(frames, writers, connections, recorders):
@@ -244,8 +244,8 @@ def cached_scenes(scenes: tuple[tuple[str, SceneConfig], ...],
                   ) -> dict[str, pathlib.Path]:
     """Return the bags of several scenes, generating the missing ones into the cache.
 
-    Scenes after the first that are tracker variants of the first (``scene.generate``) are
-    generated in the same pass, from one rendering.
+    Scenes that are variants of an earlier missing one (``scene.variant_of``) are generated
+    in the same pass, from one rendering.
 
     Args:
         scenes: (cache name, config) pairs; the first is the one the others vary.
@@ -257,7 +257,7 @@ def cached_scenes(scenes: tuple[tuple[str, SceneConfig], ...],
     while missing:
         base_name, base = missing[0]
         batch = [(name, config) for name, config in missing[1:]
-                 if tracker_variant_of(config, base)]
+                 if variant_of(config, base)]
         _generate_into(base, [(base_name, base), *batch], targets, progress)
         done = {name for name, _ in [(base_name, base), *batch]}
         missing = [(name, config) for name, config in missing if name not in done]

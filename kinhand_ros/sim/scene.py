@@ -26,9 +26,12 @@ KEEP_BODY_PIXELS = 60
 # A hand pixel is "in front of the body" when the torso or legs lie this far behind it.
 IN_FRONT_MARGIN_M = 0.03
 KINECT_ID_BASE = 72057594037927936
-# The settings only the tracker reads (tracker variants of a scene share its rendering).
+# The settings only the tracker reads, and those only the sensor effects read: variants of
+# a scene that differ in nothing else share its rendering.
 TRACKER_FIELDS = ('tracker_noise', 'tracker_pull', 'hand_noise_m', 'joint_noise_m',
                   'noise_time_constant_s', 'tracker_hand_model', 'tracker_inferred_model')
+SENSOR_FIELDS = ('depth_noise', 'flying_pixels', 'holes', 'flying_model', 'flying_side',
+                 'flying_width_px', 'flying_share')
 PARTS_PER_BODY = 32
 
 
@@ -92,8 +95,8 @@ class SimFrame:
         truth: what it is scored against.
         labels: with ``generate(..., labels=True)``, (H, W) int16 ``part_label(slot, part)``
             of each pixel's nearest surface (noise-free), -1 for the floor and wall.
-        variants: with ``generate(..., tracker_variants=...)``, the same frame as each
-            variant's tracker reports it (same depth and body index, other skeletons).
+        variants: with ``generate(..., variants=...)``, the same frame as each variant's
+            tracker and sensor give it (same scene, other skeletons or depth).
     """
 
     frame: Frame
@@ -185,21 +188,48 @@ def _radial(intrinsics: Intrinsics) -> np.ndarray:
     return np.hypot(u, v) / half_diagonal
 
 
-def tracker_variant_of(variant: SceneConfig, config: SceneConfig) -> bool:
-    """Return True when ``variant`` differs from ``config`` only in the tracker's settings."""
-    return variant.replace(**{name: getattr(config, name) for name in TRACKER_FIELDS}) == config
+def variant_of(variant: SceneConfig, config: SceneConfig) -> bool:
+    """Return True when ``variant`` differs from ``config`` only in tracker or sensor settings."""
+    fields = TRACKER_FIELDS + SENSOR_FIELDS
+    return variant.replace(**{name: getattr(config, name) for name in fields}) == config
+
+
+class _Variant:
+    """A variant's own tracker, and its own sensor when its sensor settings differ.
+
+    Each draws from the stream its scene would have on its own, so a variant's frames are
+    byte-identical to generating it alone.
+    """
+
+    def __init__(self, variant: SceneConfig, config: SceneConfig) -> None:
+        seeds = np.random.SeedSequence(variant.seed).spawn(3)
+        self.config = variant
+        self.tracker = KinectTracker(variant, np.random.default_rng(seeds[1]))
+        own_sensor = any(getattr(variant, name) != getattr(config, name)
+                         for name in SENSOR_FIELDS)
+        self.sensor_rng = np.random.default_rng(seeds[2]) if own_sensor else None
+        self.skeletons: list[BodySkeleton] = []
+
+
+def _frame(stamp_ns: int, depth: np.ndarray, owner_slot: np.ndarray, index_ids: dict,
+           skeletons: list, intrinsics: Intrinsics) -> Frame:
+    """Return the corrector's frame: the depth, the reported bodies' index map, skeletons."""
+    reported_slots = np.array(sorted(index_ids), dtype=np.int64)
+    body_index = np.where(np.isin(owner_slot, reported_slots) & (depth > 0), owner_slot,
+                          NO_BODY).astype(np.uint8)
+    return Frame(stamp_ns, depth, 0.001, intrinsics, tuple(skeletons), body_index, index_ids)
 
 
 def generate(config: SceneConfig, labels: bool = False,
-             tracker_variants: tuple[SceneConfig, ...] = ()) -> Iterator[SimFrame]:
+             variants: tuple[SceneConfig, ...] = ()) -> Iterator[SimFrame]:
     """Render a scene frame by frame.
 
     Args:
         config: the scene; the same config always yields byte-identical frames.
         labels: also return each pixel's body part (for tests and debugging).
-        tracker_variants: scenes that differ from ``config`` only in the tracker's settings;
-            each frame's ``variants`` holds their frames, byte-identical to generating each
-            on its own, for the cost of one rendering.
+        variants: scenes that differ from ``config`` only in the tracker's or the sensor's
+            settings (``variant_of``); each frame's ``variants`` holds their frames,
+            byte-identical to generating each on its own, from one rendering.
 
     Yields:
         One SimFrame per depth frame.
@@ -208,9 +238,9 @@ def generate(config: SceneConfig, labels: bool = False,
         ValueError: when the config is out of range.
     """
     config.validate()
-    if not all(tracker_variant_of(variant, config) for variant in tracker_variants):
-        raise ValueError('a tracker variant may differ from its scene only in '
-                         + ', '.join(TRACKER_FIELDS))
+    if not all(variant_of(variant, config) for variant in variants):
+        raise ValueError('a variant may differ from its scene only in '
+                         + ', '.join(TRACKER_FIELDS + SENSOR_FIELDS))
     seeds = np.random.SeedSequence(config.seed).spawn(3)
     plan_rng, tracker_rng, sensor_rng = (np.random.default_rng(s) for s in seeds)
     plans = body_plans(config, plan_rng)
@@ -218,9 +248,7 @@ def generate(config: SceneConfig, labels: bool = False,
     grid = RayGrid(intrinsics)
     radial = _radial(intrinsics)
     tracker = KinectTracker(config, tracker_rng)
-    # Each variant's tracker draws from the stream its scene would have on its own.
-    variant_trackers = [KinectTracker(variant, np.random.default_rng(
-        np.random.SeedSequence(variant.seed).spawn(3)[1])) for variant in tracker_variants]
+    others = [_Variant(variant, config) for variant in variants]
     period_ns = 1e9 / config.fps
     tracked: set[int] = set()
     for index in range(config.n_frames):
@@ -238,7 +266,8 @@ def generate(config: SceneConfig, labels: bool = False,
         warmup = t < config.warmup_s
 
         skeletons, truths, index_ids = [], {}, {}
-        variant_skeletons = [[] for _ in variant_trackers]
+        for other in others:
+            other.skeletons = []
         for plan, body in zip(plans, poses):
             mine = np.nonzero(slots == plan.slot)[0]
             core = [int(i) for i in mine if Part(parts[i]) in CORE_PARTS]
@@ -257,13 +286,13 @@ def generate(config: SceneConfig, labels: bool = False,
                                                             grid), hands)
                 positions, states = tracker.observe(plan.body_id, view, warmup)
                 skeletons.append(BodySkeleton(plan.body_id, positions, states))
-                for variant, reports in zip(variant_trackers, variant_skeletons):
-                    reports.append(BodySkeleton(plan.body_id, *variant.observe(
+                for other in others:
+                    other.skeletons.append(BodySkeleton(plan.body_id, *other.tracker.observe(
                         plan.body_id, view, warmup)))
                 index_ids[plan.slot] = plan.body_id
                 tracked.add(plan.body_id)
             else:
-                for forgetting in (tracker, *variant_trackers):
+                for forgetting in (tracker, *(other.tracker for other in others)):
                     forgetting.forget(plan.body_id)
                 tracked.discard(plan.body_id)
             truths[plan.body_id] = BodyTruth(plan.body_id, plan.slot, body.joints, {
@@ -276,18 +305,19 @@ def generate(config: SceneConfig, labels: bool = False,
         head_tops = _hair(owner_slot, owner_part, plans, poses, intrinsics)
         depth = apply_sensor(scene.depth, radial, body_mask, head_tops, scene.floor_incidence,
                              config, sensor_rng)
-        reported_slots = np.array(sorted(index_ids), dtype=np.int64)
-        body_index = np.where(np.isin(owner_slot, reported_slots) & (depth > 0), owner_slot,
-                              NO_BODY).astype(np.uint8)
-        frame = Frame(stamp_ns, depth, 0.001, intrinsics, tuple(skeletons), body_index,
-                      index_ids)
+        frame = _frame(stamp_ns, depth, owner_slot, index_ids, skeletons, intrinsics)
         label_map = None
         if labels:
             label_map = np.where(scene.owner >= 0, owner_slot * PARTS_PER_BODY + owner_part,
                                  -1).astype(np.int16)
-        variants = tuple(Frame(stamp_ns, depth, 0.001, intrinsics, tuple(reports), body_index,
-                               index_ids) for reports in variant_skeletons)
-        yield SimFrame(frame, FrameTruth(stamp_ns, index, warmup, truths), label_map, variants)
+        variant_frames = tuple(_frame(stamp_ns, depth if other.sensor_rng is None else
+                                      apply_sensor(scene.depth, radial, body_mask, head_tops,
+                                                   scene.floor_incidence, other.config,
+                                                   other.sensor_rng),
+                                      owner_slot, index_ids, other.skeletons, intrinsics)
+                               for other in others)
+        yield SimFrame(frame, FrameTruth(stamp_ns, index, warmup, truths), label_map,
+                       variant_frames)
 
 
 def _hair(owner_slot: np.ndarray, owner_part: np.ndarray, plans: list[BodyPlan],

@@ -43,11 +43,13 @@ def test_every_model_and_motion_has_a_cell():
     assert {cell.name for cell in quick} <= set(names)
 
 
-def test_tracker_variants_are_grouped_to_share_a_rendering():
+def test_tracker_and_sensor_variants_are_grouped_to_share_a_rendering():
     groups = matrix.scene_groups(matrix.matrix_cells())
     by_first = {group[0].name: [cell.name for cell in group] for group in groups}
-    assert len(by_first['walk/default']) == len(matrix.TRACKER_MODELS)
+    walk = len(matrix.TRACKER_MODELS) + len(matrix.FLYING_MODELS)
+    assert len(by_first['walk/default']) == walk
     assert len(by_first['desk_reach/default']) == len(matrix.TRACKER_MODELS)
+    assert len(by_first['desk_wave/mixed_near']) == 1 + len(matrix.FLYING_MODELS)
     assert sum(len(group) for group in groups) == len(matrix.matrix_cells())
 
 

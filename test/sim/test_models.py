@@ -79,20 +79,23 @@ def test_close_inferred_hands_stay_near_the_truth_and_drifting_ones_do_not():
     assert np.mean(errors['close']) < 0.6 * np.mean(errors['drift'])
 
 
-def test_tracker_variants_share_one_rendering_byte_for_byte():
+def test_variants_share_one_rendering_byte_for_byte():
     base = WALK.replace(n_frames=20)
     variants = (base.replace(tracker_hand_model='palm'),
-                base.replace(tracker_inferred_model='freeze', tracker_noise=False))
-    together = list(generate(base, tracker_variants=variants))
+                base.replace(tracker_inferred_model='freeze', tracker_noise=False),
+                base.replace(flying_model='mixed', flying_side='far', holes=False))
+    together = list(generate(base, variants=variants))
     for index, variant in enumerate(variants):
         for shared, alone in zip(together, generate(variant)):
             frame = shared.variants[index]
             assert frame.depth.tobytes() == alone.frame.depth.tobytes()
+            assert frame.body_index.tobytes() == alone.frame.body_index.tobytes()
             for mine, theirs in zip(frame.skeletons, alone.frame.skeletons):
                 assert mine.positions.tobytes() == theirs.positions.tobytes()
                 assert mine.states.tobytes() == theirs.states.tobytes()
-    with pytest.raises(ValueError, match='tracker variant'):
-        next(generate(base, tracker_variants=(base.replace(seed=5),)))
+    assert together[5].variants[2].depth.tobytes() != together[5].frame.depth.tobytes()
+    with pytest.raises(ValueError, match='variant'):
+        next(generate(base, variants=(base.replace(seed=5),)))
 
 
 def _flying(config):
