@@ -94,22 +94,21 @@ def test_desk_scenes_keep_the_person_in_view_at_desk_distance(desk_frames):
 
 
 def test_hands_in_front_of_the_body_are_inferred_in_desk_motions(desk_frames):
-    counts = {TrackingState.TRACKED: 0, TrackingState.INFERRED: 0}
-    for frames in desk_frames.values():
-        for sim in frames:
-            skeleton = sim.frame.skeletons[0]
-            body = sim.truth.bodies[skeleton.body_id]
-            for side, hand in body.hands.items():
-                state = skeleton.states[ARMS[side].hand]
-                if sim.truth.warmup:
-                    assert state == TrackingState.TRACKED
-                    continue
-                if hand.front_overlap >= ENTER_OVERLAP or hand.hidden:
-                    assert state == TrackingState.INFERRED
-                    assert skeleton.states[ARMS[side].wrist] == TrackingState.INFERRED
-                counts[int(state)] += 1
+    # One row per scored hand: hand state, wrist state, in front of the body or hidden.
+    rows = np.array([(skeleton.states[ARMS[side].hand], skeleton.states[ARMS[side].wrist],
+                      hand.front_overlap >= ENTER_OVERLAP or hand.hidden, sim.truth.warmup)
+                     for frames in desk_frames.values() for sim in frames
+                     for skeleton in sim.frame.skeletons
+                     for side, hand in sim.truth.bodies[skeleton.body_id].hands.items()])
+    hand_state, wrist_state, in_front, warmup = rows.T
+    assert np.all(hand_state[warmup == 1] == TrackingState.TRACKED)
+    scored = warmup == 0
+    flagged = scored & (in_front == 1)
+    assert np.all(hand_state[flagged] == TrackingState.INFERRED)
+    assert np.all(wrist_state[flagged] == TrackingState.INFERRED)
     # Crossed arms and a hand at the face are in front of the body; a wave is beside it.
-    assert counts[TrackingState.INFERRED] > 60 and counts[TrackingState.TRACKED] > 30
+    assert np.count_nonzero(hand_state[scored] == TrackingState.INFERRED) > 60
+    assert np.count_nonzero(hand_state[scored] == TrackingState.TRACKED) > 30
 
 
 def test_the_visible_hand_centre_of_a_moving_hand_lies_on_its_pixels(desk_frames):
