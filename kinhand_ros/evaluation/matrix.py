@@ -151,7 +151,9 @@ def flags(figures: dict[str, Any]) -> list[str]:
 
 
 def _cache_name(cell: Cell) -> str:
-    return 'matrix-' + cell.name.replace('/', '-')
+    # The quick matrix's shorter scenes are kept apart, so that neither evicts the other's.
+    prefix = 'matrix-' if cell.config.n_frames == FULL_FRAMES else 'matrix-quick-'
+    return prefix + cell.name.replace('/', '-')
 
 
 def scene_groups(cells: list[Cell]) -> list[list[Cell]]:

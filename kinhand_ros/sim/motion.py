@@ -69,17 +69,17 @@ def _still(key: ArmKey = REST) -> tuple[ArmKey, ...]:
 
 
 def _wave_keys() -> tuple[ArmKey, ...]:
-    up = ArmKey(0.0, (80.0, 70.0), (145.0, 70.0), (90.0, 0.0))
-    keys = [_at(REST, 0.0), _at(up, 1.0)]
+    up = ArmKey(0.0, (60.0, 45.0), (130.0, 45.0), (90.0, 0.0))
+    keys = [_at(REST, 0.0), _at(up, 1.2)]
     for index in range(5):
-        azimuth = -30.0 if index % 2 == 0 else 70.0
-        keys.append(replace(up, time_s=1.3 + 0.3 * index, fore=(145.0, azimuth)))
-    keys.append(_at(up, 2.8))
+        azimuth = -35.0 if index % 2 == 0 else 45.0
+        keys.append(replace(up, time_s=1.55 + 0.35 * index, fore=(130.0, azimuth)))
+    keys.append(_at(up, 3.3))
     return tuple(keys)
 
 
-_POINT_A = ArmKey(0.0, (80.0, -5.0), (85.0, -5.0))
-_POINT_B = ArmKey(0.0, (70.0, 35.0), (72.0, 35.0))
+_POINT_A = ArmKey(0.0, (60.0, -5.0), (70.0, -5.0))
+_POINT_B = ArmKey(0.0, (60.0, 20.0), (62.0, 20.0))
 _REACH = ArmKey(0.0, (55.0, 0.0), (80.0, 0.0))
 _CHEST_A = ArmKey(0.0, (25.0, 10.0), (105.0, -40.0), (90.0, 180.0))
 _CHEST_B = ArmKey(0.0, (38.0, 20.0), (85.0, -15.0), (90.0, 180.0), 15.0)
@@ -94,7 +94,7 @@ MOTIONS: dict[str, Motion] = {
     'point': Motion(4.0, _still(), (_at(REST, 0.0), _at(_POINT_A, 0.8), _at(_POINT_A, 1.8),
                                     _at(_POINT_B, 2.4), _at(_POINT_B, 3.2))),
     # The right hand is raised beside the head and waves from side to side.
-    'wave': Motion(3.8, _still(), _wave_keys()),
+    'wave': Motion(4.4, _still(), _wave_keys()),
     # Each arm in turn reaches forward toward the camera.
     'reach': Motion(4.0, (_at(REST, 0.0), _at(REST, 2.0), _at(_REACH, 3.0), _at(_REACH, 3.5)),
                     (_at(REST, 0.0), _at(_REACH, 1.0), _at(_REACH, 1.6), _at(REST, 2.4))),
@@ -117,7 +117,7 @@ MOTIONS: dict[str, Motion] = {
 }
 WRIST_BEND_MAX_DEG = 70.0
 # Where a desk person is: (camera height, pelvis depth) per posture.
-DESK_PLACE = {'sitting': (0.8, 1.25), 'standing': (1.0, 1.4)}
+DESK_PLACE = {'sitting': (0.8, 1.35), 'standing': (1.1, 1.5)}
 
 
 def _ease(first: float, second: float, weight: float) -> float:
@@ -218,8 +218,8 @@ def desk_scene(motion: str, posture: str = 'sitting', seed: int = 20,
                n_frames: int = 180) -> SceneConfig:
     """Return a scene of one person at a desk, still, arms in ``motion``.
 
-    Sitting, the camera is 0.8 m high and the pelvis 1.25 m away; standing, 1.0 m and
-    1.4 m, so that the head stays in view.
+    Sitting, the camera is 0.8 m high and the pelvis 1.35 m away; standing, 1.1 m and
+    1.5 m, so that the head and the hands stay in view (and 0.5 m or more away).
     """
     camera_height, distance = DESK_PLACE[posture]
     return SceneConfig(seed=seed, n_frames=n_frames, camera_height_m=camera_height,

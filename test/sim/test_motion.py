@@ -4,15 +4,20 @@ import numpy as np
 import pytest
 
 from kinhand_ros.core.joints import ARMS, Joint, Side, TrackingState
+from kinhand_ros.core.types import Intrinsics
 from kinhand_ros.sim import generate
-from kinhand_ros.sim.motion import (MOTIONS, WRIST_BEND_MAX_DEG, arm_key, desk_scene,
-                                    motion_pose)
+from kinhand_ros.sim.motion import (DESK_PLACE, MOTIONS, WRIST_BEND_MAX_DEG, arm_key,
+                                    desk_scene, motion_pose)
 from kinhand_ros.sim.person import FOREARM, HAND, UPPER_ARM, HAND_PART, BodyPlan
 from kinhand_ros.sim.scene import part_label
 from kinhand_ros.sim.tracker import ENTER_OVERLAP
 
-PLAN = BodyPlan(body_id=1, slot=0, height_m=1.75, start_x_m=0.0, start_z_m=1.25,
-                velocity=(0.0, 0.0), heading_deg=0.0, stop_z_m=1.25, phase=0.0)
+
+
+def _plan(posture):
+    distance = DESK_PLACE[posture][1]
+    return BodyPlan(body_id=1, slot=0, height_m=1.75, start_x_m=0.0, start_z_m=distance,
+                    velocity=(0.0, 0.0), heading_deg=0.0, stop_z_m=distance, phase=0.0)
 
 
 def _bend_deg(joints, side):
@@ -28,7 +33,7 @@ def _bend_deg(joints, side):
 def test_a_desk_person_stays_still_with_rigid_arms(motion, posture):
     config = desk_scene(motion, posture)
     times = np.arange(0.0, 2.0 * MOTIONS[motion].period_s, 1.0 / 30.0)
-    poses = [motion_pose(PLAN, config, t).joints for t in times]
+    poses = [motion_pose(_plan(posture), config, t).joints for t in times]
     first = poses[0]
     for joints in poses:
         # The torso does not move; the pelvis is 0.8-1.5 m from the camera.
@@ -45,6 +50,15 @@ def test_a_desk_person_stays_still_with_rigid_arms(motion, posture):
     # Smooth: no joint moves faster than 2.4 m/s (8 cm a frame at 30 Hz).
     steps = np.linalg.norm(np.diff(np.array(poses), axis=0), axis=2)
     assert steps.max() < 0.08
+    # The head and the hands stay in the image, the hands 0.5 m or more from the camera
+    # (the Kinect v2's near limit).
+    intrinsics = Intrinsics.kinect_v2()
+    for joints in poses:
+        points = joints[[Joint.HEAD, *(arm.hand_tip for arm in ARMS.values())]]
+        u, v = intrinsics.project(points).T
+        assert np.all((u >= 10) & (u < intrinsics.width - 10))
+        assert np.all((v >= 5) & (v < intrinsics.height - 5))
+        assert np.all(points[:, 2] >= 0.6)
     # The arms move (nothing is frozen at a keyframe for the whole loop).
     hands = np.array([[joints[arm.hand] for arm in ARMS.values()] for joints in poses])
     assert np.ptp(hands, axis=0).max() > 0.1
@@ -66,7 +80,7 @@ def test_the_wrist_motion_bends_the_hand_by_70_degrees_both_ways():
     config = desk_scene('wrist')
     times = np.arange(0.0, MOTIONS['wrist'].period_s, 1.0 / 30.0)
     for side in Side:
-        bends = [_bend_deg(motion_pose(PLAN, config, t).joints, side) for t in times]
+        bends = [_bend_deg(motion_pose(_plan('sitting'), config, t).joints, side) for t in times]
         assert max(bends) == pytest.approx(WRIST_BEND_MAX_DEG, abs=1.0)
         key_bends = [key.wrist_deg for key in MOTIONS['wrist'].arm(side)]
         assert min(key_bends) == -WRIST_BEND_MAX_DEG and max(key_bends) == WRIST_BEND_MAX_DEG
