@@ -109,7 +109,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     source.add_argument('--matrix', action='store_true',
                         help='every cell of the model matrix, offline (kinhand_ros.evaluation'
                              '.matrix); writes matrix.json')
-    parser.add_argument('--quick', action='store_true', help='with --matrix: fewer, shorter cells')
+    parser.add_argument('--quick', action='store_true',
+                        help='with --matrix: fewer, shorter cells')
     parser.add_argument('--offline', action='store_true', help='run the core without DDS')
     parser.add_argument('--speed', type=float, default=1.0,
                         help='replay pace factor (1 = recorded rate)')
@@ -134,7 +135,8 @@ def _matrix(out_dir: pathlib.Path, quick: bool) -> int:
     from kinhand_ros.evaluation.matrix import JSON_FILE, run_matrix
     print('evaluation: the model matrix (scenes generated on first use, then cached)',
           file=sys.stderr)
-    report, text = run_matrix(out_dir, quick, progress=lambda stage: progress_bar(f'matrix {stage}'))
+    report, text = run_matrix(out_dir, quick,
+                              progress=lambda stage: progress_bar(f'matrix {stage}'))
     print(text)
     print(f'{len(report["cells"])} cells in {report["elapsed_s"]:.0f} s (scenes '
           f'{report["stage_s"]["scenes"]:.0f} s, cells {report["stage_s"]["cells"]:.0f} s)\n'
