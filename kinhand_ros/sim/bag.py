@@ -8,6 +8,7 @@ and one ``/skeleton`` (kinhand_msgs/msg/Skeleton) per body. ``truth.npz`` and
 """
 
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -236,7 +237,39 @@ def cached_scene(config: SceneConfig, name: str = 'scene',
         name: the cache entry's name (its folder is ``<name>-<digest>``).
         progress: called with (frames done, frames total) while generating.
     """
-    return cached_scenes(((name, config),), progress)[name]
+    return cache_entry(f'{name}-{config_digest(config)}',
+                       lambda staging: write_scene(config, staging, progress))
+
+
+def cache_entry(entry: str, write: Callable[[pathlib.Path], Any],
+                done_file: str = TRUTH_FILE) -> pathlib.Path:
+    """Return ``cache_dir() / entry``, writing it with ``write(folder)`` on first use.
+
+    ``entry`` is ``<name>-<digest>``; ``write`` must create the folder it is given, and the
+    entry counts as complete once ``done_file`` is in it. The folder is written under a
+    temporary name and renamed into place (an interrupted or concurrent run never leaves a
+    half-written entry), and older versions of the same name are removed.
+    """
+    target = cache_dir() / entry
+    name = entry.rsplit('-', 1)[0]
+    if (target / done_file).is_file():
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = pathlib.Path(tempfile.mkdtemp(prefix=f'.{name}-', dir=target.parent))
+    try:
+        write(staging / 'bag')
+        try:
+            os.rename(staging / 'bag', target)
+        except OSError:
+            if not (target / done_file).is_file():
+                raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    # Versions of this entry from an older source or config are never used again.
+    for stale in target.parent.glob(f'{name}-*'):
+        if stale != target and len(stale.name) == len(target.name):
+            shutil.rmtree(stale, ignore_errors=True)
+    return target
 
 
 def cached_scenes(scenes: tuple[tuple[str, SceneConfig], ...],
@@ -248,47 +281,29 @@ def cached_scenes(scenes: tuple[tuple[str, SceneConfig], ...],
     in the same pass, from one rendering.
 
     Args:
-        scenes: (cache name, config) pairs; the first is the one the others vary.
+        scenes: (cache name, config) pairs.
         progress: called with (frames done, frames total) while generating.
     """
-    targets = {name: cache_dir() / f'{name}-{config_digest(config)}' for name, config in scenes}
+    entries = {name: f'{name}-{config_digest(config)}' for name, config in scenes}
     missing = [(name, config) for name, config in scenes
-               if not (targets[name] / TRUTH_FILE).is_file()]
+               if not (cache_dir() / entries[name] / TRUTH_FILE).is_file()]
     while missing:
-        base_name, base = missing[0]
-        batch = [(name, config) for name, config in missing[1:]
-                 if variant_of(config, base)]
-        _generate_into(base, [(base_name, base), *batch], targets, progress)
-        done = {name for name, _ in [(base_name, base), *batch]}
+        base = missing[0][1]
+        batch = [missing[0], *((name, config) for name, config in missing[1:]
+                               if variant_of(config, base))]
+        cache_dir().mkdir(parents=True, exist_ok=True)
+        staging = pathlib.Path(tempfile.mkdtemp(prefix='.variants-', dir=cache_dir()))
+        try:
+            staged = {name: staging / f'bag{index}' for index, (name, _) in enumerate(batch)}
+            write_scene(base, staged[batch[0][0]], progress,
+                        tuple((config, staged[name]) for name, config in batch[1:]))
+            for name, _ in batch:  # each written bag is moved into its own cache entry
+                cache_entry(entries[name], functools.partial(os.rename, staged[name]))
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+        done = {name for name, _ in batch}
         missing = [(name, config) for name, config in missing if name not in done]
-    return targets
-
-
-def _generate_into(base: SceneConfig, batch: list[tuple[str, SceneConfig]],
-                   targets: dict[str, pathlib.Path],
-                   progress: Optional[Callable[[int, int], None]]) -> None:
-    """Write the scenes of ``batch`` (``base`` first) into their cache folders."""
-    parent = targets[batch[0][0]].parent
-    parent.mkdir(parents=True, exist_ok=True)
-    staging = pathlib.Path(tempfile.mkdtemp(prefix=f'.{batch[0][0]}-', dir=parent))
-    try:
-        staged = {name: staging / f'bag{index}' for index, (name, _) in enumerate(batch)}
-        write_scene(base, staged[batch[0][0]], progress,
-                    tuple((config, staged[name]) for name, config in batch[1:]))
-        for name, _ in batch:
-            try:
-                os.rename(staged[name], targets[name])
-            except OSError:
-                if not (targets[name] / TRUTH_FILE).is_file():
-                    raise
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-    # Versions of these entries from an older simulator or config are never used again.
-    for name, _ in batch:
-        target = targets[name]
-        for stale in target.parent.glob(f'{name}-*'):
-            if stale != target and len(stale.name) == len(target.name):
-                shutil.rmtree(stale, ignore_errors=True)
+    return {name: cache_dir() / entry for name, entry in entries.items()}
 
 
 def fixture_bag(name: str, progress: Optional[Callable[[int, int], None]] = None
