@@ -7,6 +7,8 @@ and one ``/skeleton`` (kinhand_msgs/msg/Skeleton) per body. ``truth.npz`` and
 ``scene.json`` sit in the same directory.
 """
 
+import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -24,7 +26,7 @@ from kinhand_ros import conversions
 from kinhand_ros.bag_types import typestore
 from kinhand_ros.core.types import BodySkeleton, Frame, Intrinsics
 from kinhand_ros.sim.config import SCENES, SceneConfig
-from kinhand_ros.sim.scene import generate
+from kinhand_ros.sim.scene import generate, variant_of
 from kinhand_ros.sim.truth import TRUTH_FILE, TruthArrays, TruthRecorder
 
 FRAME_ID = 'kinect2_ir_optical_frame'
@@ -104,37 +106,51 @@ def frame_messages(frame: Frame) -> list[tuple[str, Any]]:
 
 
 def write_scene(config: SceneConfig, out: pathlib.Path,
-                progress: Optional[Callable[[int, int], None]] = None) -> pathlib.Path:
+                progress: Optional[Callable[[int, int], None]] = None,
+                variants: tuple[tuple[SceneConfig, pathlib.Path], ...] = ()) -> pathlib.Path:
     """Generate a scene and write it as an MCAP bag with ``truth.npz`` beside it.
 
     Args:
         config: the scene.
         out: the bag directory to create; it must not exist.
         progress: called with (frames done, frames total) after each frame.
+        variants: (config, bag directory) of variants of ``config`` (``scene.variant_of``),
+            written in the same pass from the same rendering.
 
     Returns:
         ``out``.
     """
-    out = pathlib.Path(out)
     store = typestore()
-    recorder = TruthRecorder(config)
-    with Writer(out, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = {key: writer.add_connection(topic, msgtype, typestore=store)
-                       for key, (topic, msgtype) in TOPICS.items()}
-        for done, sim_frame in enumerate(generate(config), start=1):
-            for key, message in frame_messages(sim_frame.frame):
-                data = store.serialize_cdr(message, TOPICS[key][1])
-                writer.write(connections[key], sim_frame.frame.stamp_ns, data)
-            recorder.add(sim_frame)
+    targets = [(config, pathlib.Path(out)), *((c, pathlib.Path(p)) for c, p in variants)]
+    recorders = [TruthRecorder(target) for target, _ in targets]
+    writers = [Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) for _, path in targets]
+    for writer in writers:
+        writer.open()
+    try:
+        connections = [{key: writer.add_connection(topic, msgtype, typestore=store)
+                        for key, (topic, msgtype) in TOPICS.items()} for writer in writers]
+        scene = generate(config, variants=tuple(c for c, _ in variants))
+        for done, sim_frame in enumerate(scene, start=1):
+            frames = (sim_frame.frame, *sim_frame.variants)
+            for frame, writer, links, recorder in zip(frames, writers, connections, recorders):
+                for key, message in frame_messages(frame):
+                    data = store.serialize_cdr(message, TOPICS[key][1])
+                    writer.write(links[key], frame.stamp_ns, data)
+                recorder.add(dataclasses.replace(sim_frame, frame=frame))
             if progress:
                 progress(done, config.n_frames)
-    truth = recorder.finish()
-    truth.save(out / TRUTH_FILE)
-    summary = {'config': config.to_dict(), 'topics': {k: list(v) for k, v in TOPICS.items()},
-               'frame_id': FRAME_ID, 'body_ids': [int(b) for b in truth.body_ids],
-               'n_frames': truth.n_frames}
-    (out / SCENE_FILE).write_text(json.dumps(summary, indent=2) + '\n')
-    return out
+    finally:
+        for writer in writers:
+            writer.close()
+    for (target, path), recorder in zip(targets, recorders):
+        truth = recorder.finish()
+        truth.save(path / TRUTH_FILE)
+        summary = {'config': target.to_dict(),
+                   'topics': {k: list(v) for k, v in TOPICS.items()},
+                   'frame_id': FRAME_ID, 'body_ids': [int(b) for b in truth.body_ids],
+                   'n_frames': truth.n_frames}
+        (path / SCENE_FILE).write_text(json.dumps(summary, indent=2) + '\n')
+    return pathlib.Path(out)
 
 
 @dataclass
@@ -254,6 +270,40 @@ def cache_entry(entry: str, write: Callable[[pathlib.Path], Any],
         if stale != target and len(stale.name) == len(target.name):
             shutil.rmtree(stale, ignore_errors=True)
     return target
+
+
+def cached_scenes(scenes: tuple[tuple[str, SceneConfig], ...],
+                  progress: Optional[Callable[[int, int], None]] = None
+                  ) -> dict[str, pathlib.Path]:
+    """Return the bags of several scenes, generating the missing ones into the cache.
+
+    Scenes that are variants of an earlier missing one (``scene.variant_of``) are generated
+    in the same pass, from one rendering.
+
+    Args:
+        scenes: (cache name, config) pairs.
+        progress: called with (frames done, frames total) while generating.
+    """
+    entries = {name: f'{name}-{config_digest(config)}' for name, config in scenes}
+    missing = [(name, config) for name, config in scenes
+               if not (cache_dir() / entries[name] / TRUTH_FILE).is_file()]
+    while missing:
+        base = missing[0][1]
+        batch = [missing[0], *((name, config) for name, config in missing[1:]
+                               if variant_of(config, base))]
+        cache_dir().mkdir(parents=True, exist_ok=True)
+        staging = pathlib.Path(tempfile.mkdtemp(prefix='.variants-', dir=cache_dir()))
+        try:
+            staged = {name: staging / f'bag{index}' for index, (name, _) in enumerate(batch)}
+            write_scene(base, staged[batch[0][0]], progress,
+                        tuple((config, staged[name]) for name, config in batch[1:]))
+            for name, _ in batch:  # each written bag is moved into its own cache entry
+                cache_entry(entries[name], functools.partial(os.rename, staged[name]))
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+        done = {name for name, _ in batch}
+        missing = [(name, config) for name, config in missing if name not in done]
+    return {name: cache_dir() / entry for name, entry in entries.items()}
 
 
 def fixture_bag(name: str, progress: Optional[Callable[[int, int], None]] = None
