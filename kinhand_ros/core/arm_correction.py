@@ -13,14 +13,14 @@ from typing import Optional
 import numpy as np
 
 from kinhand_ros.core import kinematics
-from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm
+from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm, wrist_fits_arm
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, TRACKER_OFFSET_LIMIT_M, ArmState,
                                         arm_offset_frame, estimate, norm, tracker_estimate)
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
-from kinhand_ros.core.hand_cut import HandCut, arm_points, cut_hand
+from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.swing_table import SwingHalf
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -153,13 +153,16 @@ class ArmCorrector:
                                 (region.roi.top, region.roi.left), intrinsics,
                                 split.threshold_m)
         reason = '' if segment is not None else 'hand_outside_image'
-        tracked_cut = None
+        tracked_cut = points = None
+        if wrist_method == _KINEMATICS:
+            points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
+                                intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
         if hand_tracked and wrist_method == _PASSED_THROUGH:
             tracked_cut = self._tracked_cut(region, intrinsics, elbow, wrist, tracked_hand,
                                             axis, forearm_length, exclude)
         return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
                         axis, kinematic_hand, hand_tracked, all_tracked, reason, segment,
-                        stamp_s=stamp_s, tracked_cut=tracked_cut)
+                        stamp_s=stamp_s, tracked_cut=tracked_cut, arm_points=points)
 
     def _tracked_cut(self, region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
                      wrist: np.ndarray, hand: np.ndarray, axis: np.ndarray,
@@ -249,7 +252,7 @@ class ArmCorrector:
         if end is None:
             return None
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
-        return None if cut is None else _DepthHand(cut, end)
+        return None if cut is None else _DepthHand(cut, end, points)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
         """Step 4's outcome for one arm, and the hand's track."""
@@ -267,8 +270,23 @@ class ArmCorrector:
         hand = estimate(cut.position, _DEPTH_CENTROID,
                         'arm_end_in_front' if end.in_front else 'arm_end')
         if skeleton.states[chain.wrist] != _TRACKED and end.tracked:
-            wrist = estimate(end.wrist, _DEPTH_REFINED, 'wrist_on_arm')
+            wrist = (self._wrist_kept(work, work.depth_hand.points)
+                     or estimate(end.wrist, _DEPTH_REFINED, 'wrist_on_arm'))
         return ArmResult(chain.side, wrist, hand, state.table.size(), cut.count)
+
+    def _wrist_kept(self, work: '_ArmWork', points: Optional[ArmPoints]
+                    ) -> Optional[JointEstimate]:
+        """The tracker's own (INFERRED) wrist where it lies on the arm, at the forearm
+        length from the elbow: it is then no worse than a wrist put there (None: it is not).
+        """
+        chain, positions = work.chain, work.skeleton.positions
+        if points is None or not work.usable[chain.wrist]:
+            return None
+        elbow = positions[chain.elbow]
+        forearm = norm(work.wrist - elbow)
+        if not wrist_fits_arm(points, elbow, forearm, positions[chain.wrist]):
+            return None
+        return estimate(positions[chain.wrist], _TRACKER_FALLBACK, 'tracker_wrist_on_arm')
 
     def _end_segment_arm(self, work: '_ArmWork') -> ArmResult:
         """Step 4's outcome for one arm: the hand from its segment, or a fallback."""
@@ -281,7 +299,7 @@ class ArmCorrector:
         if segment is not None and not seg_reason:
             found = segment.position
             off_centre = (self._off_centre(state, positions[chain.hand], work.axis,
-                                            work.tracked_cut)
+                                           work.tracked_cut)
                           if work.hand_tracked else None)
             if off_centre is not None:
                 hand = off_centre
@@ -300,7 +318,11 @@ class ArmCorrector:
             hand = estimate(positions[chain.hand], _TRACKER_FALLBACK, seg_reason)
         else:
             hand = estimate(work.kinematic_hand, _KINEMATICS, seg_reason)
-        wrist_estimate = estimate(work.wrist, work.wrist_method, work.wrist_reason)
+        wrist_estimate = None
+        if work.wrist_method == _KINEMATICS:
+            wrist_estimate = self._wrist_kept(work, work.arm_points)
+        wrist_estimate = wrist_estimate or estimate(work.wrist, work.wrist_method,
+                                                    work.wrist_reason)
         if hand.method == _FAILED:
             hand = tracker_estimate(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
@@ -425,6 +447,7 @@ class _ArmWork:
     stamp_s: float = 0.0
     depth_hand: Optional['_DepthHand'] = None
     tracked_cut: Optional[HandCut] = None
+    arm_points: Optional[ArmPoints] = None
 
 
 @dataclass(frozen=True)
@@ -433,3 +456,4 @@ class _DepthHand:
 
     cut: HandCut
     end: ArmEnd
+    points: ArmPoints

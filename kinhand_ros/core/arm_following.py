@@ -31,6 +31,10 @@ _HAND_RADIUS_M = 0.06
 _SHIFT_STEPS = 4
 # Points nearer the camera than the body's split by this are in front of the body.
 _FRONT_MARGIN_M = 0.02
+# A tracker's wrist fits the followed arm within these: its distance from the elbow against
+# the forearm length, and its distance from the nearest of the arm's points.
+_WRIST_LENGTH_TOLERANCE_M = 0.05
+_WRIST_ON_ARM_M = 0.04
 
 
 @dataclass(frozen=True)
@@ -160,3 +164,18 @@ def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool,
     norm = float(np.linalg.norm(direction))
     direction = direction / norm if norm > 1e-3 else along
     return ArmEnd(hand, wrist, direction, count, in_front, tracked)
+
+
+def wrist_fits_arm(arm: ArmPoints, elbow: np.ndarray, forearm_m: float,
+                   wrist: np.ndarray) -> bool:
+    """Whether a tracker's wrist lies on the arm where its wrist can be.
+
+    It must lie at the forearm length from the elbow and on the arm's own points; a guess
+    frozen where the arm was, or drifted toward the hip, does not.
+    """
+    if abs(float(np.linalg.norm(wrist - elbow)) - forearm_m) > _WRIST_LENGTH_TOLERANCE_M:
+        return False
+    if arm.count == 0:
+        return False
+    offsets = arm.points - wrist
+    return float(np.min(np.einsum('ij,ij->i', offsets, offsets))) <= _WRIST_ON_ARM_M ** 2

@@ -105,4 +105,3 @@ def arm_offset_frame(axis: np.ndarray) -> np.ndarray:
         across = np.cross(np.array([0.0, 1.0, 0.0]), along)
     across = across / math.sqrt(float(across @ across))
     return np.array([along, across, np.cross(along, across)])
-
