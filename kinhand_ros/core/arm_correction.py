@@ -15,40 +15,27 @@ import numpy as np
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm, wrist_fits_arm
 from kinhand_ros.core.arm_segmentation import ArmSplit
-from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, TRACKER_OFFSET_LIMIT_M, ArmState,
-                                        arm_offset_frame, estimate, norm, tracker_estimate)
+from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate, norm,
+                                        tracker_estimate)
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
+from kinhand_ros.core.hand_fusion import fuse, off_centre
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
-from kinhand_ros.core.swing_table import SwingHalf
+from kinhand_ros.core.swing_wrist import choose_wrist, learn_swing, table_trusted
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 
-# Smoothing of the upper-arm angle's rate, which says which half of the swing the arm is in.
-_ALPHA_RATE_SMOOTHING = 0.5
-_ALPHA_RATE_DEADBAND = np.radians(0.3)
 # Region B's seeds, between the elbow (0) and the kinematic hand (1).
 _SEED_FRACTIONS = np.linspace(0.35, 1.0, 8)
 # Margin of the hand's crop around the capsule and the guesses, in final kernel radii.
 _KERNEL_REACH = 3.5
-# The swing table's wrist is used only while its error on TRACKED frames is below this.
-_TABLE_TRUST_M = 0.06
-# A swing-table bin is tested only against TRACKED frames at least this long after it learnt.
-_TABLE_TEST_AGE_S = 0.3
 # The paper's hand on real hands: the box beyond the wrist and the hand's depth band.
 _CUT_LENGTH_M = 0.20
 _CUT_RADIUS_M = 0.10
 _CUT_DEPTH_BAND_M = 0.06
 # A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
 _MIN_HAND_DIRECTION_M = 0.015
-# A tracker whose hand joint lies this far from the hand cut beyond its wrist (the steady
-# part, over TRACKED frames) reports another point than the visible hand centre.
-_OFF_CENTRE_M = 0.025
-# Along the forearm, the depth must disagree this many times the agreement tolerance.
-_ALONG_FACTOR = 2.0
-# A segment smaller than this share of the learned hand size shows only part of the hand.
-_PARTIAL_HAND = 0.5
 
 # Enum members as plain constants: looking a member up on its class costs more than the
 # arithmetic around it in the per-arm code.
@@ -95,7 +82,7 @@ class ArmCorrector:
                    intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray) -> '_ArmWork':
         """Step 3 (the swing table, the wrist) and the arm's hand search (steps 2 and 4)."""
         config = self._config
-        positions, states = skeleton.positions, skeleton.states
+        positions = skeleton.positions
         shoulder, elbow = positions[chain.shoulder], positions[chain.elbow]
         upper_frame = None
         if usable[chain.shoulder] and usable[chain.elbow]:
@@ -106,21 +93,12 @@ class ArmCorrector:
                 chain.side, tracker_estimate(skeleton, chain.wrist, usable, reason),
                 tracker_estimate(skeleton, chain.hand, usable, reason)))
         alpha = kinematics.upper_arm_angle(shoulder, elbow, axes)
-        self._update_half(state, alpha)
-        tracked_wrist = positions[chain.wrist]
-        all_tracked = bool(usable[chain.wrist] and states[chain.shoulder] == _TRACKED
-                           and states[chain.elbow] == _TRACKED
-                           and states[chain.wrist] == _TRACKED)
-        if all_tracked and state.forearm.add(elbow, tracked_wrist):
-            local = kinematics.forearm_local(upper_frame, elbow, tracked_wrist)
-            if local is not None:
-                self._check_table(state, alpha, elbow, upper_frame, tracked_wrist, stamp_s)
-                beta = kinematics.paper_forearm_angle(shoulder, elbow, tracked_wrist)
-                state.table.update(alpha, state.half, beta, local, stamp_s)
+        all_tracked = learn_swing(state, config, chain, skeleton, usable, upper_frame, alpha,
+                                  stamp_s)
         forearm_length = state.forearm.length() or config.default_forearm_m
 
-        wrist, wrist_method, wrist_reason = self._wrist(
-            state, chain, skeleton, usable, upper_frame, alpha, forearm_length, stamp_s)
+        wrist, wrist_method, wrist_reason = choose_wrist(
+            state, config, chain, skeleton, usable, upper_frame, alpha, forearm_length, stamp_s)
         axis = kinematics.unit(wrist - elbow)
         if axis is None:
             axis = upper_frame[0]
@@ -135,12 +113,24 @@ class ArmCorrector:
                             depth_hand.end.direction, kinematic_hand, False, all_tracked,
                             stamp_s=stamp_s, depth_hand=depth_hand)
 
+        hand_tracked = bool(skeleton.states[chain.hand] == _TRACKED and usable[chain.hand])
+        work = _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
+                        kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s)
+        return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
+
+    def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
+                     intrinsics: Intrinsics, exclude: np.ndarray,
+                     forearm_length: float) -> '_ArmWork':
+        """The paper's hand search beyond the wrist (and the cut of a TRACKED hand)."""
+        config, chain, usable = self._config, work.chain, work.usable
+        positions = work.skeleton.positions
+        elbow, wrist, axis = positions[chain.elbow], work.wrist, work.axis
+        kinematic_hand = work.kinematic_hand
         # Where to look for the hand beside the body: the tracker's hand when it is TRACKED
         # and plausible, else the kinematic hand.
         expected = kinematic_hand
         tracked_hand = positions[chain.hand]
-        hand_tracked = bool(states[chain.hand] == _TRACKED and usable[chain.hand])
-        if hand_tracked and norm(tracked_hand - kinematic_hand) <= config.max_correction_m:
+        if work.hand_tracked and norm(tracked_hand - kinematic_hand) <= config.max_correction_m:
             expected = tracked_hand
         # A TRACKED hand is only moved onto the depth evidence around it; otherwise every
         # guess is tried.
@@ -149,20 +139,18 @@ class ArmCorrector:
             starts.append(tracked_hand)
         arm = ArmHand(elbow, wrist, axis, kinematic_hand, np.array(starts, dtype=np.float64),
                       exclude, self._search)
-        segment = find_arm_hand(arm, region.mask, region.depth, region.raw_depth,
-                                (region.roi.top, region.roi.left), intrinsics,
-                                split.threshold_m)
-        reason = '' if segment is not None else 'hand_outside_image'
-        tracked_cut = points = None
-        if wrist_method == _KINEMATICS:
-            points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
-                                intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
-        if hand_tracked and wrist_method == _PASSED_THROUGH:
-            tracked_cut = self._tracked_cut(region, intrinsics, elbow, wrist, tracked_hand,
-                                            axis, forearm_length, exclude)
-        return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
-                        axis, kinematic_hand, hand_tracked, all_tracked, reason, segment,
-                        stamp_s=stamp_s, tracked_cut=tracked_cut, arm_points=points)
+        work.segment = find_arm_hand(arm, region.mask, region.depth, region.raw_depth,
+                                     (region.roi.top, region.roi.left), intrinsics,
+                                     split.threshold_m)
+        work.reason = '' if work.segment is not None else 'hand_outside_image'
+        if work.wrist_method == _KINEMATICS:
+            work.arm_points = arm_points(region.raw_depth, region.mask,
+                                         (region.roi.top, region.roi.left), intrinsics, elbow,
+                                         forearm_length + _CUT_LENGTH_M + 0.05)
+        if work.hand_tracked and work.wrist_method == _PASSED_THROUGH:
+            work.tracked_cut = self._tracked_cut(region, intrinsics, elbow, wrist, tracked_hand,
+                                                 axis, forearm_length, exclude)
+        return work
 
     def _tracked_cut(self, region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
                      wrist: np.ndarray, hand: np.ndarray, axis: np.ndarray,
@@ -176,47 +164,6 @@ class ArmCorrector:
         return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, _CUT_RADIUS_M,
                         _CUT_DEPTH_BAND_M, self._config.wrist_cut_m, exclude,
                         self._config.min_hand_pixels)
-
-    def _off_centre(self, state: ArmState, tracked_hand: np.ndarray, axis: np.ndarray,
-                    cut: Optional[HandCut]) -> Optional[JointEstimate]:
-        """The cut hand, where the tracker's hand joint is shown to be another point.
-
-        Some trackers' hand joint is not the visible hand centre (the Kinect v1 SDK's sits
-        near the wrist, others' at the palm or the knuckles): on TRACKED frames its distance
-        from the hand cut beyond its own wrist stays large. Then the cut is the visible
-        hand; otherwise (None) the tracker is fused with the depth as before.
-        """
-        if cut is None:
-            return None
-        gap = cut.position - tracked_hand
-        # The steady part of the gap, in the arm's frame: the tracker's noise averages out.
-        state.tracker_gaps.append(arm_offset_frame(axis) @ gap)
-        if (len(state.tracker_gaps) < self._config.forearm_min_samples
-                or norm(state.tracker_gaps.medians()) < _OFF_CENTRE_M
-                or norm(gap) > self._config.max_correction_m):
-            return None
-        return estimate(cut.position, _DEPTH_CENTROID, 'tracker_off_hand_centre')
-
-    def _check_table(self, state: ArmState, alpha: float, elbow: np.ndarray,
-                     upper_frame: np.ndarray, tracked_wrist: np.ndarray,
-                     stamp_s: float) -> None:
-        """Score the swing table's wrist against a TRACKED wrist before learning from it."""
-        # Only a prediction from an earlier swing tests the table: the bin learned from the
-        # last few frames repeats them.
-        if stamp_s - state.table.updated_s(alpha, state.half) < _TABLE_TEST_AGE_S:
-            return
-        entry = state.table.lookup(alpha, state.half, stamp_s)
-        if entry is None:
-            return
-        length = state.forearm.length() or self._config.default_forearm_m
-        predicted = kinematics.wrist_from_local(elbow, upper_frame, entry.local, length)
-        if predicted is not None:
-            state.table_errors.append(norm(predicted - tracked_wrist))
-
-    def _table_trusted(self, state: ArmState) -> bool:
-        """Whether the swing table's wrist beat the threshold on recent TRACKED frames."""
-        return (len(state.table_errors) >= self._config.forearm_min_samples
-                and state.table_errors.median() <= _TABLE_TRUST_M)
 
     def _depth_hand(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                     usable: np.ndarray, region: BodyRegion, split: ArmSplit,
@@ -236,7 +183,7 @@ class ArmCorrector:
                     exclude, config.min_hand_pixels)
         hand_tracked = bool(states[chain.hand] == _TRACKED and usable[chain.hand])
         if (hand_tracked or states[chain.elbow] != _TRACKED or not usable[chain.shoulder]
-                or self._table_trusted(state)):
+                or table_trusted(state, self._config)):
             return None
         other = ARMS[Side.RIGHT if chain.side == Side.LEFT else Side.LEFT]
         other_upper = None
@@ -298,14 +245,14 @@ class ArmCorrector:
         count = segment.count if segment is not None else 0
         if segment is not None and not seg_reason:
             found = segment.position
-            off_centre = (self._off_centre(state, positions[chain.hand], work.axis,
-                                           work.tracked_cut)
-                          if work.hand_tracked else None)
-            if off_centre is not None:
-                hand = off_centre
+            replaced = (off_centre(state, self._config, positions[chain.hand], work.axis,
+                                   work.tracked_cut)
+                        if work.hand_tracked else None)
+            if replaced is not None:
+                hand = replaced
             elif work.hand_tracked:
-                hand = self._fuse(state, positions[chain.hand], found, work.axis,
-                                  count * state.pixel_area)
+                hand = fuse(state, self._config, positions[chain.hand], found, work.axis,
+                            count * state.pixel_area)
             else:
                 hand = estimate(found, _DEPTH_CENTROID)
             if work.all_tracked and work.wrist_method == _PASSED_THROUGH:
@@ -326,90 +273,6 @@ class ArmCorrector:
         if hand.method == _FAILED:
             hand = tracker_estimate(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
-
-    def _fuse(self, state: ArmState, tracked_hand: np.ndarray, found: np.ndarray,
-              axis: np.ndarray, count: int) -> JointEstimate:
-        """A TRACKED hand and the depth centroid: the tracker unless the depth disagrees.
-
-        The difference is compared after removing its learned steady part (the tracker's
-        joint sits inside the hand, the centroid on its visible surface), so a good tracker
-        is passed through and only a noisy or drifting one is replaced.
-        """
-        difference = found - tracked_hand
-        # The steady part is learned in the arm's frame: the tracker's joint sits a steady
-        # way along the hand from the visible centre, which turns with the arm.
-        frame = arm_offset_frame(axis)
-        local = frame @ difference
-        steady = np.zeros(3)
-        if len(state.tracker_offsets) >= self._config.forearm_min_samples:
-            steady = frame.T @ state.tracker_offsets.medians()
-        residual = difference - steady
-        # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
-        # way: along the forearm, the depth must disagree more before it is believed.
-        along = float(residual @ axis)
-        across = residual - along * axis
-        tolerance = self._config.agree_tolerance_m
-        agrees = bool(abs(along) <= _ALONG_FACTOR * tolerance
-                      and (np.abs(across) <= tolerance).all())
-        if (np.abs(local) <= TRACKER_OFFSET_LIMIT_M).all():
-            state.tracker_offsets.append(local)
-        size = count * float(found[2]) ** 2
-        learned = len(state.hand_sizes) >= self._config.forearm_min_samples
-        partial = learned and size < _PARTIAL_HAND * state.hand_sizes.median()
-        if agrees:
-            state.hand_sizes.append(size)
-        # A segment showing only part of the hand has its centroid off along the hand.
-        agrees = agrees or partial
-        if agrees and len(state.tracker_offsets) >= self._config.forearm_min_samples:
-            # Moved by the steady offset onto the visible surface the centroid measures.
-            return estimate(tracked_hand + steady, _DEPTH_REFINED, 'tracker_offset')
-        if agrees:
-            return estimate(tracked_hand, _PASSED_THROUGH, 'agrees_with_depth')
-        if norm(difference - steady) > self._config.tracker_trust_m:
-            # Far beyond the tracker's noise: the segment, not the TRACKED hand, is wrong.
-            return estimate(tracked_hand, _PASSED_THROUGH, 'depth_implausible')
-        return estimate(found, _DEPTH_CENTROID, 'tracker_disagrees')
-
-    def _update_half(self, state: ArmState, alpha: float) -> None:
-        if state.previous_alpha is not None:
-            rate = alpha - state.previous_alpha
-            state.alpha_rate += _ALPHA_RATE_SMOOTHING * (rate - state.alpha_rate)
-            if state.alpha_rate > _ALPHA_RATE_DEADBAND:
-                state.half = SwingHalf.FORWARD
-            elif state.alpha_rate < -_ALPHA_RATE_DEADBAND:
-                state.half = SwingHalf.BACKWARD
-        state.previous_alpha = alpha
-
-    def _wrist(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
-               usable: np.ndarray, upper_frame: np.ndarray, alpha: float,
-               forearm_length: float, stamp_s: float) -> tuple[np.ndarray, Method, str]:
-        """The wrist: the TRACKED one when it is consistent, else forward kinematics.
-
-        Forward kinematics replaces the tracker's wrist only where the swing table has
-        shown on earlier TRACKED frames that it predicts this arm's wrist; otherwise the
-        tracker's own wrist is passed on.
-        """
-        positions, states = skeleton.positions, skeleton.states
-        elbow, tracked = positions[chain.elbow], positions[chain.wrist]
-        if usable[chain.wrist]:
-            if states[chain.wrist] == _TRACKED:
-                # A TRACKED wrist is never replaced; an unexpected forearm length is noted.
-                consistent = (abs(norm(tracked - elbow) - forearm_length)
-                              <= self._config.wrist_tolerance_m)
-                return tracked.copy(), _PASSED_THROUGH, '' if consistent else 'forearm_length_off'
-            if not self._table_trusted(state):
-                return tracked.copy(), _TRACKER_FALLBACK, 'swing_table_unproven'
-        entry = state.table.lookup(alpha, state.half, stamp_s)
-        if entry is not None:
-            wrist = kinematics.wrist_from_local(elbow, upper_frame, entry.local, forearm_length)
-            if wrist is not None:
-                reason = '' if entry.half == state.half else 'other_swing_half'
-                return wrist, _KINEMATICS, reason
-        direction = kinematics.unit(tracked - elbow) if usable[chain.wrist] else None
-        if direction is not None:
-            return elbow + forearm_length * direction, _KINEMATICS, 'no_swing_entry'
-        return (elbow + forearm_length * upper_frame[0], _KINEMATICS,
-                'no_swing_entry_straight_arm')
 
     def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray) -> str:
         """Why the hand segment cannot be used, or ''."""
