@@ -22,13 +22,13 @@ import rclpy
 from geometry_msgs.msg import PointStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 
 from kinhand_msgs.msg import Skeleton
 from kinhand_ros import conversions
 from kinhand_ros.core.joints import ARMS, Side
-from kinhand_ros.node import POINT_TOPICS, SYNC_POLL_PERIOD_S, _sensor_qos
+from kinhand_ros.node import SYNC_POLL_PERIOD_S
+from kinhand_ros.node_io import POINT_TOPICS, output_qos, sensor_qos
 from kinhand_ros.node_config import NodeConfig
 from kinhand_ros.sync import StampSynchronizer, SyncedFrame
 
@@ -53,20 +53,18 @@ class PassThroughNode(Node):
         self._sync = StampSynchronizer(settings.sync_tolerance_ns, settings.sync_max_wait_ns,
                                        settings.sync_buffer_frames)
         self.frames_published = 0
-        sensor_qos = _sensor_qos(settings.input_queue_depth)
-        self.create_subscription(Image, 'depth/image_raw', self._on_depth, sensor_qos,
-                                 raw=True)
+        inputs = sensor_qos(settings.input_queue_depth)
+        self.create_subscription(Image, 'depth/image_raw', self._on_depth, inputs, raw=True)
         self.create_subscription(CameraInfo, 'depth/camera_info', self._on_camera_info,
-                                 sensor_qos, raw=True)
+                                 inputs, raw=True)
         self.create_subscription(Skeleton, 'skeleton', self._on_skeleton,
-                                 _sensor_qos(settings.skeleton_queue_depth), raw=True)
+                                 sensor_qos(settings.skeleton_queue_depth), raw=True)
         self._body_index_sub = self.create_subscription(
-            Image, 'body_index/image_raw', self._on_body_index, sensor_qos, raw=True)
-        output_qos = QoSProfile(depth=settings.output_queue_depth,
-                                reliability=ReliabilityPolicy.RELIABLE)
-        self._point_pubs = {topic: self.create_publisher(PointStamped, topic, output_qos)
+            Image, 'body_index/image_raw', self._on_body_index, inputs, raw=True)
+        outputs = output_qos(settings.output_queue_depth)
+        self._point_pubs = {topic: self.create_publisher(PointStamped, topic, outputs)
                             for topic in POINT_TOPICS}
-        self._skeleton_pub = self.create_publisher(Skeleton, 'skeleton_corrected', output_qos)
+        self._skeleton_pub = self.create_publisher(Skeleton, 'skeleton_corrected', outputs)
         self.create_timer(SYNC_POLL_PERIOD_S, self._on_poll)
 
     def _on_depth(self, raw: bytes) -> None:

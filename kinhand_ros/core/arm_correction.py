@@ -158,7 +158,8 @@ class ArmCorrector:
         """The paper's hand beyond a TRACKED wrist, along the hand's own direction."""
         direction = axis
         if norm(hand - wrist) > _MIN_HAND_DIRECTION_M:
-            direction = kinematics.unit(hand - wrist)
+            bent = kinematics.unit(hand - wrist)
+            direction = bent if bent is not None else axis
         points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
                             intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
         return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, _CUT_RADIUS_M,

@@ -13,10 +13,8 @@ from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
 
 HAND_OFFSET_RANGE_M = (0.0, 0.25)
-# A learned tracker offset larger than this is not believed (metres, in the arm's frame of
-# ``arm_offset_frame``): along the arm a tracker's hand joint may sit a hand's half-length
-# from the visible centre, across it only the hand's half-thickness.
-TRACKER_OFFSET_LIMIT_M = np.array([0.06, 0.03, 0.03])
+# A learned tracker offset larger than this (any axis, metres) is not believed.
+TRACKER_OFFSET_LIMIT_M = 0.03
 # How many recent values the arm's running medians keep.
 _TRACKER_OFFSETS = 60
 _TABLE_ERRORS = 60
@@ -60,15 +58,25 @@ class ArmState:
         """Restore ``to_dict`` output; malformed or implausible values are skipped."""
         self.table.load_dict(saved.get('table') or {})
         self.forearm.load_dict(saved.get('forearm') or {})
-        for value in saved.get('hand_offsets') or []:
-            value = float(value)
-            if HAND_OFFSET_RANGE_M[0] <= value <= HAND_OFFSET_RANGE_M[1]:
-                self.hand_offsets.append(value)
-        for offset in saved.get('tracker_offsets') or []:
-            offset = np.asarray(offset, dtype=np.float64).reshape(-1)
-            if (offset.size == 3 and np.all(np.isfinite(offset))
-                    and np.all(np.abs(offset) <= TRACKER_OFFSET_LIMIT_M)):
+        for value in _values(saved.get('hand_offsets'), 1):
+            if HAND_OFFSET_RANGE_M[0] <= value[0] <= HAND_OFFSET_RANGE_M[1]:
+                self.hand_offsets.append(float(value[0]))
+        for offset in _values(saved.get('tracker_offsets'), 3):
+            if np.all(np.abs(offset) <= TRACKER_OFFSET_LIMIT_M):
                 self.tracker_offsets.append(offset)
+
+
+def _values(saved: object, size: int) -> list[np.ndarray]:
+    """The finite entries of ``size`` numbers in a saved list; malformed ones are skipped."""
+    kept = []
+    for item in saved if isinstance(saved, list) else []:
+        try:
+            value = np.asarray(item, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            continue
+        if value.size == size and np.isfinite(value).all():
+            kept.append(value)
+    return kept
 
 
 def estimate(position: Optional[np.ndarray], method: Method, reason: str = '') -> JointEstimate:

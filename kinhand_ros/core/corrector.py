@@ -25,8 +25,7 @@ from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Joint, Side
 from kinhand_ros.core.swing_table import SwingTable
 from kinhand_ros.core.types import ArmResult, BodyResult, BodySkeleton, Frame, FrameResult, Method
 
-# 2: the tracker offsets are kept in the arm's frame (version 1 kept camera axes).
-STATE_VERSION = 2
+STATE_VERSION = 1
 # Joints farther than this from the camera (any axis) are tracking garbage, not a thigh.
 _PLAUSIBLE_RANGE_M = 50.0
 # However stamps and ids behave (a stuck clock, id churn), no more bodies than this are kept.

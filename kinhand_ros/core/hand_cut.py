@@ -92,16 +92,15 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
     """The body pixels within ``radius`` of ``centre``: (points, rows, cols)."""
     fx, fy, cx, cy, top, left = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5]
     height, width = depth.shape
-    # Only the rows and columns the ball can project onto.
-    z_near = max(centre[2] - radius, 0.1)
-    reach_u = radius * fx / z_near
-    reach_v = radius * fy / z_near
-    centre_u = fx * centre[0] / max(centre[2], 0.1) + cx - left
-    centre_v = fy * centre[1] / max(centre[2], 0.1) + cy - top
-    low_row = max(int(math.floor(centre_v - reach_v)), 0)
-    high_row = min(int(math.ceil(centre_v + reach_v)) + 1, height)
-    low_col = max(int(math.floor(centre_u - reach_u)), 0)
-    high_col = min(int(math.ceil(centre_u + reach_u)) + 1, width)
+    # Only the rows and columns the ball's bounding box can project onto: the extremes of
+    # x / z and y / z over its corners (z clipped in front of the camera).
+    z_low, z_high = max(centre[2] - radius, 0.1), max(centre[2] + radius, 0.1)
+    low_u, high_u = _projected_span(centre[0], radius, z_low, z_high)
+    low_v, high_v = _projected_span(centre[1], radius, z_low, z_high)
+    low_row = max(int(math.floor(fy * low_v + cy - top)), 0)
+    high_row = min(int(math.ceil(fy * high_v + cy - top)) + 1, height)
+    low_col = max(int(math.floor(fx * low_u + cx - left)), 0)
+    high_col = min(int(math.ceil(fx * high_u + cx - left)) + 1, width)
     capacity = max(high_row - low_row, 0) * max(high_col - low_col, 0)
     points = np.empty((capacity, 3))
     rows = np.empty(capacity, np.int64)
@@ -125,6 +124,17 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
     return points[:count], rows[:count], cols[:count]
 
 
+@numba.njit(cache=True, nogil=True)
+def _projected_span(centre: float, radius: float, z_low: float, z_high: float):
+    """The smallest and largest lateral / depth ratio over a box's corners."""
+    low, high = np.inf, -np.inf
+    for lateral in (centre - radius, centre + radius):
+        for depth in (z_low, z_high):
+            ratio = lateral / depth
+            low, high = min(low, ratio), max(high, ratio)
+    return low, high
+
+
 def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.ndarray,
              length_m: float, radius_m: float, depth_band_m: float, cut_m: float,
              exclude: np.ndarray, min_pixels: int) -> Optional[HandCut]:
@@ -145,11 +155,12 @@ def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.
     Returns:
         The hand, or None when too few points are left.
     """
-    if arm.count < min_pixels:
+    vectors = [np.asarray(vector, dtype=np.float64).reshape(-1)
+               for vector in (wrist, direction, seed)]
+    if arm.count < min_pixels or not all(v.shape == (3,) and np.isfinite(v).all()
+                                         for v in vectors):
         return None
-    result = _cut_kernel(arm.points, np.asarray(wrist, dtype=np.float64),
-                         np.asarray(direction, dtype=np.float64),
-                         np.asarray(seed, dtype=np.float64),
+    result = _cut_kernel(arm.points, vectors[0], vectors[1], vectors[2],
                          np.array([length_m, radius_m, depth_band_m, cut_m, _SEED_RADIUS_M,
                                    float(_MIN_SEED_PIXELS)]), exclude)
     count, position, extent = result

@@ -34,13 +34,9 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
     is passed through and only a noisy or drifting one is replaced.
     """
     difference = found - tracked_hand
-    # The steady part is learned in the arm's frame: the tracker's joint sits a steady
-    # way along the hand from the visible centre, which turns with the arm.
-    frame = arm_offset_frame(axis)
-    local = frame @ difference
     steady = np.zeros(3)
     if len(state.tracker_offsets) >= config.forearm_min_samples:
-        steady = frame.T @ state.tracker_offsets.medians()
+        steady = state.tracker_offsets.medians()
     residual = difference - steady
     # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
     # way: along the forearm, the depth must disagree more before it is believed.
@@ -49,8 +45,8 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
     tolerance = config.agree_tolerance_m
     agrees = bool(abs(along) <= _ALONG_FACTOR * tolerance
                   and (np.abs(across) <= tolerance).all())
-    if (np.abs(local) <= TRACKER_OFFSET_LIMIT_M).all():
-        state.tracker_offsets.append(local)
+    if (np.abs(difference) <= TRACKER_OFFSET_LIMIT_M).all():
+        state.tracker_offsets.append(difference)
     size = count * float(found[2]) ** 2
     learned = len(state.hand_sizes) >= config.forearm_min_samples
     partial = learned and size < _PARTIAL_HAND * state.hand_sizes.median()

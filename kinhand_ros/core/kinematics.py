@@ -230,8 +230,12 @@ class ForearmLengthEstimator:
     def load_dict(self, state: dict) -> None:
         """Restore samples saved by ``to_dict`` (implausible values are dropped)."""
         self._samples.clear()
-        for value in state.get('samples', []):
-            value = float(value)
+        samples = state.get('samples', []) if isinstance(state, dict) else []
+        for value in samples if isinstance(samples, list) else []:
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                continue
             if np.isfinite(value) and FOREARM_PLAUSIBLE_M[0] <= value <= FOREARM_PLAUSIBLE_M[1]:
                 self._samples.append(value)
 
