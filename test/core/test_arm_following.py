@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from flat_scene import KINECT, bar, disc, plane, render
 
-from kinhand_ros.core.arm_following import ArmGeometry, arm_candidates, follow_arm
+from kinhand_ros.core.arm_following import ArmGeometry, arm_candidates, follow_arm, wrist_fits_arm
 from kinhand_ros.core.hand_cut import ArmPoints, arm_points
 
 ARM_DEPTH_M = 1.8
@@ -134,16 +134,10 @@ def test_arm_candidates_keep_forearm_and_hand_only():
     np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, False])
 
 
-def _wrist_fits_arm(*args) -> bool:
-    # Imported here: wrist_fits_arm came to main (49d7eb4) after this branch forked.
-    from kinhand_ros.core.arm_following import wrist_fits_arm
-    return wrist_fits_arm(*args)
-
-
 def test_wrist_fits_arm_accepts_a_wrist_on_the_arm_at_the_forearm_length(arm):
-    assert _wrist_fits_arm(arm, ELBOW, FOREARM_M, WRIST)
+    assert wrist_fits_arm(arm, ELBOW, FOREARM_M, WRIST)
     # 4 cm too far, still on the arm's points (the hand): within the length tolerance.
-    assert _wrist_fits_arm(arm, ELBOW, FOREARM_M, ELBOW + 0.26 * OUT)
+    assert wrist_fits_arm(arm, ELBOW, FOREARM_M, ELBOW + 0.26 * OUT)
 
 
 def test_wrist_fits_arm_refuses_a_wrist_off_the_arm_or_drifted_toward_the_hip():
@@ -153,11 +147,11 @@ def test_wrist_fits_arm_refuses_a_wrist_off_the_arm_or_drifted_toward_the_hip():
     # Frozen where the arm hung before: the forearm's length below the elbow, past the hip,
     # in front of the torso, on no point.
     frozen = ELBOW + np.array([0.0, FOREARM_M, 0.0])
-    assert not _wrist_fits_arm(arm, ELBOW, FOREARM_M, frozen)
+    assert not wrist_fits_arm(arm, ELBOW, FOREARM_M, frozen)
     # Drifted onto the hip: on the body's points, but 9 cm short of the forearm.
-    assert not _wrist_fits_arm(arm, ELBOW, FOREARM_M, hip)
-    assert _wrist_fits_arm(arm, ELBOW, float(np.linalg.norm(hip - ELBOW)), hip)
+    assert not wrist_fits_arm(arm, ELBOW, FOREARM_M, hip)
+    assert wrist_fits_arm(arm, ELBOW, float(np.linalg.norm(hip - ELBOW)), hip)
     # On the hand, 6 cm beyond the forearm length.
-    assert not _wrist_fits_arm(arm, ELBOW, FOREARM_M, HAND)
+    assert not wrist_fits_arm(arm, ELBOW, FOREARM_M, HAND)
     empty = ArmPoints(np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64), 0.005)
-    assert not _wrist_fits_arm(empty, ELBOW, FOREARM_M, WRIST)
+    assert not wrist_fits_arm(empty, ELBOW, FOREARM_M, WRIST)

@@ -27,7 +27,7 @@ def _learned_state() -> ArmState:
     for offset in (0.05, 0.07):
         state.hand_offsets.append(offset)
     state.tracker_offsets.append([0.02, -0.01, 0.015])
-    state.tracker_offsets.append([-0.04, 0.025, 0.0])
+    state.tracker_offsets.append([-0.03, 0.025, 0.0])
     return state
 
 
@@ -40,7 +40,7 @@ def test_to_dict_and_load_dict_round_trip_through_json():
     assert restored.forearm.length() == pytest.approx(0.25)
     assert list(restored.hand_offsets) == [0.05, 0.07]
     np.testing.assert_allclose(list(restored.tracker_offsets),
-                               [[0.02, -0.01, 0.015], [-0.04, 0.025, 0.0]])
+                               [[0.02, -0.01, 0.015], [-0.03, 0.025, 0.0]])
 
 
 def test_load_dict_refuses_implausible_offsets():
@@ -49,16 +49,17 @@ def test_load_dict_refuses_implausible_offsets():
     state.load_dict({
         'hand_offsets': [-0.01, 0.1, 0.26, float('nan'), 0.25, 0.0],
         'tracker_offsets': [
-            [0.05, 0.02, -0.02],                    # kept
-            list(limit),                            # on the limit: kept
-            [limit[0] + 0.01, 0.0, 0.0],            # too far along the arm
-            [0.0, limit[1] + 0.005, 0.0],           # too far across it
-            [0.0, 0.0, -limit[2] - 0.005],          # too far toward or from the camera
+            [0.02, 0.01, -0.02],                    # kept
+            [limit, -limit, limit],                 # on the limit: kept
+            [limit + 0.01, 0.0, 0.0],               # too far on x
+            [0.0, limit + 0.005, 0.0],              # too far on y
+            [0.0, 0.0, -limit - 0.005],             # too far on z
             [0.01, float('nan'), 0.0],              # not finite
             [0.01, 0.01],                           # not three values
         ]})
     assert list(state.hand_offsets) == [0.1, 0.25, 0.0]
-    np.testing.assert_allclose(list(state.tracker_offsets), [[0.05, 0.02, -0.02], limit])
+    np.testing.assert_allclose(list(state.tracker_offsets),
+                               [[0.02, 0.01, -0.02], [limit, -limit, limit]])
 
 
 def test_load_dict_of_nothing_leaves_the_state_empty():
@@ -68,10 +69,6 @@ def test_load_dict_of_nothing_leaves_the_state_empty():
     assert len(state.hand_offsets) == 0 and len(state.tracker_offsets) == 0
 
 
-@pytest.mark.xfail(strict=True, raises=(ValueError, TypeError), reason=(
-    'ArmState.load_dict promises to skip malformed values, but float() of a hand offset and '
-    'np.asarray(..., float64) of a tracker offset raise on a non-number; the node then '
-    'refuses the whole state file and starts with empty tables'))
 def test_load_dict_skips_malformed_values():
     state = _new_state()
     state.load_dict({'hand_offsets': ['far', None, 0.1],

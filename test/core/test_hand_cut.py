@@ -157,10 +157,6 @@ def test_arm_points_of_a_ball_outside_the_crop_are_none():
     assert arm_points(depth, depth > 0, (0, 0), KINECT, far, 0.3).count == 0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'arm_points bounds its pixel window by radius * f / (z - radius) around the centre\'s '
-    'projection, the extent of a ball on the optical axis; a ball off the axis projects '
-    'farther on its outer side, so pixels inside the ball near the image edge are missed'))
 def test_arm_points_of_a_ball_off_the_optical_axis():
     # A ball 30 cm round 2.1 m away, centred on image column 448: its outer limb reaches
     # column 511, the window ends near column 508.
