@@ -13,7 +13,8 @@ from typing import Optional
 import numpy as np
 
 from kinhand_ros.core import kinematics
-from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm, wrist_fits_arm
+from kinhand_ros.core.arm_following import (ArmEnd, ArmGeometry, follow_arm, on_arm,
+                                            wrist_fits_arm)
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate, norm,
                                         tracker_estimate)
@@ -268,7 +269,8 @@ class ArmCorrector:
             hand = estimate(work.kinematic_hand, _KINEMATICS, seg_reason)
         wrist_estimate = None
         if work.wrist_method == _KINEMATICS:
-            wrist_estimate = self._wrist_kept(work, work.arm_points)
+            wrist_estimate = (self._wrist_kept(work, work.arm_points)
+                              or _kinematic_wrist_off_arm(work))
         wrist_estimate = wrist_estimate or estimate(work.wrist, work.wrist_method,
                                                     work.wrist_reason)
         if hand.method == _FAILED:
@@ -285,6 +287,20 @@ class ArmCorrector:
         if norm(segment.position - kinematic_hand) > config.max_correction_m:
             return 'hand_correction_too_large'
         return ''
+
+
+def _kinematic_wrist_off_arm(work: '_ArmWork') -> Optional[JointEstimate]:
+    """The tracker's wrist where the kinematic one lies off the arm's points (None: on it).
+
+    Forward kinematics predicts the wrist from the upper arm alone; one that lands on no
+    pixel of the arm (a gesture the swing table never saw) is a worse guess than the
+    tracker's own.
+    """
+    chain = work.chain
+    if (work.arm_points is None or not work.usable[chain.wrist]
+            or on_arm(work.arm_points, work.wrist)):
+        return None
+    return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'kinematic_wrist_off_arm')
 
 
 @dataclass

@@ -175,7 +175,12 @@ def wrist_fits_arm(arm: ArmPoints, elbow: np.ndarray, forearm_m: float,
     """
     if abs(float(np.linalg.norm(wrist - elbow)) - forearm_m) > _WRIST_LENGTH_TOLERANCE_M:
         return False
+    return on_arm(arm, wrist)
+
+
+def on_arm(arm: ArmPoints, position: np.ndarray) -> bool:
+    """Whether ``position`` lies on the body's points around the arm (within 4 cm of one)."""
     if arm.count == 0:
         return False
-    offsets = arm.points - wrist
+    offsets = arm.points - np.asarray(position, dtype=np.float64)
     return float(np.min(np.einsum('ij,ij->i', offsets, offsets))) <= _WRIST_ON_ARM_M ** 2
