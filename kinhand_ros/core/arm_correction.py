@@ -290,15 +290,20 @@ class ArmCorrector:
 
 
 def _kinematic_wrist_off_arm(work: '_ArmWork') -> Optional[JointEstimate]:
-    """The tracker's wrist where the kinematic one lies off the arm's points (None: on it).
+    """The tracker's wrist where the kinematic one is no better a guess (None: it is).
 
     Forward kinematics predicts the wrist from the upper arm alone; one that lands on no
-    pixel of the arm (a gesture the swing table never saw) is a worse guess than the
-    tracker's own.
+    pixel of the arm (a gesture the swing table never saw), or one that is only the
+    tracker's wrist rescaled (no swing-table entry), is no better than the tracker's own.
     """
     chain = work.chain
-    if (work.arm_points is None or not work.usable[chain.wrist]
-            or on_arm(work.arm_points, work.wrist)):
+    if not work.usable[chain.wrist]:
+        return None
+    if work.wrist_reason == 'no_swing_entry':
+        # Only the tracker's own wrist rescaled to the forearm: it searched the hand, but
+        # it is no better a wrist than the tracker's.
+        return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'no_swing_entry')
+    if work.arm_points is None or on_arm(work.arm_points, work.wrist):
         return None
     return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'kinematic_wrist_off_arm')
 

@@ -33,8 +33,8 @@ _SHIFT_STEPS = 4
 _FRONT_MARGIN_M = 0.02
 # A tracker's wrist fits the followed arm within these: its distance from the elbow against
 # the forearm length, and its distance from the nearest of the arm's points.
-_WRIST_LENGTH_TOLERANCE_M = 0.05
-_WRIST_ON_ARM_M = 0.04
+_WRIST_LENGTH_TOLERANCE_M = 0.07
+_WRIST_ON_ARM_M = 0.05
 
 
 @dataclass(frozen=True)
