@@ -22,7 +22,7 @@ from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
-from kinhand_ros.core.hand_fusion import fuse, off_centre
+from kinhand_ros.core.hand_fusion import fuse, off_centre, wants_cut
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.swing_wrist import choose_wrist, learn_swing, table_trusted
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -148,7 +148,8 @@ class ArmCorrector:
             work.arm_points = arm_points(region.raw_depth, region.mask,
                                          (region.roi.top, region.roi.left), intrinsics, elbow,
                                          forearm_length + _CUT_LENGTH_M + 0.05)
-        if work.hand_tracked and work.wrist_method == _PASSED_THROUGH:
+        if (work.hand_tracked and work.wrist_method == _PASSED_THROUGH
+                and wants_cut(work.state, config)):
             work.tracked_cut = self._tracked_cut(region, intrinsics, elbow, wrist, tracked_hand,
                                                  axis, forearm_length, exclude)
         return work

@@ -46,6 +46,8 @@ class ArmState:
     # The hand cut beyond the wrist minus the TRACKED hand joint, in the arm's frame.
     tracker_gaps: RecentValues = field(
         default_factory=lambda: RecentValues(_TRACKER_OFFSETS, 3))
+    # TRACKED frames seen with a TRACKED wrist (paces the hand cuts of ``hand_fusion``).
+    tracked_frames: int = 0
 
     def to_dict(self) -> dict:
         """What is kept across restarts, as plain values."""
@@ -102,14 +104,16 @@ def norm(vector: np.ndarray) -> float:
 
 
 def arm_offset_frame(axis: np.ndarray) -> np.ndarray:
-    """(3, 3) rows: the arm's direction, across it in the image, and toward the camera.
+    """(3, 3) rows: the arm's direction, across it in the image, and the third axis.
 
     The second row is perpendicular to the arm and the camera's viewing direction, the
-    third completes the frame; an arm pointing at the camera takes the image's y instead.
+    third completes a right-handed frame; an arm pointing at the camera takes the image's
+    y instead of the viewing direction. ``axis`` is a unit vector.
     """
-    along = np.asarray(axis, dtype=np.float64)
-    across = np.cross(np.array([0.0, 0.0, 1.0]), along)
-    if float(across @ across) < 1e-6:
-        across = np.cross(np.array([0.0, 1.0, 0.0]), along)
-    across = across / math.sqrt(float(across @ across))
-    return np.array([along, across, np.cross(along, across)])
+    x, y, z = (float(value) for value in np.asarray(axis, dtype=np.float64).reshape(3))
+    across = (-y, x, 0.0)                       # the viewing direction (0, 0, 1) x axis
+    if across[0] ** 2 + across[1] ** 2 < 1e-6:
+        across = (z, 0.0, -x)                   # the image's y (0, 1, 0) x axis
+    length = math.sqrt(across[0] ** 2 + across[1] ** 2 + across[2] ** 2)
+    a, b, c = (value / length for value in across)
+    return np.array([[x, y, z], [a, b, c], [y * c - z * b, z * a - x * c, x * b - y * a]])

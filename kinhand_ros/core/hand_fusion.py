@@ -19,6 +19,10 @@ from kinhand_ros.core.types import JointEstimate, Method
 # A tracker whose hand joint lies this far from the hand cut beyond its wrist (the steady
 # part, over TRACKED frames) reports another point than the visible hand centre.
 _OFF_CENTRE_M = 0.025
+# While a tracker's steady gap is below this share of _OFF_CENTRE_M, its hand is cut only
+# every _CUT_EVERY TRACKED frames (enough to follow the gap, at a quarter of the cost).
+_NEAR_OFF_CENTRE = 0.5
+_CUT_EVERY = 4
 # Along the forearm, the depth must disagree this many times the agreement tolerance.
 _ALONG_FACTOR = 2.0
 # A segment smaller than this share of the learned hand size shows only part of the hand.
@@ -84,3 +88,17 @@ def off_centre(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarra
             or norm(gap) > config.max_correction_m):
         return None
     return estimate(cut.position, Method.DEPTH_CENTROID, 'tracker_off_hand_centre')
+
+
+def wants_cut(state: ArmState, config: CorrectorConfig) -> bool:
+    """Whether this TRACKED frame's hand should be cut for ``off_centre``.
+
+    Every frame while the tracker's steady gap is being learnt or is near the threshold
+    (the cut may be the output); every few frames once it is clearly a visible-centre one.
+    """
+    state.tracked_frames += 1
+    if len(state.tracker_gaps) < config.forearm_min_samples:
+        return True
+    if norm(state.tracker_gaps.medians()) >= _NEAR_OFF_CENTRE * _OFF_CENTRE_M:
+        return True
+    return state.tracked_frames % _CUT_EVERY == 0

@@ -151,7 +151,7 @@ def test_wrist_fits_arm_refuses_a_wrist_off_the_arm_or_drifted_toward_the_hip():
     # Drifted onto the hip: on the body's points, but 9 cm short of the forearm.
     assert not wrist_fits_arm(arm, ELBOW, FOREARM_M, hip)
     assert wrist_fits_arm(arm, ELBOW, float(np.linalg.norm(hip - ELBOW)), hip)
-    # On the hand, 6 cm beyond the forearm length.
-    assert not wrist_fits_arm(arm, ELBOW, FOREARM_M, HAND)
+    # On the hand, 8 cm beyond the forearm length (a wrist may be 7 cm off it).
+    assert not wrist_fits_arm(arm, ELBOW, FOREARM_M, ELBOW + (FOREARM_M + 0.08) * OUT)
     empty = ArmPoints(np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64), 0.005)
     assert not wrist_fits_arm(empty, ELBOW, FOREARM_M, WRIST)
