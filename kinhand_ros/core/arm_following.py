@@ -14,6 +14,7 @@ The wrist lies on the arm between the elbow and the hand, at the learned forearm
 from dataclasses import dataclass
 from typing import Optional
 
+import numba
 import numpy as np
 
 from kinhand_ros.core.hand_cut import ArmPoints
@@ -182,5 +183,21 @@ def on_arm(arm: ArmPoints, position: np.ndarray) -> bool:
     """Whether ``position`` lies on the body's points around the arm (within 4 cm of one)."""
     if arm.count == 0:
         return False
-    offsets = arm.points - np.asarray(position, dtype=np.float64)
-    return float(np.min(np.einsum('ij,ij->i', offsets, offsets))) <= _WRIST_ON_ARM_M ** 2
+    position = np.asarray(position, dtype=np.float64).reshape(3)
+    return _nearest_sq(arm.points, position[0], position[1], position[2]) <= _WRIST_ON_ARM_M ** 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_sq(points: np.ndarray, x: float, y: float, z: float) -> float:
+    """The squared distance from (x, y, z) to the nearest of ``points`` (n, 3)."""
+    nearest = np.inf
+    for index in range(points.shape[0]):
+        dx, dy, dz = points[index, 0] - x, points[index, 1] - y, points[index, 2] - z
+        nearest = min(nearest, dx * dx + dy * dy + dz * dz)
+    return nearest
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernel of this module."""
+    on_arm(ArmPoints(np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(1, np.int64), 0.001),
+           np.zeros(3))

@@ -56,7 +56,12 @@ def body_depth_m(skeleton: BodySkeleton, usable: np.ndarray) -> Optional[float]:
     joints = spine if spine.size else np.flatnonzero(usable)
     if joints.size == 0:
         return None
-    return float(np.median(skeleton.positions[joints, 2]))
+    # np.median of a handful of values, without its overhead (the same arithmetic).
+    depths = sorted(float(skeleton.positions[joint, 2]) for joint in joints)
+    middle = len(depths) // 2
+    if len(depths) % 2:
+        return depths[middle]
+    return (depths[middle - 1] + depths[middle]) / 2.0
 
 
 def choose_stride(intrinsics: Intrinsics, depth_m: Optional[float],
