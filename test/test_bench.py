@@ -87,6 +87,10 @@ def test_every_figure_is_finite_and_none_is_missing(quick_run):
             runs['reliable_override.at_30hz'] = item['reliable_override']['at_30hz']
         if runs['latency.at_30hz']['lost'] > 0:
             expected.append(f'figures.node.{name}.latency.max_rate_run')
+        at_30 = runs['latency.at_30hz']
+        if at_30['lost'] == at_30['frames']:
+            # Nothing reached the node: its /diagnostics has no core time to report.
+            expected.append(f'figures.node.{name}.latency.node_core_time_p50_ms')
         expected += [f'figures.node.{name}.{where}.{summary}.{figure}'
                      for where, run in runs.items() if run['lost'] == run['frames']
                      for summary in ('latency', 'latency_dds')
