@@ -172,7 +172,7 @@ def test_reference_hand_keeps_the_hand_and_leaves_the_torso_out():
     depth = _flat_person(camera)
     # A forearm and hand held 0.3 m in front of the torso, pointing down the image.
     depth[100:130, 150:160] = 2600  # forearm, above (before) the wrist
-    depth[130:150, 148:162] = 2580  # hand, beyond the wrist
+    depth[130:150, 148:162] = 2580  # hand (13 cm wide), beyond the wrist
     wrist = camera.back_project(155.0, 130.0, 2.60)
     hand = camera.back_project(155.0, 139.0, 2.59)
     found = reference.reference_hand(depth, wrist, hand, camera)

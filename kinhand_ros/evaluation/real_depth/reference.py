@@ -7,7 +7,14 @@ background-free depth), each back-projected to a 3D point P. With d = (H - W) / 
 and along = (P - W) . d, a pixel belongs to the hand when all of:
 
 1. it lies beyond the wrist: 0 < along <= ``HAND_LENGTH_M`` (0.20 m, a hand's length);
-2. it lies near the wrist-to-hand axis: |P - W - along d| <= ``HAND_RADIUS_M`` (0.08 m);
+2. it lies near the wrist-to-hand axis: |P - W - along d| <= ``HAND_RADIUS_M`` (0.08 m:
+   an open hand's span, fingers spread, is 16-20 cm; the SDK's axis is itself a couple of
+   centimetres off). Known limit, measured on subject 2 (actions 1, 3, 9, 16): for a hand
+   hanging edge on beside the thigh (3-5 cm wide) the corridor also takes the thigh beside
+   it at the same depth. Narrowing it to 0.05 m drops the hanging left hand's pixels from
+   138 to 76 and moves the reference's median x against the SDK hand from -3.2 to -1.4 cm,
+   but leaves a quarter of all hand samples (the moving, open hands) without a reference,
+   against an eighth at 0.08 m (see the report's ``excl``); 0.08 m is kept;
 3. it lies at the depth of the hand, which leaves out a torso (or thigh) behind it:
    the hand's depth z_hand is the median depth of the pixels passing 1-2 whose depth lies
    within [z_H - ``SEED_NEAR_M``, z_H + ``SEED_FAR_M``] (0.15 m in front of, 0.05 m behind
