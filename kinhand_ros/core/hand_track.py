@@ -4,7 +4,7 @@ The track is a seed and a gate for the hand search: a hand moves at most a few m
 second, so it does not jump 30 cm in 33 ms. It forgets itself after a gap.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
@@ -32,12 +32,8 @@ class HandTrack:
     """
 
     position: Optional[np.ndarray] = None
-    velocity: np.ndarray = None
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     stamp_s: float = float('nan')
-
-    def __post_init__(self) -> None:
-        if self.velocity is None:
-            self.velocity = np.zeros(3)
 
     def predict(self, stamp_s: float) -> Optional[np.ndarray]:
         """Where the hand is expected at ``stamp_s``, or None without a recent track."""
