@@ -42,6 +42,9 @@ from kinhand_ros.sync import DROP_REASONS, StampSynchronizer, SyncedFrame
 
 # How often the synchronizer's bounded waits are checked.
 SYNC_POLL_PERIOD_S = 0.02
+# While frames came this recently, a due /diagnostics report waits for the end of the next
+# frame's outputs instead of landing between a frame's inputs and its points.
+DIAGNOSTICS_DEFER_S = 0.1
 
 
 class CorrectorNode(Node):
@@ -78,6 +81,8 @@ class CorrectorNode(Node):
         self._camera_info_key: Optional[bytes] = None
         self._frame_id = ''
         self._points_stamps: collections.deque[int] = collections.deque(maxlen=16)
+        self._last_frame_s = -float('inf')
+        self._diagnostics_due = False
         if self._settings.state_file:
             node_state.load_swing_tables(self._corrector, self._settings.state_file,
                                          self.get_logger())
@@ -157,8 +162,9 @@ class CorrectorNode(Node):
         self._diagnostics.count_input('depth', self._now_s())
         msg = self._decode(conversions.image_from_cdr, raw, 'depth')
         if msg is not None:
-            self._process(self._sync.add_depth(conversions.stamp_to_ns(msg.header.stamp), msg,
-                                               now))
+            # Decoded now: the frame's last message (its skeleton) finds the pixels ready.
+            self._process(self._sync.add_depth(conversions.stamp_to_ns(msg.header.stamp),
+                                               conversions.decode_depth(msg), now))
 
     def _on_skeleton(self, raw: bytes) -> None:
         now = self._now_ns()
@@ -176,7 +182,7 @@ class CorrectorNode(Node):
         msg = self._decode(conversions.image_from_cdr, raw, 'body_index')
         if msg is not None:
             self._process(self._sync.add_body_index(conversions.stamp_to_ns(msg.header.stamp),
-                                                    msg, now))
+                                                    conversions.decode_body_index(msg), now))
 
     def _on_camera_info(self, raw: bytes) -> None:
         self._diagnostics.count_input('camera_info', self._now_s())
@@ -208,6 +214,8 @@ class CorrectorNode(Node):
                                    f'{"a" if expect else "no"} publisher')
         self._process(self._sync.poll(self._now_ns()))
         self._check_depth_loss()
+        if self._diagnostics_due and self._now_s() - self._last_frame_s >= DIAGNOSTICS_DEFER_S:
+            self._publish_diagnostics()  # the frames stopped
 
     def _check_depth_loss(self) -> None:
         sync, now_s = self._sync, self._now_s()
@@ -223,19 +231,12 @@ class CorrectorNode(Node):
 
     # Processing and outputs.
 
-    def _drop_hint(self, reason: str) -> str:
-        depth_topic = self._inputs['depth'].topic_name
-        if reason == 'no_depth' and self.count_publishers(depth_topic) == 0:
-            return node_io.no_publisher_hint(depth_topic)
-        if reason == 'body_index_missing':
-            return node_io.body_index_loss_hint()
-        return ''
-
     def _process(self, frames: list[SyncedFrame]) -> None:
         for reason, count in self._diagnostics.new_sync_drops(self._sync.drops).items():
             if self._throttle.allow(f'sync.{reason}', self._now_s()):
                 self.get_logger().warning(f'{count} {DROP_REASONS[reason]} ({reason})'
-                                          + self._drop_hint(reason))
+                                          + node_io.drop_hint(self, reason,
+                                                              self._inputs['depth'].topic_name))
         for synced in frames:
             self._process_one(synced)
 
@@ -269,6 +270,9 @@ class CorrectorNode(Node):
         header = conversions.make_header(synced.stamp_ns,
                                          self._settings.output_frame_id or decoded.frame_id)
         self._publish(header, synced, decoded, result)
+        self._last_frame_s = self._now_s()
+        if self._diagnostics_due:
+            self._publish_diagnostics()
 
     def _publish(self, header: Header, synced: SyncedFrame, decoded: conversions.FrameInput,
                  result: FrameResult) -> None:
@@ -279,33 +283,27 @@ class CorrectorNode(Node):
         # The points and skeletons go out serialized by conversions (no message objects).
         prefix = conversions.cdr_header(header)
         if settings.publish_points and synced.stamp_ns not in self._points_stamps:
-            bodies = [raws[body.body_id] for body in result.bodies]
-            primary = conversions.select_primary_body(bodies, settings.primary_body)
-            if primary is not None:
+            points = node_io.point_payloads(prefix, result, raws, settings.primary_body)
+            if points is not None:
                 self._points_stamps.append(synced.stamp_ns)
-                for topic, position in conversions.publishable_points(
-                        result.bodies[primary]).items():
-                    self._outputs.points[topic].publish(conversions.point_payload(prefix, position))
+                # Back to back, before anything else: what a controller waits for.
+                for topic, payload in points:
+                    self._outputs.points[topic].publish(payload)
+                for topic, _ in points:
                     self._diagnostics.count_output(topic)
-        # Built only while someone listens: they cost more than the core's last step.
-        skeletons = settings.publish_skeleton and self._outputs.skeleton.get_subscription_count() > 0
-        statuses = settings.publish_status and self._outputs.status.get_subscription_count() > 0
-        for body in result.bodies:
-            if skeletons:
-                self._outputs.skeleton.publish(conversions.skeleton_payload(
-                    prefix, body, raws[body.body_id]))
-                self._diagnostics.count_output('skeleton_corrected')
-            if statuses:
-                self._outputs.status.publish(conversions.status_payload(prefix, body))
-                self._diagnostics.count_output(node_io.STATUS_TOPIC)
-        if settings.publish_markers and self._outputs.markers.get_subscription_count() > 0:
-            self._outputs.markers.publish(conversions.marker_array(header, result, raws,
-                                                              self._marker_style))
-            self._diagnostics.count_output('markers')
+        node_io.publish_extras(self._outputs, settings, self._diagnostics.count_output, header,
+                               prefix, result, raws, self._marker_style)
 
     def _on_diagnostics(self) -> None:
         if not self._settings.publish_diagnostics:
             return
+        if self._now_s() - self._last_frame_s < DIAGNOSTICS_DEFER_S:
+            self._diagnostics_due = True  # sent after the next frame's outputs
+            return
+        self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        self._diagnostics_due = False
         now_s = self._now_s()
         self._diagnostics.set_table_sizes({(body_id, side.value): size for (body_id, side), size
                                            in self._corrector.table_sizes().items()})

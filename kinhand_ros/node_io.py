@@ -20,26 +20,28 @@ import dataclasses
 import os
 import pathlib
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from geometry_msgs.msg import PointStamped
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
-from rclpy.qos import (HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind,
-                       qos_profile_sensor_data)
+from rclpy.qos import (HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy,
+                       qos_policy_name_from_kind, qos_profile_sensor_data)
 from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from kinhand_msgs.msg import CorrectionStatus, Skeleton
 from kinhand_ros import conversions
 from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.types import BodySkeleton, FrameResult
 from kinhand_ros.node_config import NodeConfig, all_settings
 
 POINT_TOPICS = ('hand_left', 'hand_right', 'wrist_left', 'wrist_right')
@@ -149,9 +151,12 @@ def create_inputs(node: Node, handlers: dict[str, Callable[[bytes], None]],
         depth = (settings.skeleton_queue_depth if name == 'skeleton'
                  else settings.input_queue_depth)
         resolved = node.resolve_topic_name(topic)
+        # Only this event: every event handler is one more waitable that rclpy's executor
+        # rebuilds into each wait set, in Python, between a frame's inputs and its outputs.
         events = SubscriptionEventCallbacks(incompatible_qos=lambda info, topic=resolved: (
             node.get_logger().warning(incompatible_publisher_warning(
-                topic, qos_policy_name_from_kind(info.last_policy_kind)))))
+                topic, qos_policy_name_from_kind(info.last_policy_kind)))),
+            use_default_callbacks=False)
         subscriptions[name] = _overridable(node.create_subscription, topic, kind, topic,
                                            handlers[name], sensor_qos(depth), raw=True,
                                            event_callbacks=events)
@@ -172,13 +177,59 @@ class Outputs:
 def create_outputs(node: Node, settings: NodeConfig) -> Outputs:
     """Create every publisher, reliable with ``output_queue_depth`` unless overridden."""
     def publisher(kind: type, topic: str) -> Publisher:
+        # No event handlers: rclpy's default ones only log an incompatible subscriber, whose
+        # own handlers log it as well; each is a waitable in every wait of the executor
+        # (16 of them cost about 0.2 ms a wait, between a frame's inputs and its outputs).
         return _overridable(node.create_publisher, topic, kind, topic,
-                            output_qos(settings.output_queue_depth))
+                            output_qos(settings.output_queue_depth),
+                            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
     return Outputs({topic: publisher(PointStamped, topic) for topic in POINT_TOPICS},
                    publisher(Skeleton, 'skeleton_corrected'),
                    publisher(CorrectionStatus, STATUS_TOPIC),
                    publisher(MarkerArray, 'markers'),
                    publisher(DiagnosticArray, '/diagnostics'))
+
+
+def point_payloads(prefix: bytes, result: FrameResult, raws: dict[int, BodySkeleton],
+                   policy: str) -> Optional[list[tuple[str, bytes]]]:
+    """The primary body's publishable points, serialized, as (topic, CDR bytes) in
+    publishing order; None when the frame has no body.
+
+    Args:
+        prefix: ``conversions.cdr_header`` of the frame's output header.
+        result: the core's result.
+        raws: the frame's input skeleton per body_id.
+        policy: the ``primary_body`` parameter.
+    """
+    primary = conversions.select_primary_body([raws[body.body_id] for body in result.bodies],
+                                              policy)
+    if primary is None:
+        return None
+    return [(topic, conversions.point_payload(prefix, position)) for topic, position
+            in conversions.publishable_points(result.bodies[primary]).items()]
+
+
+def publish_extras(outputs: Outputs, settings: NodeConfig, count: Callable[[str], None],
+                   header: Header, prefix: bytes, result: FrameResult,
+                   raws: dict[int, BodySkeleton], style: conversions.MarkerStyle) -> None:
+    """Publish a frame's corrected skeletons, statuses and markers, after its points.
+
+    Each is built only while someone subscribes: they cost more than the core's last step.
+    ``count(topic)`` is called for every message published.
+    """
+    skeletons = settings.publish_skeleton and outputs.skeleton.get_subscription_count() > 0
+    statuses = settings.publish_status and outputs.status.get_subscription_count() > 0
+    for body in result.bodies:
+        if skeletons:
+            outputs.skeleton.publish(conversions.skeleton_payload(prefix, body,
+                                                                  raws[body.body_id]))
+            count('skeleton_corrected')
+        if statuses:
+            outputs.status.publish(conversions.status_payload(prefix, body))
+            count(STATUS_TOPIC)
+    if settings.publish_markers and outputs.markers.get_subscription_count() > 0:
+        outputs.markers.publish(conversions.marker_array(header, result, raws, style))
+        count('markers')
 
 
 def unused_qos_overrides(node: Node) -> list[str]:
@@ -221,6 +272,15 @@ def no_publisher_hint(depth_topic: str) -> str:
     """Appended to the no_depth warning while the depth topic has no publisher."""
     return (f': {depth_topic} has no publisher; remap depth/image_raw to the camera\'s depth '
             'topic (-r depth/image_raw:=<topic>)')
+
+
+def drop_hint(node: Node, reason: str, depth_topic: str) -> str:
+    """What to append to the warning of a synchronizer drop for ``reason`` ('' for none)."""
+    if reason == 'no_depth' and node.count_publishers(depth_topic) == 0:
+        return no_publisher_hint(depth_topic)
+    if reason == 'body_index_missing':
+        return body_index_loss_hint()
+    return ''
 
 
 def body_index_loss_hint() -> str:

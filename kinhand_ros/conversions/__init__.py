@@ -20,7 +20,8 @@ from kinhand_ros.conversions.cdr import (CdrCameraInfo, CdrHeader, CdrImage, Cdr
                                          skeleton_from_cdr, skeleton_payload, status_payload)
 from kinhand_ros.conversions.common import (NANOSECONDS, ConversionError, make_header,
                                             ns_to_stamp, stamp_to_ns)
-from kinhand_ros.conversions.frames import FrameInput, frame_from_messages
+from kinhand_ros.conversions.frames import (DecodedImage, FrameInput, decode_body_index,
+                                            decode_depth, frame_from_messages)
 from kinhand_ros.conversions.images import (BODY_INDEX_ENCODINGS, DEPTH_ENCODINGS,
                                             MAX_IMAGE_SIDE, array_to_image,
                                             body_index_to_array, check_image_size,
@@ -42,11 +43,12 @@ from kinhand_ros.conversions.state import STATE_FORMAT, state_from_json, state_t
 __all__ = [
     'ARM_SEGMENT', 'BODY_INDEX_ENCODINGS', 'COLOURS', 'CORRECTED_HAND', 'CORRECTED_WRIST',
     'CdrCameraInfo', 'CdrHeader', 'CdrImage', 'CdrSkeleton', 'CdrStamp', 'ConversionError',
-    'DEPTH_ENCODINGS', 'FrameInput', 'MARKER_SIDE_OFFSET', 'MAX_IMAGE_SIDE',
+    'DEPTH_ENCODINGS', 'DecodedImage', 'FrameInput', 'MARKER_SIDE_OFFSET', 'MAX_IMAGE_SIDE',
     'MAX_JOINT_COORDINATE_M', 'MarkerStyle', 'NANOSECONDS', 'RAW_HAND', 'RAW_WRIST',
     'STATE_FORMAT', 'array_to_image', 'body_index_to_array', 'body_to_skeleton_message',
     'camera_info_from_cdr', 'camera_info_to_intrinsics', 'cdr_header', 'cdr_without_stamp',
-    'check_image_size', 'depth_to_array', 'depth_with_problems', 'estimate_is_publishable',
+    'check_image_size', 'decode_body_index', 'decode_depth', 'depth_to_array',
+    'depth_with_problems', 'estimate_is_publishable',
     'finite_positions', 'frame_from_messages', 'image_from_cdr', 'image_to_array',
     'intrinsics_to_camera_info', 'make_header', 'marker_array', 'marker_frame_from_msg',
     'ns_to_stamp', 'parameter_descriptor', 'point_message', 'point_messages',

@@ -1,13 +1,67 @@
-"""A whole synchronised frame in: its messages decoded into the core's ``Frame``."""
+"""A whole synchronised frame in: its messages decoded into the core's ``Frame``.
+
+The node decodes each image as it arrives (``decode_depth``, ``decode_body_index``), so
+that the frame's last message, usually its skeleton, finds the pixels ready; a refused
+image keeps its error until its frame is assembled, which reports it as before.
+"""
 
 from dataclasses import dataclass
-from typing import Any, Optional, Sequence
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
 
 from kinhand_ros.conversions.common import ConversionError
 from kinhand_ros.conversions.images import (body_index_to_array, check_image_size,
                                             depth_with_problems)
 from kinhand_ros.conversions.skeletons import skeleton_to_body
 from kinhand_ros.core.types import BodySkeleton, Frame, Intrinsics
+
+
+@dataclass(frozen=True)
+class DecodedImage:
+    """An image decoded on arrival, or the reason it was refused.
+
+    Attributes:
+        array: the pixels in native byte order (None when refused).
+        unit: metres (or units) per value.
+        problems: what was repaired (``depth_with_problems``'s codes).
+        frame_id: the image's header frame_id.
+        error: the refusal (``image_to_array``'s), raised when its frame is assembled.
+    """
+
+    array: Optional[np.ndarray]
+    unit: float
+    problems: tuple[str, ...]
+    frame_id: str
+    error: Optional[ConversionError] = None
+
+    def pixels(self) -> np.ndarray:
+        """The array; raises the refusal (a fresh ConversionError of the same code)."""
+        if self.error is not None:
+            raise ConversionError(self.error.code, str(self.error))
+        return self.array
+
+
+def decode_depth(msg: Any) -> DecodedImage:
+    """Decode a depth Image now; a refused one keeps its error (never raises)."""
+    frame_id = str(msg.header.frame_id)
+    try:
+        depth, unit, problems = depth_with_problems(msg)
+    except ConversionError as error:
+        return DecodedImage(None, 0.0, (), frame_id, error)
+    return DecodedImage(depth, unit, tuple(problems), frame_id)
+
+
+def decode_body_index(msg: Any) -> DecodedImage:
+    """Decode a body index Image now; a refused one keeps its error (never raises)."""
+    frame_id = str(msg.header.frame_id)
+    try:
+        return DecodedImage(body_index_to_array(msg), 1.0, (), frame_id)
+    except ConversionError as error:
+        return DecodedImage(None, 0.0, (), frame_id, error)
+
+
+AnyImage = Union[DecodedImage, Any]
 
 
 @dataclass(frozen=True)
@@ -27,8 +81,8 @@ class FrameInput:
     problems: tuple[str, ...]
 
 
-def frame_from_messages(stamp_ns: int, depth_msg: Any, skeleton_msgs: Sequence[Any],
-                        body_index_msg: Optional[Any], intrinsics: Intrinsics,
+def frame_from_messages(stamp_ns: int, depth_msg: AnyImage, skeleton_msgs: Sequence[Any],
+                        body_index_msg: Optional[AnyImage], intrinsics: Intrinsics,
                         check_frame_id: bool = True) -> FrameInput:
     """Decode one synchronised frame's messages into the core's ``Frame``.
 
@@ -37,9 +91,9 @@ def frame_from_messages(stamp_ns: int, depth_msg: Any, skeleton_msgs: Sequence[A
 
     Args:
         stamp_ns: the frame's stamp.
-        depth_msg: the depth Image.
+        depth_msg: the depth Image, or its ``decode_depth``.
         skeleton_msgs: the frame's Skeleton messages, one per body.
-        body_index_msg: the body index Image, or None.
+        body_index_msg: the body index Image, or its ``decode_body_index``, or None.
         intrinsics: the depth image's intrinsics (from CameraInfo or the defaults).
         check_frame_id: refuse skeletons whose frame_id differs from the depth's.
 
@@ -50,9 +104,12 @@ def frame_from_messages(stamp_ns: int, depth_msg: Any, skeleton_msgs: Sequence[A
         ConversionError: the depth image cannot be decoded, its size disagrees with the
             intrinsics, a frame_id disagrees, or no skeleton is usable.
     """
-    depth, unit, problems = depth_with_problems(depth_msg)
+    decoded_depth = (depth_msg if isinstance(depth_msg, DecodedImage)
+                     else decode_depth(depth_msg))
+    depth = decoded_depth.pixels()
+    unit, problems = decoded_depth.unit, list(decoded_depth.problems)
     check_image_size(intrinsics, depth)
-    depth_frame_id = str(depth_msg.header.frame_id)
+    depth_frame_id = decoded_depth.frame_id
     bodies = []
     for msg in skeleton_msgs:
         skeleton_frame_id = str(msg.header.frame_id)
@@ -68,8 +125,10 @@ def frame_from_messages(stamp_ns: int, depth_msg: Any, skeleton_msgs: Sequence[A
         raise ConversionError('no_skeleton', 'the frame has no skeleton')
     body_index = None
     if body_index_msg is not None:
+        decoded_index = (body_index_msg if isinstance(body_index_msg, DecodedImage)
+                         else decode_body_index(body_index_msg))
         try:
-            body_index = body_index_to_array(body_index_msg)
+            body_index = decoded_index.pixels()
             check_image_size(intrinsics, body_index, 'body index')
         except ConversionError as error:
             problems.append(f'body_index_{error.code}')

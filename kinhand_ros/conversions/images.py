@@ -88,7 +88,9 @@ def depth_with_problems(msg: Any) -> tuple[np.ndarray, float, list[str]]:
         if invalid.any():
             problems.append('depth_nonfinite')
             depth[invalid] = 0.0
-    if not depth.any():
+    # The largest value (a SIMD max, a quarter of ``any``'s time) is 0 only when every pixel
+    # is: none is negative or NaN any more.
+    if not depth.max():
         problems.append('depth_all_zero')
     return depth, unit, problems
 

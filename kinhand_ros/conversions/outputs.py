@@ -40,7 +40,7 @@ class MarkerStyle:
 def estimate_is_publishable(estimate: Optional[JointEstimate]) -> bool:
     """Return True when an estimate exists, did not fail and is finite."""
     return (estimate is not None and estimate.method != Method.FAILED
-            and bool(np.all(np.isfinite(estimate.position))))
+            and bool(np.isfinite(estimate.position).all()))
 
 
 def point_message(header: Header, position: np.ndarray) -> PointStamped:

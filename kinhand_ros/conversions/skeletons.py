@@ -16,6 +16,8 @@ from kinhand_ros.core.types import BodySkeleton
 
 # Joint coordinates beyond this (metres) are corrupt, not a person in front of a camera.
 MAX_JOINT_COORDINATE_M = 100.0
+# Plain ints: an IntEnum member's lookup costs more than the comparison it feeds.
+_NOT_TRACKED, _TRACKED = int(TrackingState.NOT_TRACKED), int(TrackingState.TRACKED)
 
 
 def skeleton_to_body(msg: Any) -> tuple[BodySkeleton, list[str]]:
@@ -43,22 +45,23 @@ def skeleton_to_body(msg: Any) -> tuple[BodySkeleton, list[str]]:
                              dtype=np.float64)
         states = np.array([j.tracking_state for j in joints], dtype=np.int64)
     problems = []
-    # NaN compares False and inf True: with the non-finite rows, the absurd ones.
-    corrupt = ~np.all(np.isfinite(positions), axis=1)
-    corrupt |= np.any(np.abs(positions) > MAX_JOINT_COORDINATE_M, axis=1)
-    if corrupt.any():
+    # |x| <= limit is False for NaN and inf: one test finds the non-finite and absurd rows.
+    sane = (np.abs(positions) <= MAX_JOINT_COORDINATE_M).all(axis=1)
+    if not sane.all():
+        corrupt = ~sane
         problems.append('nonfinite_joint')
         positions[corrupt] = 0.0
-        states[corrupt] = TrackingState.NOT_TRACKED
-    unknown = (states < TrackingState.NOT_TRACKED) | (states > TrackingState.TRACKED)
-    if unknown.any():
+        states[corrupt] = _NOT_TRACKED
+    if states.min() < _NOT_TRACKED or states.max() > _TRACKED:
         problems.append('bad_tracking_state')
-        states[unknown] = TrackingState.NOT_TRACKED
-    behind = (states != TrackingState.NOT_TRACKED) & (positions[:, 2] <= 0.0)
+        states[(states < _NOT_TRACKED) | (states > _TRACKED)] = _NOT_TRACKED
+    tracked = states != _NOT_TRACKED
+    behind = tracked & (positions[:, 2] <= 0.0)
     if behind.any():
         problems.append('joint_behind_camera')
-        states[behind] = TrackingState.NOT_TRACKED
-    if not np.any(states != TrackingState.NOT_TRACKED):
+        states[behind] = _NOT_TRACKED
+        tracked &= ~behind
+    if not tracked.any():
         problems.append('no_tracked_joint')
     return BodySkeleton(int(msg.body_id), positions, states.astype(np.uint8)), problems
 
@@ -91,7 +94,7 @@ def select_primary_body(bodies: Sequence[BodySkeleton], policy: str) -> Optional
     """
     if not bodies:
         return None
-    if policy == 'first':
+    if policy == 'first' or len(bodies) == 1:
         return 0
     keys = {'closest': lambda body: spine_depth(body),
             'largest_id': lambda body: -body.body_id,

@@ -91,3 +91,52 @@ def test_a_good_frame_converts_the_same_after_any_bad_messages(images, bodies):
     np.testing.assert_array_equal(after.frame.skeletons[0].positions,
                                   before.frame.skeletons[0].positions)
     assert after.problems == before.problems == ()
+
+
+def _same_input(left: conversions.FrameInput, right: conversions.FrameInput) -> None:
+    np.testing.assert_array_equal(left.frame.depth, right.frame.depth)
+    assert left.frame.depth_unit_m == right.frame.depth_unit_m
+    if left.frame.body_index is None or right.frame.body_index is None:
+        assert left.frame.body_index is right.frame.body_index is None
+    else:
+        np.testing.assert_array_equal(left.frame.body_index, right.frame.body_index)
+    assert (left.frame_id, left.problems) == (right.frame_id, right.problems)
+    for mine, theirs in zip(left.frame.skeletons, right.frame.skeletons, strict=True):
+        np.testing.assert_array_equal(mine.positions, theirs.positions)
+        np.testing.assert_array_equal(mine.states, theirs.states)
+
+
+@FUZZ
+@given(st.one_of(raw_images(), st.builds(lambda: good_depth()[0])),
+       st.one_of(st.none(), raw_images()), st.lists(skeletons(), max_size=3))
+def test_images_decoded_on_arrival_give_the_frame_or_the_refusal_of_the_messages(
+        depth_msg, index_msg, bodies):
+    intrinsics = Intrinsics(300.0, 300.0, 2.0, 1.5, 4, 3)
+    early_index = None if index_msg is None else conversions.decode_body_index(index_msg)
+    outcomes = []
+    for depth, index in ((depth_msg, index_msg), (conversions.decode_depth(depth_msg),
+                                                  early_index)):
+        try:
+            outcomes.append(conversions.frame_from_messages(3, depth, bodies, index,
+                                                            intrinsics, False))
+        except ConversionError as error:
+            outcomes.append((error.code, str(error)))
+    from_messages, decoded_early = outcomes
+    if isinstance(from_messages, tuple):
+        assert decoded_early == from_messages
+    else:
+        _same_input(decoded_early, from_messages)
+
+
+def test_a_refused_depth_image_is_refused_again_by_each_frame_it_pairs_with():
+    depth_msg, _ = good_depth()
+    depth_msg.encoding = 'rgb8'
+    decoded = conversions.decode_depth(depth_msg)
+    assert decoded.array is None and decoded.error.code == 'bad_encoding'
+    intrinsics = Intrinsics(300.0, 300.0, 2.0, 1.5, 4, 3)
+    for stamp in (1, 2):
+        try:
+            conversions.frame_from_messages(stamp, decoded, [good_skeleton()], None, intrinsics)
+            raise AssertionError('a frame with a refused depth image was decoded')
+        except ConversionError as error:
+            assert error.code == 'bad_encoding' and 'rgb8' in str(error)
