@@ -376,7 +376,9 @@ def main(args: Optional[list[str]] = None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set():
-            executor.spin_once(timeout_sec=1.0)
+            # No timeout: rclpy would make a timer for it in every wait. The poll timer
+            # (20 ms) and the wake guard condition end each wait soon enough.
+            executor.spin_once()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as error:
