@@ -2,7 +2,7 @@
 
 While frames flow, a due report waits for the end of the next frame's outputs (so it never
 lands between a frame's inputs and its points); it must still come once per period, and
-keep coming when the frames stop.
+keep coming when the frames stop. A clean Ctrl-C ends it.
 """
 
 import time
@@ -19,8 +19,8 @@ PERIOD_S = 0.25
 
 @pytest.fixture(scope='module')
 def streamed(tmp_path_factory):
-    """Stream the frames at 30 Hz; return the reports counted during and after, and the
-    frames the node processed."""
+    """Stream the frames at 30 Hz; return the reports counted during and after, the frames
+    the node processed and its exit code after Ctrl-C."""
     frames = frames_of(sim_messages(N_FRAMES, seed=3))
     rclpy.init()
     node = NodeProcess(tmp_path_factory.mktemp('node') / 'node.log', '-p',
@@ -43,7 +43,8 @@ def streamed(tmp_path_factory):
         client.spin_for(1.0)
         after = len(reports) - before - during
         processed = {stamp_ns(msg) for msg in client.received['skeleton_corrected']}
-        yield streamed_s, during, after, len(processed)
+        exit_code = node.interrupt()
+        yield streamed_s, during, after, len(processed), (exit_code, node.output())
     finally:
         client.destroy()
         node.kill()
@@ -51,16 +52,22 @@ def streamed(tmp_path_factory):
 
 
 def test_frames_flowed_through_the_node(streamed):
-    _, _, _, processed = streamed
+    _, _, _, processed, _ = streamed
     assert processed >= N_FRAMES // 2, processed
 
 
 def test_reports_keep_their_period_while_frames_stream(streamed):
-    streamed_s, during, _, _ = streamed
+    streamed_s, during, _, _, _ = streamed
     # Each deferred report waits at most a frame period (33 ms) of its 250 ms.
     assert during >= 0.6 * streamed_s / PERIOD_S, (during, streamed_s)
 
 
 def test_reports_keep_coming_after_the_frames_stop(streamed):
-    _, _, after, _ = streamed
+    _, _, after, _, _ = streamed
     assert after >= 2, after
+
+
+def test_ctrl_c_stops_the_node_cleanly(streamed):
+    exit_code, output = streamed[-1]
+    assert exit_code == 0, output
+    assert 'Traceback' not in output, output
