@@ -18,7 +18,7 @@ from kinhand_ros.bench.__main__ import main
 from kinhand_ros.bench.passthrough import PassThroughNode
 from kinhand_ros.bench.report import markdown, range_rows, rows
 from kinhand_ros.bench.run import BODY_COUNTS, PIXEL_SIZES, QUICK, TRANSPORTS
-from kinhand_ros.bench.share import OVERRIDDEN_TOPICS, override_params
+from kinhand_ros.bench.share import OVERRIDDEN_TOPICS, override_params, pooled, round_frames
 from kinhand_ros.core.joints import Joint
 from kinhand_ros.core.types import Intrinsics
 from kinhand_ros.evaluation.replay import input_publishers
@@ -139,10 +139,27 @@ def test_the_share_compares_the_corrector_with_the_pass_through(quick_run):
         mine, floor = item['corrector'], item['passthrough']
         for run in (mine, floor):
             assert run['frames'] == QUICK.node_sustained and run['latency']['n'] > 0
+            assert run['rounds'] == QUICK.share_rounds
+            assert 'latency_samples_s' not in run
         assert item['share_p99_ms'] == pytest.approx(
             mine['latency']['p99_ms'] - floor['latency']['p99_ms'])
         assert item['p99_ratio'] == pytest.approx(
             mine['latency']['p99_ms'] / floor['latency']['p99_ms'])
+
+
+def test_the_share_rounds_split_the_frames_and_pool_the_samples():
+    assert round_frames(300, 4) == [75, 75, 75, 75]
+    assert round_frames(7, 3) == [3, 2, 2]
+    assert round_frames(2, 4) == [1, 1]
+    runs = [{'rate_hz': 30.0, 'achieved_hz': hz, 'frames': frames, 'lost': lost,
+             'latency_samples_s': samples, 'latency_dds_samples_s': samples,
+             'node_cpu': cpu, 'bench_cpu': 0.1}
+            for hz, frames, lost, samples, cpu in ((29.0, 2, 1, [0.001, 0.002], 0.2),
+                                                   (30.0, 1, 0, [0.009], 0.5))]
+    pool = pooled(runs)
+    assert pool['frames'] == 3 and pool['lost'] == 1 and pool['rounds'] == 2
+    assert pool['latency']['n'] == 3 and pool['latency']['median_ms'] == pytest.approx(2.0)
+    assert pool['achieved_hz'] == 29.0 and pool['node_cpu'] == pytest.approx(0.3)
 
 
 def test_the_reliable_override_reports_what_the_node_applied(quick_run):

@@ -213,7 +213,7 @@ class NodeHarness:
 
 
 def paced_run(harness: NodeHarness, frames: Sequence[SerializedFrame], count: int,
-              rate_hz: float) -> dict:
+              rate_hz: float, keep_samples: bool = False) -> dict:
     """Publish ``count`` frames at ``rate_hz``, wait for the outputs, and summarize.
 
     Returns:
@@ -222,7 +222,8 @@ def paced_run(harness: NodeHarness, frames: Sequence[SerializedFrame], count: in
         to its callback here; ``latency_dds`` the same to its DDS receive timestamp (before
         this process's executor dispatched it; system clock);
         ``node_cpu`` (node CPU seconds over wall seconds, 1.0 = one core busy) and
-        ``bench_cpu`` (the same for this publishing process).
+        ``bench_cpu`` (the same for this publishing process); with ``keep_samples``, also
+        ``latency_samples_s`` and ``latency_dds_samples_s`` (the latencies in seconds).
     """
     stamps = []
     period = 1.0 / rate_hz
@@ -246,7 +247,10 @@ def paced_run(harness: NodeHarness, frames: Sequence[SerializedFrame], count: in
     lost = sum(stamp not in harness.completed for stamp in stamps)
     harness.drain(0.3)
     achieved = (count - 1) / published_s if count > 1 and published_s > 0 else float(rate_hz)
-    return {'rate_hz': float(rate_hz), 'achieved_hz': achieved,
-            'frames': count, 'lost': int(lost), 'latency': summarize(latency),
-            'latency_dds': summarize(latency_dds),
-            'node_cpu': float(node_cpu), 'bench_cpu': float(bench_cpu)}
+    figures = {'rate_hz': float(rate_hz), 'achieved_hz': achieved,
+               'frames': count, 'lost': int(lost), 'latency': summarize(latency),
+               'latency_dds': summarize(latency_dds),
+               'node_cpu': float(node_cpu), 'bench_cpu': float(bench_cpu)}
+    if keep_samples:
+        figures.update(latency_samples_s=latency, latency_dds_samples_s=latency_dds)
+    return figures

@@ -171,6 +171,8 @@ def _arguments(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         'against the pass-through node, e.g. 1,4; empty skips them')
     parser.add_argument('--share-frames', type=int, default=LOOP_FRAMES,
                         help='rendered clip length of the node-share scenes')
+    parser.add_argument('--share-rounds', type=int, default=4,
+                        help='alternating rounds of each node in the node-share runs')
     parser.add_argument('--reliable-override', action='store_true',
                         help='also run the corrector with its inputs overridden to reliable')
     parser.add_argument('--out', type=Path, required=True)
@@ -195,7 +197,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         figures['reliable_override'] = reliable_override_benchmark(clip, args.warmup,
                                                                    args.sustained)
     if share_clips:
-        figures['share'] = share_benchmark(share_clips, args.warmup, args.sustained)
+        figures['share'] = share_benchmark(share_clips, args.warmup, args.sustained,
+                                           args.share_rounds)
     if args.memory:
         figures['memory'] = memory_benchmark(clip, [int(c) for c in args.memory.split(',')])
     args.out.write_text(json.dumps(figures))

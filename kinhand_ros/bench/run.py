@@ -42,6 +42,8 @@ class Plan:
         range_distances: distances (m) of the one standing person.
         share_distances: distances (m) of the node-share runs (corrector vs pass-through).
         share_frames: rendered frames of each node-share scene.
+        share_rounds: alternating rounds of the corrector and the pass-through (each round
+            starts, warms up and measures each node once; the samples are pooled).
     """
 
     core_frames: int = 330
@@ -63,13 +65,14 @@ class Plan:
     range_distances: tuple[float, ...] = frames.RANGES_M
     share_distances: tuple[float, ...] = (1.0, 4.0)
     share_frames: int = frames.LOOP_FRAMES
+    share_rounds: int = 4
 
 
 QUICK = Plan(core_frames=6, core_warmup=2, crowd_frames=4, crowd_warmup=1, node_frames=6,
              node_warmup=3, node_sustained=6, ladder=(60,), step_s=0.1, min_step_frames=6,
              memory=(8, 16), offline_frames=6,
              control_repeats=4, range_frames=3, range_plays=2, range_distances=(0.8,),
-             share_distances=(1.0,), share_frames=3)
+             share_distances=(1.0,), share_frames=3, share_rounds=2)
 
 
 def _node_arguments(plan: Plan, large_shm: bool) -> list[str]:
@@ -82,7 +85,8 @@ def _node_arguments(plan: Plan, large_shm: bool) -> list[str]:
         arguments += ['--ladder', ','.join(f'{rate:g}' for rate in plan.ladder),
                       '--memory', ','.join(str(c) for c in plan.memory),
                       '--share', ','.join(f'{d:g}' for d in plan.share_distances),
-                      '--share-frames', str(plan.share_frames)]
+                      '--share-frames', str(plan.share_frames),
+                      '--share-rounds', str(plan.share_rounds)]
     else:
         arguments.append('--reliable-override')
     return arguments

@@ -1,9 +1,11 @@
 """The node's own share of latency, and loss under a reliable QoS override, over real DDS.
 
 The share: the corrector and the benchmark's pass-through node (``bench.passthrough``: the
-same inputs, QoS, decoders and synchronizer, no core) each get the same clip at 30 Hz, one
-after the other in the same process, so over the same transport. The corrector's share is
-its end-to-end p50 / p99 less the pass-through's.
+same inputs, QoS, decoders and synchronizer, no core) each get the same clip at 30 Hz from the
+same process, so over the same transport, in alternating rounds (corrector first in even
+rounds, pass-through first in odd ones): load that drifts over the run falls on both alike.
+Each node's figures pool its rounds' samples. The corrector's share is its end-to-end
+p50 / p99 less the pass-through's.
 
 The reliable override: the corrector started with a params file that sets
 ``qos_overrides./<topic>.subscription.reliability: reliable`` on its depth, body index and
@@ -19,6 +21,7 @@ from typing import Sequence
 
 from kinhand_ros.bench.harness import PASSTHROUGH_MODULE, NodeHarness, paced_run
 from kinhand_ros.bench.messages import SerializedFrame
+from kinhand_ros.bench.stats import summarize
 
 RATE_HZ = 30.0
 # The corrector's inputs that a driver may publish reliably (camera info stays best effort:
@@ -27,31 +30,57 @@ OVERRIDDEN_TOPICS = ('/depth/image_raw', '/body_index/image_raw', '/skeleton')
 CORRECTOR_NODE = 'corrector'
 
 
+_NODES = {'corrector': {}, 'passthrough': {'params_file': None, 'module': PASSTHROUGH_MODULE}}
+
+
 def _run(clip: Sequence[SerializedFrame], warmup: int, sustained: int, **harness) -> dict:
     with NodeHarness(**harness) as running:
         paced_run(running, clip, warmup, RATE_HZ)
-        return paced_run(running, clip, sustained, RATE_HZ)
+        return paced_run(running, clip, sustained, RATE_HZ, keep_samples=True)
+
+
+def round_frames(sustained: int, rounds: int) -> list[int]:
+    """The measured frames of each round: ``sustained`` split as evenly as it goes."""
+    base, extra = divmod(sustained, max(1, rounds))
+    counts = [base + (index < extra) for index in range(max(1, rounds))]
+    return [count for count in counts if count > 0]
+
+
+def pooled(runs: Sequence[dict]) -> dict:
+    """One node's ``paced_run`` figures over its rounds, latency from the pooled samples."""
+    frames = sum(run['frames'] for run in runs)
+    return {'rate_hz': runs[0]['rate_hz'], 'rounds': len(runs),
+            'achieved_hz': min(run['achieved_hz'] for run in runs), 'frames': frames,
+            'lost': sum(run['lost'] for run in runs),
+            'latency': summarize([v for run in runs for v in run['latency_samples_s']]),
+            'latency_dds': summarize([v for run in runs for v in run['latency_dds_samples_s']]),
+            'node_cpu': sum(run['node_cpu'] * run['frames'] for run in runs) / frames,
+            'bench_cpu': sum(run['bench_cpu'] * run['frames'] for run in runs) / frames}
 
 
 def share_benchmark(clips: dict[str, Sequence[SerializedFrame]], warmup: int,
-                    sustained: int) -> dict:
-    """The corrector against the pass-through at 30 Hz, for each clip.
+                    sustained: int, rounds: int = 4) -> dict:
+    """The corrector against the pass-through at 30 Hz, for each clip, in alternating rounds.
 
     Args:
         clips: a name (the person's distance) -> a serialized clip, cycled.
-        warmup: frames published at 30 Hz before measuring (per node).
-        sustained: frames measured.
+        warmup: frames published at 30 Hz before measuring (per node and round).
+        sustained: frames measured per node, split over the rounds.
+        rounds: how many times each node is started, warmed up and measured.
 
     Returns:
-        name -> ``corrector`` and ``passthrough`` (``paced_run`` figures), ``share_p50_ms``
-        and ``share_p99_ms`` (the corrector's latency less the pass-through's) and
-        ``p99_ratio`` (corrector p99 / pass-through p99).
+        name -> ``corrector`` and ``passthrough`` (``paced_run`` figures pooled over the
+        rounds, with ``rounds``), ``share_p50_ms`` and ``share_p99_ms`` (the corrector's
+        latency less the pass-through's) and ``p99_ratio`` (corrector p99 / pass-through p99).
     """
     results = {}
     for name, clip in clips.items():
-        corrector = _run(clip, warmup, sustained)
-        passthrough = _run(clip, warmup, sustained, params_file=None,
-                           module=PASSTHROUGH_MODULE)
+        runs: dict[str, list[dict]] = {node: [] for node in _NODES}
+        for index, count in enumerate(round_frames(sustained, rounds)):
+            order = list(_NODES) if index % 2 == 0 else list(reversed(_NODES))
+            for node in order:
+                runs[node].append(_run(clip, warmup, count, **_NODES[node]))
+        corrector, passthrough = (pooled(runs[node]) for node in _NODES)
         mine, floor = corrector['latency'], passthrough['latency']
         results[name] = {'corrector': corrector, 'passthrough': passthrough,
                          'share_p50_ms': mine['median_ms'] - floor['median_ms'],
