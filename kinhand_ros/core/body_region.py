@@ -315,18 +315,27 @@ def _index_mask(index_crop: np.ndarray, value: int) -> tuple[np.ndarray, int, in
     """The pixels of ``index_crop`` equal to ``value``, and their bounding rectangle as
     ``cv2.boundingRect`` gives it: (mask, left, top, width, height), all 0 when none."""
     height, width = index_crop.shape
-    mask = np.zeros((height, width), np.bool_)
-    top, left, bottom, right = height, width, -1, -1
+    mask = np.empty((height, width), np.bool_)
+    # Which columns hold a pixel, kept as bytes: the row loop stays free of branches.
+    columns = np.zeros(width, np.uint8)
+    top, bottom = height, -1
     for row in range(height):
+        found = np.uint8(0)
         for col in range(width):
-            if index_crop[row, col] == value:
-                mask[row, col] = True
-                top = min(top, row)
-                bottom = max(bottom, row)
-                left = min(left, col)
-                right = max(right, col)
+            inside = np.uint8(index_crop[row, col] == value)
+            mask[row, col] = inside
+            columns[col] |= inside
+            found |= inside
+        if found:
+            top = min(top, row)
+            bottom = row
     if bottom < 0:
         return mask, 0, 0, 0, 0
+    left, right = 0, width - 1
+    while not columns[left]:
+        left += 1
+    while not columns[right]:
+        right -= 1
     return mask, left, top, right - left + 1, bottom - top + 1
 
 
