@@ -181,6 +181,7 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
         guess_im[guesses - 1] = front_im / front_count
     # The mean shift of every guess; the first to end on the most pixels wins.
     inside = np.zeros(kept_count, np.bool_)
+    step_inside = np.empty(kept_count, np.bool_)
     hand = np.zeros(kept_count, np.bool_)
     best_count = 0
     best_re = 0.0
@@ -195,8 +196,9 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
             sum_im = 0.0
             for index in range(kept_count):
                 pixel = kept[index]
-                near = math.hypot(pixel_re[pixel] - centre_re,
-                                  pixel_im[pixel] - centre_im) <= reach
+                near = _within(pixel_re[pixel] - centre_re, pixel_im[pixel] - centre_im,
+                               reach)
+                step_inside[index] = near
                 if near:
                     step_count += 1
                     sum_re += pixel_re[pixel]
@@ -204,10 +206,7 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
             if step_count == 0:
                 break
             # This step's pixels are the guess's until a later step finds some.
-            for index in range(kept_count):
-                pixel = kept[index]
-                inside[index] = math.hypot(pixel_re[pixel] - centre_re,
-                                           pixel_im[pixel] - centre_im) <= reach
+            inside[:] = step_inside
             last_count = step_count
             centre_re, centre_im = sum_re / step_count, sum_im / step_count
         if last_count > best_count:
@@ -230,8 +229,8 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
         for index in range(kept_count):
             pixel = kept[index]
             if (not hand[index]
-                    and math.hypot(pixel_re[pixel] - best_re,
-                                   pixel_im[pixel] - best_im) <= grow_radius
+                    and _within(pixel_re[pixel] - best_re, pixel_im[pixel] - best_im,
+                                grow_radius)
                     and abs(pixel_z[pixel] - core_depth) <= grow_depth):
                 hand[index] = True
     hand_count = 0
@@ -261,6 +260,19 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
         cols[index] = pixel_col[pixel]
         depths[index] = pixel_z[pixel]
     return rows, cols, depths, hand_count, hand_depth
+
+
+@numba.njit(cache=True, nogil=True)
+def _within(across: float, other: float, reach: float) -> bool:
+    """``math.hypot(across, other) <= reach``, with hypot only where the plain squared sum
+    is too close to tell (within a relative 1e-9, far beyond the rounding of either)."""
+    squared = across * across + other * other
+    limit = reach * reach
+    if squared < limit * (1.0 - 1e-9):
+        return True
+    if squared > limit * (1.0 + 1e-9):
+        return False
+    return math.hypot(across, other) <= reach
 
 
 @numba.njit(cache=True, nogil=True)
