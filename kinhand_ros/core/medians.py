@@ -1,23 +1,40 @@
 """Medians of recent values without ``np.median``'s per-call overhead.
 
 The core takes medians of a few dozen to a hundred values several times per arm and frame
-(forearm lengths, learned hand and tracker offsets, hand sizes); ``np.partition`` over a
-ring buffer gives the same values several times faster there.
+(forearm lengths, learned hand and tracker offsets, hand sizes); a compiled sort of each
+column of a ring buffer gives the same values several times faster there (the middle
+values are the same whichever way they are found, and the even case averages them as
+``np.median`` does).
 """
 
 from typing import Iterator, Optional
 
+import numba
 import numpy as np
 
 
 def column_medians(values: np.ndarray) -> np.ndarray:
     """``np.median(values, axis=0)`` of a non-empty (n, k) array."""
-    size = values.shape[0]
+    return _column_medians(np.ascontiguousarray(values, dtype=np.float64))
+
+
+@numba.njit(cache=True, nogil=True)
+def _column_medians(values: np.ndarray) -> np.ndarray:
+    size, width = values.shape
     middle = size // 2
-    if size % 2:
-        return np.partition(values, middle, axis=0)[middle].astype(np.float64)
-    ordered = np.partition(values, (middle - 1, middle), axis=0)
-    return (ordered[middle - 1] + ordered[middle]) / 2.0
+    result = np.empty(width)
+    for column in range(width):
+        ordered = np.sort(values[:, column])
+        if size % 2:
+            result[column] = ordered[middle]
+        else:
+            result[column] = (ordered[middle - 1] + ordered[middle]) / 2.0
+    return result
+
+
+def warm_up() -> None:
+    """Compile the median kernel (or load it from numba's cache)."""
+    column_medians(np.zeros((2, 3)))
 
 
 class RecentValues:
