@@ -41,6 +41,54 @@ def _capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
     return np.array(rows, dtype=np.float64).reshape(len(rows), 8)
 
 
+def joint_capsule_table(positions: np.ndarray, usable: np.ndarray, segments: np.ndarray,
+                        radius_m: float, plausible_m: float) -> np.ndarray:
+    """``capsule_table`` of the capsules from joint to joint of ``segments`` (k, 2), in
+    order, for those whose two joints are usable and within ``plausible_m`` of the camera
+    on every axis; none when ``radius_m`` is not positive.
+
+    The same table as ``capsule_table`` of those ``Capsule`` s, without building them.
+    """
+    if not radius_m > 0:
+        return np.zeros((0, 8))
+    table = _joint_capsules(np.ascontiguousarray(positions, dtype=np.float64), usable,
+                            segments, float(radius_m) ** 2, float(plausible_m))
+    for row in table:
+        # numpy's own dot, as capsule_table takes it (BLAS rounds it its own way per CPU).
+        segment = row[3:6]
+        row[6] = max(float(segment @ segment), 1e-12)
+    return table
+
+
+@numba.njit(cache=True, nogil=True)
+def _joint_capsules(positions: np.ndarray, usable: np.ndarray, segments: np.ndarray,
+                    radius_sq: float, plausible_m: float) -> np.ndarray:
+    table = np.empty((segments.shape[0], 8))
+    rows = 0
+    for index in range(segments.shape[0]):
+        start, end = segments[index, 0], segments[index, 1]
+        if not (usable[start] and usable[end]):
+            continue
+        plausible = True
+        for axis in range(3):
+            plausible = (plausible and abs(positions[start, axis]) < plausible_m
+                         and abs(positions[end, axis]) < plausible_m)
+        if not plausible:
+            continue
+        segment = positions[end] - positions[start]
+        table[rows, 0:3] = positions[start]
+        table[rows, 3:6] = segment
+        table[rows, 6] = np.nan                 # the squared length, taken by the caller
+        table[rows, 7] = radius_sq
+        rows += 1
+    return table[:rows].copy()
+
+
+def warm_up() -> None:
+    """Compile the joint capsules' kernel (or load it from numba's cache)."""
+    joint_capsule_table(np.ones((2, 3)), np.ones(2, np.bool_), np.array([[0, 1]]), 0.1, 50.0)
+
+
 @numba.njit(cache=True, nogil=True)
 def _inside_each(points: np.ndarray, capsules: np.ndarray) -> np.ndarray:
     """``in_capsules`` of every row of ``points`` (n, 3)."""

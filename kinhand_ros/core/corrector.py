@@ -13,13 +13,13 @@ from typing import Optional
 
 import numpy as np
 
-from kinhand_ros.core import (arm_following, arm_segmentation, body_region, density,
-                              hand_centroid, hand_cut, kinematics, medians, swing_table)
+from kinhand_ros.core import (arm_following, arm_segmentation, body_region, capsules,
+                              density, hand_centroid, hand_cut, kinematics, medians,
+                              swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
 from kinhand_ros.core.body_region import body_roi, extract_body_region, usable_joints
-from kinhand_ros.core.capsules import Capsule, capsule_table
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Joint, Side
 from kinhand_ros.core.swing_table import SwingTable
@@ -28,6 +28,9 @@ from kinhand_ros.core.types import ArmResult, BodyResult, BodySkeleton, Frame, F
 STATE_VERSION = 1
 # Joints farther than this from the camera (any axis) are tracking garbage, not a thigh.
 _PLAUSIBLE_RANGE_M = 50.0
+# The thighs (hip to knee), as capsules: a hand hanging beside one is not the thigh.
+_THIGHS = np.array([[Joint.HIP_LEFT, Joint.KNEE_LEFT], [Joint.HIP_RIGHT, Joint.KNEE_RIGHT]],
+                   dtype=np.int64)
 # However stamps and ids behave (a stuck clock, id churn), no more bodies than this are kept.
 MAX_REMEMBERED_BODIES = 64
 # Time going back by more than this is a jump; this many jumps in a row are a restart.
@@ -58,6 +61,7 @@ def warm_up() -> None:
     swing_table.warm_up()
     kinematics.warm_up()
     medians.warm_up()
+    capsules.warm_up()
 
 
 class HandCorrector:
@@ -272,7 +276,8 @@ class HandCorrector:
                                 (box.top, box.left, box.bottom, box.right) if box else None)
         arms_started = time.perf_counter()
         axes = kinematics.body_axes(skeleton.positions)
-        thighs = capsule_table(_thigh_capsules(skeleton, usable, config.thigh_radius_m))
+        thighs = capsules.joint_capsule_table(skeleton.positions, usable, _THIGHS,
+                                              config.thigh_radius_m, _PLAUSIBLE_RANGE_M)
         positions = skeleton.positions.copy()
         methods = np.zeros(JOINT_COUNT, dtype=np.uint8)      # PASSED_THROUGH
         arms = {}
@@ -289,18 +294,6 @@ class HandCorrector:
         self._timings['split'] += arms_started - split_started
         self._timings['arms'] += done - arms_started
         return BodyResult(skeleton.body_id, positions, skeleton.states.copy(), methods, arms)
-
-
-def _thigh_capsules(skeleton: BodySkeleton, usable: np.ndarray,
-                    radius_m: float) -> tuple[Capsule, ...]:
-    """The thighs (hip to knee) as capsules: a hand hanging beside one is not the thigh."""
-    capsules = []
-    for hip, knee in ((Joint.HIP_LEFT, Joint.KNEE_LEFT), (Joint.HIP_RIGHT, Joint.KNEE_RIGHT)):
-        if (radius_m > 0 and usable[hip] and usable[knee]
-                and (np.abs(skeleton.positions[[hip, knee]]) < _PLAUSIBLE_RANGE_M).all()):
-            capsules.append(Capsule(skeleton.positions[hip], skeleton.positions[knee],
-                                    radius_m))
-    return tuple(capsules)
 
 
 def _frame_problem(frame: Frame) -> str:
