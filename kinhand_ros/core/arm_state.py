@@ -85,7 +85,10 @@ def estimate(position: Optional[np.ndarray], method: Method, reason: str = '') -
     """A joint estimate; a missing or non-finite position gives a FAILED one."""
     if position is not None and method != Method.FAILED:
         position = np.array(position, dtype=np.float64)
-        if np.isfinite(position).all():
+        # A 3-vector's three elements, without a ufunc and a reduction on it.
+        if (math.isfinite(position[0]) and math.isfinite(position[1])
+                and math.isfinite(position[2]) if position.shape == (3,)
+                else np.isfinite(position).all()):
             return JointEstimate(position, method, reason)
     return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'not_finite')
 

@@ -4,6 +4,7 @@ The track is a seed and a gate for the hand search: a hand moves at most a few m
 second, so it does not jump 30 cm in 33 ms. It forgets itself after a gap.
 """
 
+import math
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -52,7 +53,10 @@ class HandTrack:
     def update(self, position: np.ndarray, stamp_s: float) -> None:
         """Take ``position`` as the hand at ``stamp_s``."""
         position = np.asarray(position, dtype=np.float64)
-        if not np.isfinite(position).all():
+        # A 3-vector's three elements, without a ufunc and a reduction on it.
+        if not (math.isfinite(position[0]) and math.isfinite(position[1])
+                and math.isfinite(position[2]) if position.shape == (3,)
+                else np.isfinite(position).all()):
             return
         elapsed = stamp_s - self.stamp_s
         if self.position is not None and 0.0 < elapsed <= MAX_TRACK_AGE_S:

@@ -108,7 +108,7 @@ class SwingTable:
             local: (3,) forearm direction in the upper-arm frame.
             stamp_s: frame time, seconds.
         """
-        if not (math.isfinite(alpha) and math.isfinite(beta) and np.isfinite(local).all()):
+        if not (math.isfinite(alpha) and math.isfinite(beta) and _finite(local)):
             return
         self.expire(stamp_s)
         index = (int(half), self._bin(alpha))
@@ -174,7 +174,8 @@ class SwingTable:
                 weight = (alpha - self._alpha[half, low]) / max(gap, 1e-12)
                 beta = (1 - weight) * self._beta[half, low] + weight * self._beta[half, high]
                 local = (1 - weight) * self._local[half, low] + weight * self._local[half, high]
-                norm = np.linalg.norm(local)
+                # np.linalg.norm's own arithmetic (the square root of numpy's dot).
+                norm = math.sqrt(float(local.dot(local)))
                 if norm > 1e-6:
                     return SwingEntry(float(beta), local / norm, half, True)
         nearest = None
@@ -227,6 +228,14 @@ class SwingTable:
             self._local[index] = local / norm
             self._stamp[index] = np.nan
             self._restored = True
+
+
+def _finite(vector: np.ndarray) -> bool:
+    """Whether every element of ``vector`` is finite (a 3-vector without a ufunc)."""
+    if vector.shape == (3,):
+        return (math.isfinite(vector[0]) and math.isfinite(vector[1])
+                and math.isfinite(vector[2]))
+    return bool(np.isfinite(vector).all())
 
 
 @numba.njit(cache=True, nogil=True)
