@@ -85,16 +85,22 @@ def _block_depths(depth: np.ndarray, mask: np.ndarray, block_size: int, levels: 
     total = np.zeros((block_rows, block_cols), np.float64)
     low = np.full((block_rows, block_cols), np.float32(np.inf))
     high = np.full((block_rows, block_cols), np.float32(-np.inf))
+    # Each column's block looked up, not divided out per pixel.
+    block_of = np.empty(width, np.int64)
+    for col in range(width):
+        block_of[col] = col // block_size
     for row in range(height):
         block_row = row // block_size
+        row_count, row_total = count[block_row], total[block_row]
+        row_low, row_high = low[block_row], high[block_row]
         for col in range(width):
             if mask[row, col]:
-                block_col = col // block_size
+                block_col = block_of[col]
                 value = depth[row, col]
-                count[block_row, block_col] += 1
-                total[block_row, block_col] += value
-                low[block_row, block_col] = min(low[block_row, block_col], value)
-                high[block_row, block_col] = max(high[block_row, block_col], value)
+                row_count[block_col] += 1
+                row_total[block_col] += value
+                row_low[block_col] = min(row_low[block_col], value)
+                row_high[block_col] = max(row_high[block_col], value)
     result = np.full((block_rows, block_cols), np.float32(np.nan))
     assigned = np.zeros((block_rows, block_cols), np.bool_)
     for level in range(levels - 1, -1, -1):
