@@ -367,9 +367,12 @@ def _to_metres(filtered: np.ndarray, masked: np.ndarray, mask: np.ndarray, top: 
     height, width = masked.shape
     for row in range(height):
         for col in range(width):
+            # Off the body both stay 0 (``masked`` holds no reading there).
+            if not mask[row + top, col + left]:
+                continue
             reading = masked[row, col]
             value = filtered[row, col]
-            if not (mask[row + top, col + left] and value > 0):
+            if not value > 0:
                 value = reading
             metres[row + top, col + left] = np.float32(value) * unit
             raw_metres[row + top, col + left] = np.float32(reading) * unit
