@@ -111,17 +111,22 @@ class SwingTable:
         if not (math.isfinite(alpha) and math.isfinite(beta) and _finite(local)):
             return
         self.expire(stamp_s)
-        index = (int(half), self._bin(alpha))
-        count = self._count[index] + 1
+        half_index, bin_index = int(half), self._bin(alpha)
+        # Python floats: the same double arithmetic as numpy's scalars, without their cost.
+        count = int(self._count[half_index, bin_index]) + 1
         rate = max(1.0 / count, self.min_rate)
         if count == 1:
             rate = 1.0
-        self._alpha[index] += rate * (alpha - self._alpha[index])
-        self._beta[index] += rate * (beta - self._beta[index])
-        mixed = self._local[index] + rate * (local - self._local[index])
-        self._local[index] = mixed / max(math.sqrt(float(mixed.dot(mixed))), 1e-9)
-        self._count[index] = count
-        self._stamp[index] = stamp_s
+        old_alpha = float(self._alpha[half_index, bin_index])
+        self._alpha[half_index, bin_index] = old_alpha + rate * (alpha - old_alpha)
+        old_beta = float(self._beta[half_index, bin_index])
+        self._beta[half_index, bin_index] = old_beta + rate * (beta - old_beta)
+        previous = self._local[half_index, bin_index]
+        mixed = previous + rate * (local - previous)
+        self._local[half_index, bin_index] = mixed / max(math.sqrt(float(mixed.dot(mixed))),
+                                                         1e-9)
+        self._count[half_index, bin_index] = count
+        self._stamp[half_index, bin_index] = stamp_s
         self._expiry_s = min(self._expiry_s, stamp_s + self.max_age_s - _EXPIRY_MARGIN_S)
 
     def expire(self, stamp_s: float) -> None:
