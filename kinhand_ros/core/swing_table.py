@@ -168,30 +168,33 @@ class SwingTable:
         return None
 
     def _lookup_half(self, alpha: float, half: SwingHalf) -> Optional[SwingEntry]:
-        low, high = _bracket(self._count[half], self._alpha[half], alpha)
+        row = int(half)
+        alphas, betas, locals_ = self._alpha[row], self._beta[row], self._local[row]
+        low, high = _bracket(self._count[row], alphas, alpha)
         low = low if low >= 0 else None
         high = high if high >= 0 else None
         if low is None and high is None:
             return None
+        # Python floats: the same double arithmetic as numpy's scalars, without their cost.
         if low is not None and high is not None:
-            gap = self._alpha[half, high] - self._alpha[half, low]
+            low_alpha, high_alpha = float(alphas[low]), float(alphas[high])
+            gap = high_alpha - low_alpha
             if gap <= self.max_gap:
-                weight = (alpha - self._alpha[half, low]) / max(gap, 1e-12)
-                beta = (1 - weight) * self._beta[half, low] + weight * self._beta[half, high]
-                local = (1 - weight) * self._local[half, low] + weight * self._local[half, high]
+                weight = (alpha - low_alpha) / max(gap, 1e-12)
+                beta = (1 - weight) * float(betas[low]) + weight * float(betas[high])
+                local = (1 - weight) * locals_[low] + weight * locals_[high]
                 # np.linalg.norm's own arithmetic (the square root of numpy's dot).
                 norm = math.sqrt(float(local.dot(local)))
                 if norm > 1e-6:
-                    return SwingEntry(float(beta), local / norm, half, True)
+                    return SwingEntry(beta, local / norm, half, True)
         nearest = None
-        distance = np.inf
+        distance = math.inf
         for index in (low, high):
-            if index is not None and abs(self._alpha[half, index] - alpha) < distance:
-                nearest, distance = index, abs(self._alpha[half, index] - alpha)
+            if index is not None and abs(float(alphas[index]) - alpha) < distance:
+                nearest, distance = index, abs(float(alphas[index]) - alpha)
         if nearest is None or distance > self.max_extrapolation:
             return None
-        return SwingEntry(float(self._beta[half, nearest]), self._local[half, nearest].copy(),
-                          half, False)
+        return SwingEntry(float(betas[nearest]), locals_[nearest].copy(), half, False)
 
     def to_dict(self) -> dict:
         """The table as a plain dict of lists (JSON-friendly)."""
