@@ -62,6 +62,7 @@ def warm_up() -> None:
     kinematics.warm_up()
     medians.warm_up()
     capsules.warm_up()
+    density.warm_up()
 
 
 class HandCorrector:

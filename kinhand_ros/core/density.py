@@ -31,6 +31,7 @@ import dataclasses
 import math
 from typing import Optional
 
+import numba
 import numpy as np
 
 from kinhand_ros.core.joints import SPINE_JOINTS
@@ -52,16 +53,32 @@ def body_depth_m(skeleton: BodySkeleton, usable: np.ndarray) -> Optional[float]:
     Returns:
         Metres, or None when no joint is usable.
     """
-    spine = _SPINE[usable[_SPINE]]
-    joints = spine if spine.size else np.flatnonzero(usable)
-    if joints.size == 0:
-        return None
-    # np.median of a handful of values, without its overhead (the same arithmetic).
-    depths = sorted(float(skeleton.positions[joint, 2]) for joint in joints)
-    middle = len(depths) // 2
-    if len(depths) % 2:
-        return depths[middle]
-    return (depths[middle - 1] + depths[middle]) / 2.0
+    depth = _median_depth(np.ascontiguousarray(skeleton.positions, dtype=np.float64),
+                          np.ascontiguousarray(usable, dtype=np.bool_), _SPINE)
+    return None if math.isnan(depth) else depth
+
+
+@numba.njit(cache=True, nogil=True)
+def _median_depth(positions: np.ndarray, usable: np.ndarray, spine: np.ndarray) -> float:
+    """``body_depth_m`` compiled (np.median's arithmetic); NaN when no joint is usable."""
+    depths = np.empty(positions.shape[0])
+    count = 0
+    for joint in spine:
+        if usable[joint]:
+            depths[count] = positions[joint, 2]
+            count += 1
+    if count == 0:
+        for joint in range(positions.shape[0]):
+            if usable[joint]:
+                depths[count] = positions[joint, 2]
+                count += 1
+    if count == 0:
+        return np.nan
+    ordered = np.sort(depths[:count])
+    middle = count // 2
+    if count % 2:
+        return ordered[middle]
+    return (ordered[middle - 1] + ordered[middle]) / 2.0
 
 
 def choose_stride(intrinsics: Intrinsics, depth_m: Optional[float],
@@ -132,3 +149,8 @@ def body_frame(frame: Frame, skeleton: BodySkeleton, usable: np.ndarray,
         return frame, 1
     stride = choose_stride(frame.intrinsics, body_depth_m(skeleton, usable), density_px_per_m)
     return decimate_frame(frame, stride), stride
+
+
+def warm_up() -> None:
+    """Compile the body depth's kernel (or load it from numba's cache)."""
+    _median_depth(np.ones((25, 3)), np.ones(25, np.bool_), _SPINE)
