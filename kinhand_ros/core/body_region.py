@@ -316,8 +316,7 @@ def _index_mask(index_crop: np.ndarray, value: int) -> tuple[np.ndarray, int, in
     ``cv2.boundingRect`` gives it: (mask, left, top, width, height), all 0 when none."""
     height, width = index_crop.shape
     mask = np.empty((height, width), np.bool_)
-    # Which columns hold a pixel, kept as bytes: the row loop stays free of branches.
-    columns = np.zeros(width, np.uint8)
+    columns = np.zeros(width, np.uint8)     # the columns holding a pixel: no branch per pixel
     top, bottom = height, -1
     for row in range(height):
         found = np.uint8(0)
@@ -331,11 +330,7 @@ def _index_mask(index_crop: np.ndarray, value: int) -> tuple[np.ndarray, int, in
             bottom = row
     if bottom < 0:
         return mask, 0, 0, 0, 0
-    left, right = 0, width - 1
-    while not columns[left]:
-        left += 1
-    while not columns[right]:
-        right -= 1
+    left, right = np.argmax(columns), width - 1 - np.argmax(columns[::-1])
     return mask, left, top, right - left + 1, bottom - top + 1
 
 
