@@ -315,18 +315,22 @@ def _index_mask(index_crop: np.ndarray, value: int) -> tuple[np.ndarray, int, in
     """The pixels of ``index_crop`` equal to ``value``, and their bounding rectangle as
     ``cv2.boundingRect`` gives it: (mask, left, top, width, height), all 0 when none."""
     height, width = index_crop.shape
-    mask = np.zeros((height, width), np.bool_)
-    top, left, bottom, right = height, width, -1, -1
+    mask = np.empty((height, width), np.bool_)
+    columns = np.zeros(width, np.uint8)     # the columns holding a pixel: no branch per pixel
+    top, bottom = height, -1
     for row in range(height):
+        found = np.uint8(0)
         for col in range(width):
-            if index_crop[row, col] == value:
-                mask[row, col] = True
-                top = min(top, row)
-                bottom = max(bottom, row)
-                left = min(left, col)
-                right = max(right, col)
+            inside = np.uint8(index_crop[row, col] == value)
+            mask[row, col] = inside
+            columns[col] |= inside
+            found |= inside
+        if found:
+            top = min(top, row)
+            bottom = row
     if bottom < 0:
         return mask, 0, 0, 0, 0
+    left, right = np.argmax(columns), width - 1 - np.argmax(columns[::-1])
     return mask, left, top, right - left + 1, bottom - top + 1
 
 
@@ -358,9 +362,12 @@ def _to_metres(filtered: np.ndarray, masked: np.ndarray, mask: np.ndarray, top: 
     height, width = masked.shape
     for row in range(height):
         for col in range(width):
+            # Off the body both stay 0 (``masked`` holds no reading there).
+            if not mask[row + top, col + left]:
+                continue
             reading = masked[row, col]
             value = filtered[row, col]
-            if not (mask[row + top, col + left] and value > 0):
+            if not value > 0:
                 value = reading
             metres[row + top, col + left] = np.float32(value) * unit
             raw_metres[row + top, col + left] = np.float32(reading) * unit

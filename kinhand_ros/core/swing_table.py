@@ -108,20 +108,25 @@ class SwingTable:
             local: (3,) forearm direction in the upper-arm frame.
             stamp_s: frame time, seconds.
         """
-        if not (math.isfinite(alpha) and math.isfinite(beta) and np.isfinite(local).all()):
+        if not (math.isfinite(alpha) and math.isfinite(beta) and _finite(local)):
             return
         self.expire(stamp_s)
-        index = (int(half), self._bin(alpha))
-        count = self._count[index] + 1
+        half_index, bin_index = int(half), self._bin(alpha)
+        # Python floats: the same double arithmetic as numpy's scalars, without their cost.
+        count = int(self._count[half_index, bin_index]) + 1
         rate = max(1.0 / count, self.min_rate)
         if count == 1:
             rate = 1.0
-        self._alpha[index] += rate * (alpha - self._alpha[index])
-        self._beta[index] += rate * (beta - self._beta[index])
-        mixed = self._local[index] + rate * (local - self._local[index])
-        self._local[index] = mixed / max(math.sqrt(float(mixed.dot(mixed))), 1e-9)
-        self._count[index] = count
-        self._stamp[index] = stamp_s
+        old_alpha = float(self._alpha[half_index, bin_index])
+        self._alpha[half_index, bin_index] = old_alpha + rate * (alpha - old_alpha)
+        old_beta = float(self._beta[half_index, bin_index])
+        self._beta[half_index, bin_index] = old_beta + rate * (beta - old_beta)
+        previous = self._local[half_index, bin_index]
+        mixed = previous + rate * (local - previous)
+        self._local[half_index, bin_index] = mixed / max(math.sqrt(float(mixed.dot(mixed))),
+                                                         1e-9)
+        self._count[half_index, bin_index] = count
+        self._stamp[half_index, bin_index] = stamp_s
         self._expiry_s = min(self._expiry_s, stamp_s + self.max_age_s - _EXPIRY_MARGIN_S)
 
     def expire(self, stamp_s: float) -> None:
@@ -163,29 +168,33 @@ class SwingTable:
         return None
 
     def _lookup_half(self, alpha: float, half: SwingHalf) -> Optional[SwingEntry]:
-        low, high = _bracket(self._count[half], self._alpha[half], alpha)
+        row = int(half)
+        alphas, betas, locals_ = self._alpha[row], self._beta[row], self._local[row]
+        low, high = _bracket(self._count[row], alphas, alpha)
         low = low if low >= 0 else None
         high = high if high >= 0 else None
         if low is None and high is None:
             return None
+        # Python floats: the same double arithmetic as numpy's scalars, without their cost.
         if low is not None and high is not None:
-            gap = self._alpha[half, high] - self._alpha[half, low]
+            low_alpha, high_alpha = float(alphas[low]), float(alphas[high])
+            gap = high_alpha - low_alpha
             if gap <= self.max_gap:
-                weight = (alpha - self._alpha[half, low]) / max(gap, 1e-12)
-                beta = (1 - weight) * self._beta[half, low] + weight * self._beta[half, high]
-                local = (1 - weight) * self._local[half, low] + weight * self._local[half, high]
-                norm = np.linalg.norm(local)
+                weight = (alpha - low_alpha) / max(gap, 1e-12)
+                beta = (1 - weight) * float(betas[low]) + weight * float(betas[high])
+                local = (1 - weight) * locals_[low] + weight * locals_[high]
+                # np.linalg.norm's own arithmetic (the square root of numpy's dot).
+                norm = math.sqrt(float(local.dot(local)))
                 if norm > 1e-6:
-                    return SwingEntry(float(beta), local / norm, half, True)
+                    return SwingEntry(beta, local / norm, half, True)
         nearest = None
-        distance = np.inf
+        distance = math.inf
         for index in (low, high):
-            if index is not None and abs(self._alpha[half, index] - alpha) < distance:
-                nearest, distance = index, abs(self._alpha[half, index] - alpha)
+            if index is not None and abs(float(alphas[index]) - alpha) < distance:
+                nearest, distance = index, abs(float(alphas[index]) - alpha)
         if nearest is None or distance > self.max_extrapolation:
             return None
-        return SwingEntry(float(self._beta[half, nearest]), self._local[half, nearest].copy(),
-                          half, False)
+        return SwingEntry(float(betas[nearest]), locals_[nearest].copy(), half, False)
 
     def to_dict(self) -> dict:
         """The table as a plain dict of lists (JSON-friendly)."""
@@ -227,6 +236,14 @@ class SwingTable:
             self._local[index] = local / norm
             self._stamp[index] = np.nan
             self._restored = True
+
+
+def _finite(vector: np.ndarray) -> bool:
+    """Whether every element of ``vector`` is finite (a 3-vector without a ufunc)."""
+    if vector.shape == (3,):
+        return (math.isfinite(vector[0]) and math.isfinite(vector[1])
+                and math.isfinite(vector[2]))
+    return bool(np.isfinite(vector).all())
 
 
 @numba.njit(cache=True, nogil=True)
