@@ -7,7 +7,7 @@ followed from its TRACKED elbow through the depth (``arm_following``). ``ArmStat
 what the arm remembers between frames.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -23,6 +23,7 @@ from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
 from kinhand_ros.core.hand_fusion import fuse, off_centre, wants_cut
+from kinhand_ros.core.inferred_wrist import settle_inferred_wrist
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.swing_wrist import choose_wrist, learn_swing, table_trusted
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -210,7 +211,9 @@ class ArmCorrector:
                   else self._end_segment_arm(work))
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
-        return result
+        wrist = settle_inferred_wrist(result.wrist, work.skeleton, work.chain, work.usable,
+                                      work.state.forearm)
+        return result if wrist is result.wrist else replace(result, wrist=wrist)
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
         """The hand (and a hidden wrist) at the end of the followed arm."""

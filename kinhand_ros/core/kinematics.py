@@ -223,6 +223,16 @@ class ForearmLengthEstimator:
             return None
         return self._samples.median()
 
+    def spread(self, share: float = 0.9) -> Optional[float]:
+        """How far the samples lie from their median: the ``share`` quantile of the absolute
+        deviations (the tracker's own forearm-length noise), or None before ``min_samples``.
+        """
+        length = self.length()
+        if length is None:
+            return None
+        deviations = np.abs(np.fromiter(self._samples, dtype=np.float64) - length)
+        return float(np.quantile(deviations, share))
+
     def to_dict(self) -> dict:
         """The samples as a plain dict."""
         return {'samples': list(self._samples)}

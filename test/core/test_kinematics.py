@@ -177,3 +177,14 @@ def test_the_compiled_axes_frame_and_angle_equal_their_numpy_versions():
         upper = elbow - shoulder
         assert abs(kinematics.upper_arm_angle(shoulder, elbow, axes) - float(np.arctan2(
             np.dot(upper, axes[2]), np.dot(upper, axes[1])))) <= 1e-14
+
+
+def test_forearm_spread_is_the_scatter_of_the_tracked_lengths():
+    estimator = kinematics.ForearmLengthEstimator(min_samples=5)
+    lengths = [0.25, 0.26, 0.24, 0.25]
+    assert all(estimator.add(np.zeros(3), np.array([0.0, length, 0.0])) for length in lengths)
+    assert estimator.spread() is None
+    estimator.add(np.zeros(3), np.array([0.0, 0.35, 0.0]))
+    deviations = np.abs(np.array([0.25, 0.26, 0.24, 0.25, 0.35]) - 0.25)
+    assert estimator.spread() == pytest.approx(np.quantile(deviations, 0.9))
+    assert estimator.spread(0.5) == pytest.approx(0.01)

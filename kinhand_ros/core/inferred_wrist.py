@@ -1,0 +1,75 @@
+"""The tracker's INFERRED wrist put at the learned forearm length from the TRACKED elbow.
+
+Where the depth gives no better wrist, the tracker's own INFERRED guess is passed on. That
+guess is often frozen where the arm was, or pulled toward the hip, and then lies nearer to
+or farther from the elbow than the forearm is long. The true wrist lies on the sphere of the
+forearm's length around the elbow, so the guess is moved along its own direction from the
+elbow onto that sphere. Seen from the elbow, it keeps the tracker's direction; only its
+distance changes.
+
+Moving a point from outside a ball onto the ball's surface brings it nearer to every point
+of the ball, the true wrist included; a guess inside the ball moved outward is nearer to
+the true wrist unless the direction is far off. On real depth (UTD-MHAD, subjects 1-4)
+this lowers every subject-arm's INFERRED wrist error below the guess it starts from.
+"""
+
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core import kinematics
+from kinhand_ros.core.joints import ArmChain, TrackingState
+from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+
+# The reason of a tracker's wrist moved to the forearm length.
+AT_FOREARM = 'tracker_wrist_at_forearm'
+_TRACKED = int(TrackingState.TRACKED)
+# A guess within this of the forearm length is kept, however steady the TRACKED lengths: on
+# the simulator's trackers, whose INFERRED guesses stay close, a smaller margin moves good
+# guesses by the elbow's own noise (walk/close, desk_reach/close got worse at 3 cm).
+_MIN_SPREAD_M = 0.05
+
+
+def at_forearm(elbow: np.ndarray, wrist: np.ndarray,
+               forearm_length: float) -> Optional[np.ndarray]:
+    """``wrist`` moved along its direction from ``elbow`` to ``forearm_length`` from it.
+
+    Returns:
+        (3,) the moved wrist, or None when the wrist is on the elbow (no direction) or a
+        value is not finite.
+    """
+    if not np.isfinite(forearm_length) or forearm_length <= 0.0:
+        return None
+    direction = kinematics.unit(np.asarray(wrist, dtype=np.float64) - elbow)
+    if direction is None:
+        return None
+    return elbow + forearm_length * direction
+
+
+def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+                          usable: np.ndarray,
+                          forearm: kinematics.ForearmLengthEstimator) -> JointEstimate:
+    """The wrist estimate, with a passed-on INFERRED tracker wrist put at the forearm length.
+
+    Only the tracker's own guess of a wrist it did not track (``TRACKER_FALLBACK``) is
+    moved, only from a TRACKED elbow once the forearm length is learned, and only where the
+    guess lies farther from that length than the TRACKED lengths themselves scatter (a
+    guess within the tracker's own noise is as good as any point on the sphere). The moved
+    wrist is forward kinematics along the tracker's direction (``KINEMATICS``, reason
+    ``AT_FOREARM``); every other estimate is returned as it is.
+    """
+    states = skeleton.states
+    if (wrist.method != Method.TRACKER_FALLBACK or states[chain.wrist] == _TRACKED
+            or states[chain.elbow] != _TRACKED or not usable[chain.elbow]
+            or not usable[chain.wrist]):
+        return wrist
+    length, spread = forearm.length(), forearm.spread()
+    if length is None or spread is None:
+        return wrist
+    elbow, guess = skeleton.positions[chain.elbow], skeleton.positions[chain.wrist]
+    if abs(float(np.linalg.norm(guess - elbow)) - length) <= max(spread, _MIN_SPREAD_M):
+        return wrist
+    moved = at_forearm(elbow, guess, length)
+    if moved is None or not np.isfinite(moved).all():
+        return wrist
+    return JointEstimate(moved, Method.KINEMATICS, AT_FOREARM)

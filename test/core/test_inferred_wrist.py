@@ -1,0 +1,89 @@
+"""Tests of core/inferred_wrist.py: the tracker's INFERRED wrist put at the forearm length."""
+
+import numpy as np
+import pytest
+
+from kinhand_ros.core import kinematics
+from kinhand_ros.core.inferred_wrist import AT_FOREARM, at_forearm, settle_inferred_wrist
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
+from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+
+ARM = ARMS[Side.LEFT]
+ELBOW = np.array([0.2, 0.0, 2.0])
+FOREARM_M = 0.25
+
+
+def forearm(lengths=(0.25, 0.26, 0.24, 0.25, 0.25, 0.26, 0.24)):
+    """A forearm estimator that learnt ``lengths`` from TRACKED frames."""
+    estimator = kinematics.ForearmLengthEstimator(min_samples=5)
+    for length in lengths:
+        estimator.add(np.zeros(3), np.array([0.0, length, 0.0]))
+    return estimator
+
+
+def skeleton(wrist, wrist_state=TrackingState.INFERRED, elbow_state=TrackingState.TRACKED):
+    """A body whose left elbow is at ELBOW and left wrist at ``wrist``."""
+    positions = np.zeros((JOINT_COUNT, 3))
+    positions[:, 2] = 2.0
+    positions[ARM.elbow] = ELBOW
+    positions[ARM.wrist] = wrist
+    states = np.full(JOINT_COUNT, int(TrackingState.TRACKED), dtype=np.uint8)
+    states[ARM.wrist] = int(wrist_state)
+    states[ARM.elbow] = int(elbow_state)
+    return BodySkeleton(1, positions, states)
+
+
+def passed_on(body, reason='swing_table_unproven'):
+    return JointEstimate(body.positions[ARM.wrist].copy(), Method.TRACKER_FALLBACK, reason)
+
+
+USABLE = np.ones(JOINT_COUNT, dtype=bool)
+
+
+def test_at_forearm_keeps_the_direction_and_sets_the_length():
+    moved = at_forearm(ELBOW, ELBOW + np.array([0.0, 0.6, 0.8]), FOREARM_M)
+    np.testing.assert_allclose(moved, ELBOW + FOREARM_M * np.array([0.0, 0.6, 0.8]))
+    assert at_forearm(ELBOW, ELBOW, FOREARM_M) is None
+    assert at_forearm(ELBOW, ELBOW + 0.1, float('nan')) is None
+
+
+def test_a_guess_pulled_toward_the_hip_comes_back_to_the_forearm_length():
+    truth = ELBOW + FOREARM_M * np.array([0.0, 1.0, 0.0])
+    guess = ELBOW + 0.45 * np.array([0.0, 1.0, 0.0]) + np.array([0.02, 0.0, 0.0])
+    body = skeleton(guess)
+    settled = settle_inferred_wrist(passed_on(body), body, ARM, USABLE, forearm())
+    assert settled.method == Method.KINEMATICS and settled.reason == AT_FOREARM
+    assert np.linalg.norm(settled.position - ELBOW) == pytest.approx(0.25)
+    assert np.linalg.norm(settled.position - truth) < np.linalg.norm(guess - truth) / 5
+
+
+def test_a_guess_at_the_forearm_length_is_left_alone():
+    body = skeleton(ELBOW + np.array([0.0, 0.28, 0.0]))
+    estimate = passed_on(body)
+    assert settle_inferred_wrist(estimate, body, ARM, USABLE, forearm()) is estimate
+
+
+def test_the_margin_follows_the_tracked_lengths_scatter():
+    body = skeleton(ELBOW + np.array([0.0, 0.36, 0.0]))
+    estimate = passed_on(body)
+    steady = settle_inferred_wrist(estimate, body, ARM, USABLE, forearm())
+    scattered = forearm((0.25, 0.13, 0.37, 0.25, 0.14, 0.36, 0.25, 0.15, 0.35, 0.25))
+    assert steady.reason == AT_FOREARM
+    assert settle_inferred_wrist(estimate, body, ARM, USABLE, scattered) is estimate
+
+
+@pytest.mark.parametrize('case', ['tracked_wrist', 'inferred_elbow', 'not_learnt',
+                                  'other_method', 'unusable_wrist'])
+def test_only_a_passed_on_inferred_guess_from_a_tracked_elbow_is_moved(case):
+    guess = ELBOW + np.array([0.0, 0.45, 0.0])
+    body = skeleton(guess, TrackingState.TRACKED if case == 'tracked_wrist'
+                    else TrackingState.INFERRED,
+                    TrackingState.INFERRED if case == 'inferred_elbow'
+                    else TrackingState.TRACKED)
+    estimate = passed_on(body)
+    if case == 'other_method':
+        estimate = JointEstimate(guess, Method.DEPTH_REFINED, 'wrist_on_arm')
+    usable = USABLE.copy()
+    usable[ARM.wrist] = case != 'unusable_wrist'
+    learnt = forearm((0.25,) * 3) if case == 'not_learnt' else forearm()
+    assert settle_inferred_wrist(estimate, body, ARM, usable, learnt) is estimate
