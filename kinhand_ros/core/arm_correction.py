@@ -307,6 +307,11 @@ def _kinematic_wrist_off_arm(work: '_ArmWork') -> Optional[JointEstimate]:
         # Only the tracker's own wrist rescaled to the forearm: it searched the hand, but
         # it is no better a wrist than the tracker's.
         return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'no_swing_entry')
+    errors = work.state.table_errors
+    if len(errors) and norm(work.wrist - work.skeleton.positions[chain.wrist]) <= errors.median():
+        # The guess lies within the table's own error (on TRACKED frames) of its wrist:
+        # nothing shows it wrong.
+        return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'tracker_agrees')
     if work.arm_points is None or on_arm(work.arm_points, work.wrist):
         return None
     return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'kinematic_wrist_off_arm')
