@@ -23,7 +23,7 @@ from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
 from kinhand_ros.core.hand_fusion import fuse, off_centre, wants_cut
-from kinhand_ros.core.inferred_wrist import settle_inferred_wrist
+from kinhand_ros.core.inferred_wrist import settle_inferred_wrist, unfreeze
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.swing_wrist import choose_wrist, learn_swing, table_trusted
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -113,11 +113,12 @@ class ArmCorrector:
         if depth_hand is not None:
             return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
                             depth_hand.end.direction, kinematic_hand, False, all_tracked,
-                            stamp_s=stamp_s, depth_hand=depth_hand)
+                            stamp_s=stamp_s, depth_hand=depth_hand, upper_frame=upper_frame)
 
         hand_tracked = bool(skeleton.states[chain.hand] == _TRACKED and usable[chain.hand])
         work = _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
-                        kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s)
+                        kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s,
+                        upper_frame=upper_frame)
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
     def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
@@ -211,8 +212,12 @@ class ArmCorrector:
                   else self._end_segment_arm(work))
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
+        state = work.state
         wrist = settle_inferred_wrist(result.wrist, work.skeleton, work.chain, work.usable,
-                                      work.state.forearm)
+                                      state.forearm)
+        if state.wrist_memory.observe(work.skeleton, work.chain, work.upper_frame):
+            wrist = unfreeze(wrist, work.skeleton, work.chain, state.wrist_memory,
+                             work.upper_frame, state.forearm.length())
         return result if wrist is result.wrist else replace(result, wrist=wrist)
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
@@ -342,6 +347,7 @@ class _ArmWork:
     depth_hand: Optional['_DepthHand'] = None
     tracked_cut: Optional[HandCut] = None
     arm_points: Optional[ArmPoints] = None
+    upper_frame: Optional[np.ndarray] = None
 
 
 @dataclass(frozen=True)

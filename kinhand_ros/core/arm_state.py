@@ -8,6 +8,7 @@ import numpy as np
 
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.hand_track import HandTrack
+from kinhand_ros.core.inferred_wrist import WristMemory
 from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
@@ -48,6 +49,8 @@ class ArmState:
         default_factory=lambda: RecentValues(_TRACKER_OFFSETS, 3))
     # TRACKED frames seen with a TRACKED wrist (paces the hand cuts of ``hand_fusion``).
     tracked_frames: int = 0
+    # The last TRACKED elbow bend and the tracker's last wrist (``inferred_wrist``).
+    wrist_memory: WristMemory = field(default_factory=WristMemory)
 
     def to_dict(self) -> dict:
         """What is kept across restarts, as plain values."""

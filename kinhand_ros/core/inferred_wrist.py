@@ -11,8 +11,15 @@ Moving a point from outside a ball onto the ball's surface brings it nearer to e
 of the ball, the true wrist included; a guess inside the ball moved outward is nearer to
 the true wrist unless the direction is far off. On real depth (UTD-MHAD, subjects 1-4)
 this lowers every subject-arm's INFERRED wrist error below the guess it starts from.
+
+A guess that has not moved since the last frame is frozen where the arm was last seen
+(``WristMemory``): a wrist made from it is then averaged with the wrist of the last TRACKED
+elbow bend carried along with the upper arm (forward kinematics in the upper-arm frame).
+Neither is reliable alone on real gestures; on real depth their mean beats the first in
+every subject-arm.
 """
 
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -23,6 +30,10 @@ from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
 
 # The reason of a tracker's wrist moved to the forearm length.
 AT_FOREARM = 'tracker_wrist_at_forearm'
+# The reason of a wrist whose tracker's guess is frozen: blended with the last elbow bend.
+FROZEN = 'frozen_guess'
+# A guess that moved less than this since the last frame is frozen.
+_FROZEN_M = 0.001
 _TRACKED = int(TrackingState.TRACKED)
 # A guess within this of the forearm length is kept, however steady the TRACKED lengths: on
 # the simulator's trackers, whose INFERRED guesses stay close, a smaller margin moves good
@@ -44,6 +55,56 @@ def at_forearm(elbow: np.ndarray, wrist: np.ndarray,
     if direction is None:
         return None
     return elbow + forearm_length * direction
+
+
+@dataclass
+class WristMemory:
+    """What the wrist step remembers of one arm between frames.
+
+    Attributes:
+        tracked_local: (3,) the forearm's direction in the upper-arm frame on the last frame
+            whose elbow and wrist were TRACKED, or None.
+        previous_guess: (3,) the tracker's wrist on the previous frame, or None.
+    """
+
+    tracked_local: Optional[np.ndarray] = None
+    previous_guess: Optional[np.ndarray] = None
+
+    def observe(self, skeleton: BodySkeleton, chain: ArmChain,
+                upper_frame: Optional[np.ndarray]) -> bool:
+        """Remember this frame's wrist; True when the tracker's INFERRED guess is frozen."""
+        states, positions = skeleton.states, skeleton.positions
+        guess = positions[chain.wrist]
+        previous, self.previous_guess = self.previous_guess, guess.copy()
+        if states[chain.wrist] == _TRACKED:
+            if states[chain.elbow] == _TRACKED and upper_frame is not None:
+                local = kinematics.forearm_local(upper_frame, positions[chain.elbow], guess)
+                self.tracked_local = local if local is not None else self.tracked_local
+            return False
+        return (previous is not None and bool(np.isfinite(guess).all())
+                and float(np.linalg.norm(guess - previous)) < _FROZEN_M)
+
+
+def unfreeze(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+             memory: WristMemory, upper_frame: Optional[np.ndarray],
+             forearm_length: Optional[float]) -> JointEstimate:
+    """The wrist estimate of an arm whose tracker's guess is frozen, blended with the wrist of
+    the last TRACKED elbow bend (see the module docstring).
+
+    Only an estimate made from the tracker's guess (passed on, or put at the forearm
+    length) is blended: a wrist found in the depth or by the swing table is not stale. It is
+    unchanged too when that bend, the upper arm or the forearm length is unknown, or the
+    elbow is not TRACKED.
+    """
+    from_tracker = wrist.method == Method.TRACKER_FALLBACK or wrist.reason == AT_FOREARM
+    if (not from_tracker or memory.tracked_local is None or upper_frame is None
+            or forearm_length is None or skeleton.states[chain.elbow] != _TRACKED):
+        return wrist
+    bent = kinematics.wrist_from_local(skeleton.positions[chain.elbow], upper_frame,
+                                       memory.tracked_local, forearm_length)
+    if bent is None or not np.isfinite(bent).all():
+        return wrist
+    return JointEstimate(0.5 * (wrist.position + bent), Method.KINEMATICS, FROZEN)
 
 
 def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from kinhand_ros.core import kinematics
-from kinhand_ros.core.inferred_wrist import AT_FOREARM, at_forearm, settle_inferred_wrist
+from kinhand_ros.core.inferred_wrist import (AT_FOREARM, FROZEN, WristMemory, at_forearm,
+                                            settle_inferred_wrist, unfreeze)
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
 from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
 
@@ -87,3 +88,43 @@ def test_only_a_passed_on_inferred_guess_from_a_tracked_elbow_is_moved(case):
     usable[ARM.wrist] = case != 'unusable_wrist'
     learnt = forearm((0.25,) * 3) if case == 'not_learnt' else forearm()
     assert settle_inferred_wrist(estimate, body, ARM, usable, learnt) is estimate
+
+
+def upper_frame():
+    """The upper-arm frame of a left arm hanging straight down beside a facing body."""
+    return kinematics.upper_arm_frame(ELBOW - np.array([0.0, 0.3, 0.0]), ELBOW, np.eye(3))
+
+
+def test_a_guess_that_does_not_move_is_frozen_and_the_tracked_bend_is_remembered():
+    memory = WristMemory()
+    bend = np.array([0.0, 0.6, -0.8])
+    tracked = skeleton(ELBOW + FOREARM_M * bend, TrackingState.TRACKED)
+    assert not memory.observe(tracked, ARM, upper_frame())
+    np.testing.assert_allclose(upper_frame().T @ memory.tracked_local, bend, atol=1e-12)
+    inferred = skeleton(ELBOW + FOREARM_M * bend)
+    assert memory.observe(inferred, ARM, upper_frame())        # the same place: frozen
+    moved = skeleton(ELBOW + FOREARM_M * bend + np.array([0.0, 0.01, 0.0]))
+    assert not memory.observe(moved, ARM, upper_frame())
+
+
+def test_a_frozen_guess_is_averaged_with_the_last_tracked_bend():
+    memory = WristMemory(tracked_local=upper_frame() @ np.array([0.0, 0.6, -0.8]))
+    body = skeleton(ELBOW + np.array([0.0, 0.25, 0.0]))
+    blended = unfreeze(passed_on(body), body, ARM, memory, upper_frame(), FOREARM_M)
+    bent = ELBOW + FOREARM_M * np.array([0.0, 0.6, -0.8])
+    assert blended.method == Method.KINEMATICS and blended.reason == FROZEN
+    np.testing.assert_allclose(blended.position, 0.5 * (body.positions[ARM.wrist] + bent))
+
+
+@pytest.mark.parametrize('case', ['depth_wrist', 'no_bend', 'inferred_elbow', 'no_length'])
+def test_only_a_wrist_made_from_a_frozen_guess_is_unfrozen(case):
+    memory = WristMemory(None if case == 'no_bend'
+                         else upper_frame() @ np.array([0.0, 0.6, -0.8]))
+    body = skeleton(ELBOW + np.array([0.0, 0.25, 0.0]), TrackingState.INFERRED,
+                    TrackingState.INFERRED if case == 'inferred_elbow'
+                    else TrackingState.TRACKED)
+    estimate = passed_on(body)
+    if case == 'depth_wrist':
+        estimate = JointEstimate(estimate.position, Method.DEPTH_REFINED, 'wrist_on_arm')
+    length = None if case == 'no_length' else FOREARM_M
+    assert unfreeze(estimate, body, ARM, memory, upper_frame(), length) is estimate
