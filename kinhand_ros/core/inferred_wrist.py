@@ -32,6 +32,9 @@ from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
 AT_FOREARM = 'tracker_wrist_at_forearm'
 # The reason of a wrist whose tracker's guess is frozen: blended with the last elbow bend.
 FROZEN = 'frozen_guess'
+# The forearm length is trusted to move a guess once learned from this many TRACKED frames
+# (a second at 30 Hz): a length from a few frames moved good guesses of a body seen late.
+_MIN_LENGTH_SAMPLES = 30
 # A guess that moved less than this since the last frame is frozen.
 _FROZEN_M = 0.001
 _TRACKED = int(TrackingState.TRACKED)
@@ -125,7 +128,7 @@ def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: A
             or not usable[chain.wrist]):
         return wrist
     length, spread = forearm.length(), forearm.spread()
-    if length is None or spread is None:
+    if length is None or spread is None or forearm.count < _MIN_LENGTH_SAMPLES:
         return wrist
     elbow, guess = skeleton.positions[chain.elbow], skeleton.positions[chain.wrist]
     if abs(float(np.linalg.norm(guess - elbow)) - length) <= max(spread, _MIN_SPREAD_M):

@@ -14,10 +14,10 @@ ELBOW = np.array([0.2, 0.0, 2.0])
 FOREARM_M = 0.25
 
 
-def forearm(lengths=(0.25, 0.26, 0.24, 0.25, 0.25, 0.26, 0.24)):
-    """A forearm estimator that learnt ``lengths`` from TRACKED frames."""
+def forearm(lengths=(0.25, 0.26, 0.24, 0.25, 0.25, 0.26, 0.24), repeat=5):
+    """A forearm estimator that learnt ``lengths`` (``repeat`` times) from TRACKED frames."""
     estimator = kinematics.ForearmLengthEstimator(min_samples=5)
-    for length in lengths:
+    for length in lengths * repeat:
         estimator.add(np.zeros(3), np.array([0.0, length, 0.0]))
     return estimator
 
@@ -68,13 +68,13 @@ def test_the_margin_follows_the_tracked_lengths_scatter():
     body = skeleton(ELBOW + np.array([0.0, 0.36, 0.0]))
     estimate = passed_on(body)
     steady = settle_inferred_wrist(estimate, body, ARM, USABLE, forearm())
-    scattered = forearm((0.25, 0.13, 0.37, 0.25, 0.14, 0.36, 0.25, 0.15, 0.35, 0.25))
+    scattered = forearm((0.25, 0.13, 0.37, 0.25, 0.14, 0.36, 0.25, 0.15, 0.35, 0.25), 3)
     assert steady.reason == AT_FOREARM
     assert settle_inferred_wrist(estimate, body, ARM, USABLE, scattered) is estimate
 
 
 @pytest.mark.parametrize('case', ['tracked_wrist', 'inferred_elbow', 'not_learnt',
-                                  'other_method', 'unusable_wrist'])
+                                  'few_frames', 'other_method', 'unusable_wrist'])
 def test_only_a_passed_on_inferred_guess_from_a_tracked_elbow_is_moved(case):
     guess = ELBOW + np.array([0.0, 0.45, 0.0])
     body = skeleton(guess, TrackingState.TRACKED if case == 'tracked_wrist'
@@ -86,7 +86,8 @@ def test_only_a_passed_on_inferred_guess_from_a_tracked_elbow_is_moved(case):
         estimate = JointEstimate(guess, Method.DEPTH_REFINED, 'wrist_on_arm')
     usable = USABLE.copy()
     usable[ARM.wrist] = case != 'unusable_wrist'
-    learnt = forearm((0.25,) * 3) if case == 'not_learnt' else forearm()
+    learnt = {'not_learnt': forearm((0.25,) * 3, 1),
+              'few_frames': forearm((0.25,) * 10, 1)}.get(case, forearm())
     assert settle_inferred_wrist(estimate, body, ARM, usable, learnt) is estimate
 
 
