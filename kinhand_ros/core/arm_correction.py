@@ -7,7 +7,7 @@ followed from its TRACKED elbow through the depth (``arm_following``). ``ArmStat
 what the arm remembers between frames.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -23,6 +23,7 @@ from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
 from kinhand_ros.core.hand_fusion import fuse, off_centre, wants_cut
+from kinhand_ros.core.inferred_wrist import settle_inferred_wrist, unfreeze
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.swing_wrist import choose_wrist, learn_swing, table_trusted
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -112,11 +113,12 @@ class ArmCorrector:
         if depth_hand is not None:
             return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
                             depth_hand.end.direction, kinematic_hand, False, all_tracked,
-                            stamp_s=stamp_s, depth_hand=depth_hand)
+                            stamp_s=stamp_s, depth_hand=depth_hand, upper_frame=upper_frame)
 
         hand_tracked = bool(skeleton.states[chain.hand] == _TRACKED and usable[chain.hand])
         work = _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
-                        kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s)
+                        kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s,
+                        upper_frame=upper_frame)
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
     def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
@@ -210,7 +212,13 @@ class ArmCorrector:
                   else self._end_segment_arm(work))
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
-        return result
+        state = work.state
+        wrist = settle_inferred_wrist(result.wrist, work.skeleton, work.chain, work.usable,
+                                      state.forearm)
+        if state.wrist_memory.observe(work.skeleton, work.chain, work.upper_frame):
+            wrist = unfreeze(wrist, work.skeleton, work.chain, state.wrist_memory,
+                             work.upper_frame, state.forearm.length())
+        return result if wrist is result.wrist else replace(result, wrist=wrist)
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
         """The hand (and a hidden wrist) at the end of the followed arm."""
@@ -304,6 +312,11 @@ def _kinematic_wrist_off_arm(work: '_ArmWork') -> Optional[JointEstimate]:
         # Only the tracker's own wrist rescaled to the forearm: it searched the hand, but
         # it is no better a wrist than the tracker's.
         return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'no_swing_entry')
+    errors = work.state.table_errors
+    if len(errors) and norm(work.wrist - work.skeleton.positions[chain.wrist]) <= errors.median():
+        # The guess lies within the table's own error (on TRACKED frames) of its wrist:
+        # nothing shows it wrong.
+        return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'tracker_agrees')
     if work.arm_points is None or on_arm(work.arm_points, work.wrist):
         return None
     return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'kinematic_wrist_off_arm')
@@ -334,6 +347,7 @@ class _ArmWork:
     depth_hand: Optional['_DepthHand'] = None
     tracked_cut: Optional[HandCut] = None
     arm_points: Optional[ArmPoints] = None
+    upper_frame: Optional[np.ndarray] = None
 
 
 @dataclass(frozen=True)
