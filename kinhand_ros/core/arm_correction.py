@@ -14,7 +14,7 @@ import numpy as np
 
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.arm_following import (ArmEnd, ArmGeometry, follow_arm, on_arm,
-                                            wrist_fits_arm)
+                                            with_tracked_wrist, wrist_fits_arm)
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate, norm,
                                         tracker_estimate)
@@ -109,14 +109,15 @@ class ArmCorrector:
         kinematic_hand = wrist + hand_offset * axis
         depth_hand = self._depth_hand(state, chain, skeleton, usable, region, split, intrinsics,
                                       stamp_s, exclude, forearm_length)
-        if depth_hand is not None:
+        if depth_hand is not None and depth_hand.hand_usable:
             return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
                             depth_hand.end.direction, kinematic_hand, False, all_tracked,
                             stamp_s=stamp_s, depth_hand=depth_hand)
 
         hand_tracked = bool(skeleton.states[chain.hand] == _TRACKED and usable[chain.hand])
         work = _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
-                        kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s)
+                        kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s,
+                        beside_end=depth_hand)
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
     def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
@@ -197,12 +198,19 @@ class ArmCorrector:
                                other_upper)
         points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
                             intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
+        wrist = (positions[chain.wrist]
+                 if states[chain.wrist] == _TRACKED and usable[chain.wrist] else None)
         end = follow_arm(points, geometry, state.track.predict(stamp_s),
                          state.track.gate(stamp_s), config.min_hand_pixels)
         if end is None:
             return None
+        end = with_tracked_wrist(end, wrist)
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
-        return None if cut is None else _DepthHand(cut, end, points)
+        # An end beside the body (not in front of it) still places a hidden wrist on the
+        # arm, but its hand is left to the paper's search, which is right more often there
+        # (real depth, subjects 1-4, the same 267 samples: 32% against 7%); the end is the
+        # hand only where that search finds none.
+        return None if cut is None else _DepthHand(cut, end, points, end.in_front)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
         """Step 4's outcome for one arm, and the hand's track."""
@@ -214,15 +222,22 @@ class ArmCorrector:
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
         """The hand (and a hidden wrist) at the end of the followed arm."""
-        state, chain, skeleton = work.state, work.chain, work.skeleton
+        state, chain = work.state, work.chain
         cut, end = work.depth_hand.cut, work.depth_hand.end
-        wrist = estimate(work.wrist, work.wrist_method, work.wrist_reason)
         hand = estimate(cut.position, _DEPTH_CENTROID,
                         'arm_end_in_front' if end.in_front else 'arm_end')
-        if skeleton.states[chain.wrist] != _TRACKED and end.tracked:
-            wrist = (self._wrist_kept(work, work.depth_hand.points)
-                     or estimate(end.wrist, _DEPTH_REFINED, 'wrist_on_arm'))
+        wrist = (self._arm_end_wrist(work, work.depth_hand)
+                 or estimate(work.wrist, work.wrist_method, work.wrist_reason))
         return ArmResult(chain.side, wrist, hand, state.table.size(), cut.count)
+
+    def _arm_end_wrist(self, work: '_ArmWork', depth_hand: '_DepthHand'
+                       ) -> Optional[JointEstimate]:
+        """A hidden wrist on the followed arm (None: the wrist is TRACKED, or the arm's end
+        was not where the hand's track expected it)."""
+        if work.skeleton.states[work.chain.wrist] == _TRACKED or not depth_hand.end.tracked:
+            return None
+        return (self._wrist_kept(work, depth_hand.points)
+                or estimate(depth_hand.end.wrist, _DEPTH_REFINED, 'wrist_on_arm'))
 
     def _wrist_kept(self, work: '_ArmWork', points: Optional[ArmPoints]
                     ) -> Optional[JointEstimate]:
@@ -262,14 +277,18 @@ class ArmCorrector:
                 offset = float((found - work.wrist) @ work.axis)
                 if HAND_OFFSET_RANGE_M[0] <= offset <= HAND_OFFSET_RANGE_M[1]:
                     state.hand_offsets.append(offset)
+        elif work.beside_end is not None:
+            # The search found no hand beyond the wrist; the followed arm's end still is one.
+            hand = estimate(work.beside_end.cut.position, _DEPTH_CENTROID, 'arm_end')
         elif usable[chain.hand]:
             # Without a usable segment (the hand hidden or cut off) the tracker's own guess,
             # which sees the whole image, beats the kinematic hand.
             hand = estimate(positions[chain.hand], _TRACKER_FALLBACK, seg_reason)
         else:
             hand = estimate(work.kinematic_hand, _KINEMATICS, seg_reason)
-        wrist_estimate = None
-        if work.wrist_method == _KINEMATICS:
+        wrist_estimate = (self._arm_end_wrist(work, work.beside_end)
+                          if work.beside_end is not None else None)
+        if wrist_estimate is None and work.wrist_method == _KINEMATICS:
             wrist_estimate = (self._wrist_kept(work, work.arm_points)
                               or _kinematic_wrist_off_arm(work))
         wrist_estimate = wrist_estimate or estimate(work.wrist, work.wrist_method,
@@ -332,14 +351,20 @@ class _ArmWork:
     result: Optional[ArmResult] = None
     stamp_s: float = 0.0
     depth_hand: Optional['_DepthHand'] = None
+    beside_end: Optional['_DepthHand'] = None
     tracked_cut: Optional[HandCut] = None
     arm_points: Optional[ArmPoints] = None
 
 
 @dataclass(frozen=True)
 class _DepthHand:
-    """The hand cut beyond the wrist of the followed arm, and the arm's end."""
+    """The hand cut beyond the wrist of the followed arm, and the arm's end.
+
+    ``hand_usable`` is False for an end beside the body: its wrist is used, and its hand
+    only where the paper's search finds none.
+    """
 
     cut: HandCut
     end: ArmEnd
     points: ArmPoints
+    hand_usable: bool = True
