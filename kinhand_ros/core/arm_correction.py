@@ -35,6 +35,9 @@ _KERNEL_REACH = 3.5
 _CUT_LENGTH_M = 0.20
 _CUT_RADIUS_M = 0.10
 _CUT_DEPTH_BAND_M = 0.06
+# The paper's search found a hand farther than this from the end of the arm followed beside
+# the body: it took another body part, and the arm's end is the hand.
+_BESIDE_END_M = 0.15
 # A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
 _MIN_HAND_DIRECTION_M = 0.015
 
@@ -259,7 +262,7 @@ class ArmCorrector:
         positions = skeleton.positions
         segment, seg_reason = work.segment, work.reason
         if segment is not None:
-            seg_reason = self._segment_problem(segment, work.kinematic_hand)
+            seg_reason = self._segment_problem(segment, work.kinematic_hand, work.beside_end)
         count = segment.count if segment is not None else 0
         if segment is not None and not seg_reason:
             found = segment.position
@@ -278,7 +281,8 @@ class ArmCorrector:
                 if HAND_OFFSET_RANGE_M[0] <= offset <= HAND_OFFSET_RANGE_M[1]:
                     state.hand_offsets.append(offset)
         elif work.beside_end is not None:
-            # The search found no hand beyond the wrist; the followed arm's end still is one.
+            # The search found no hand beyond the wrist, or one far from the followed arm's
+            # end: that end still is a hand.
             hand = estimate(work.beside_end.cut.position, _DEPTH_CENTROID, 'arm_end')
         elif usable[chain.hand]:
             # Without a usable segment (the hand hidden or cut off) the tracker's own guess,
@@ -297,7 +301,8 @@ class ArmCorrector:
             hand = tracker_estimate(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
 
-    def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray) -> str:
+    def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray,
+                         beside_end: Optional['_DepthHand'] = None) -> str:
         """Why the hand segment cannot be used, or ''."""
         config = self._config
         if segment.count < config.min_hand_pixels:
@@ -306,6 +311,10 @@ class ArmCorrector:
             return 'hand_no_depth'
         if norm(segment.position - kinematic_hand) > config.max_correction_m:
             return 'hand_correction_too_large'
+        if (beside_end is not None
+                and norm(segment.position - beside_end.cut.position) > _BESIDE_END_M):
+            # The search took another body part (a torso beside a drifted wrist).
+            return 'hand_off_the_arm_end'
         return ''
 
 

@@ -1,0 +1,105 @@
+"""Tests of kinhand_ros.core.arm_correction: an INFERRED hand on a followed arm."""
+
+import numpy as np
+from flat_scene import KINECT, bar, box, disc, render
+
+from kinhand_ros.core import kinematics
+from kinhand_ros.core.arm_correction import ArmCorrector
+from kinhand_ros.core.arm_segmentation import ArmSplit, BlockDepths
+from kinhand_ros.core.arm_state import ArmState
+from kinhand_ros.core.body_region import BodyRegion, Roi
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Joint, Side, TrackingState
+from kinhand_ros.core.swing_table import SwingTable
+from kinhand_ros.core.types import BodySkeleton, Method
+
+DEPTH_M = 2.0
+# The person's left arm hangs beside the torso, at the torso's depth: nothing is in front of
+# the body, so the arm's end is one beside it.
+SHOULDER = np.array([0.28, -0.30, DEPTH_M])
+ELBOW = np.array([0.30, 0.00, DEPTH_M])
+WRIST = np.array([0.30, 0.24, DEPTH_M])
+HAND = np.array([0.30, 0.31, DEPTH_M])
+HAND_RADIUS_M = 0.045
+STAMP_S = 10.0
+
+
+def _scene() -> tuple[BodyRegion, np.ndarray]:
+    torso = box(np.array([0.0, -0.35, DEPTH_M]), np.array([0.0, 1.0, 0.0]), 0.0, 0.75, 0.18)
+    depth = render((torso, bar(SHOULDER, ELBOW, 0.045), bar(ELBOW, WRIST, 0.035),
+                    disc(HAND, HAND_RADIUS_M)))
+    mask = depth > 0
+    region = BodyRegion(Roi(0, 0, KINECT.height, KINECT.width), mask, depth, 'body_index',
+                        depth)
+    # The visible hand centre: the mean of the hand disc's points.
+    rows, cols = np.nonzero(render((disc(HAND, HAND_RADIUS_M),)) > 0)
+    visible = KINECT.back_project(cols, rows, np.full(len(rows), DEPTH_M)).mean(axis=0)
+    return region, visible
+
+
+def _skeleton() -> BodySkeleton:
+    positions = np.zeros((JOINT_COUNT, 3))
+    positions[:, 2] = DEPTH_M
+    positions[Joint.SPINE_SHOULDER] = [0.0, -0.30, DEPTH_M]
+    positions[Joint.SPINE_MID] = [0.0, -0.05, DEPTH_M]
+    positions[Joint.SPINE_BASE] = [0.0, 0.25, DEPTH_M]
+    positions[Joint.NECK] = [0.0, -0.40, DEPTH_M]
+    positions[Joint.HEAD] = [0.0, -0.55, DEPTH_M]
+    positions[Joint.SHOULDER_RIGHT] = [-0.28, -0.30, DEPTH_M]
+    positions[Joint.ELBOW_RIGHT] = [-0.30, 0.00, DEPTH_M]
+    positions[Joint.HIP_LEFT] = [0.10, 0.28, DEPTH_M]
+    positions[Joint.HIP_RIGHT] = [-0.10, 0.28, DEPTH_M]
+    positions[Joint.SHOULDER_LEFT] = SHOULDER
+    positions[Joint.ELBOW_LEFT] = ELBOW
+    # The INFERRED wrist and hand: the tracker's guesses, 2 cm and 3 cm off.
+    positions[Joint.WRIST_LEFT] = WRIST + np.array([0.02, 0.0, 0.0])
+    positions[Joint.HAND_LEFT] = HAND + np.array([0.0, 0.03, 0.0])
+    states = np.full(JOINT_COUNT, TrackingState.TRACKED, dtype=np.uint8)
+    states[[Joint.WRIST_LEFT, Joint.HAND_LEFT]] = TrackingState.INFERRED
+    return BodySkeleton(1, positions, states)
+
+
+def _correct(region: BodyRegion, skeleton: BodySkeleton):
+    """The left arm corrected once, its hand's track one frame old at the true hand."""
+    config = CorrectorConfig()
+    state = ArmState(SwingTable(config.swing_table_bins, config.swing_table_max_age_s,
+                                config.swing_max_gap_deg, config.swing_max_extrapolation_deg),
+                     kinematics.ForearmLengthEstimator(config.forearm_min_samples))
+    state.track.update(HAND, STAMP_S - 0.033)
+    usable = np.ones(JOINT_COUNT, bool)
+    split = ArmSplit(1.9, DEPTH_M, BlockDepths(np.zeros((1, 1), np.float32), 8))
+    return ArmCorrector(config).process(state, ARMS[Side.LEFT], skeleton, usable,
+                                        kinematics.body_axes(skeleton.positions), region,
+                                        split, KINECT, STAMP_S, np.zeros((0, 8)))
+
+
+def test_a_hand_beside_the_body_comes_from_the_search_beyond_the_wrist():
+    region, visible = _scene()
+    result = _correct(region, _skeleton())
+    assert result.hand.method == Method.DEPTH_CENTROID
+    # The paper's search, not the followed arm's end ('arm_end').
+    assert result.hand.reason == ''
+    assert np.all(np.abs(result.hand.position - visible) <= 0.02)
+    # The followed arm still places the hidden wrist: the tracker's own guess lies on it.
+    assert result.wrist.reason in ('tracker_wrist_on_arm', 'wrist_on_arm')
+    assert np.linalg.norm(result.wrist.position - WRIST) < 0.04
+
+
+def _skeleton_with_guesses(offset: np.ndarray):
+    """The skeleton with the INFERRED wrist and hand guesses moved by ``offset``."""
+    skeleton = _skeleton()
+    skeleton.positions[Joint.WRIST_LEFT] = WRIST + offset
+    skeleton.positions[Joint.HAND_LEFT] = HAND + offset
+    return skeleton
+
+
+def test_where_the_search_finds_no_hand_or_another_body_part_the_arm_end_is_the_hand():
+    region, visible = _scene()
+    # Guesses 30 cm in front of the arm: the search beyond that wrist finds no hand.
+    # Guesses drifted 10 cm onto the torso: the search takes the torso's edge, 17 cm from
+    # the arm's end.
+    for offset in (np.array([0.0, 0.0, -0.30]), np.array([-0.10, -0.05, 0.0])):
+        result = _correct(region, _skeleton_with_guesses(offset))
+        assert result.hand.method == Method.DEPTH_CENTROID
+        assert result.hand.reason == 'arm_end'
+        assert np.all(np.abs(result.hand.position - visible) <= 0.02)
