@@ -3,7 +3,9 @@
 ``ArmCorrector`` takes one arm of a body region through the swing table and the wrist
 (step 3) and the hand (step 4): the paper's hand search beyond the wrist, or, where the
 tracker lost the hand and the swing table has not shown that it predicts this arm, the arm
-followed from its TRACKED elbow through the depth (``arm_following``). ``ArmState`` is
+followed from its TRACKED elbow through the depth (``arm_following``): its end is the hand
+in front of the body; beside the body the followed arm places the hidden wrist, and its end
+is the hand only where the paper's search finds none (or another body part). ``ArmState`` is
 what the arm remembers between frames.
 """
 
@@ -14,7 +16,7 @@ import numpy as np
 
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.arm_following import (ArmEnd, ArmGeometry, follow_arm, on_arm,
-                                            with_tracked_wrist, wrist_fits_arm)
+                                            wrist_fits_arm)
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate, norm,
                                         tracker_estimate)
@@ -201,13 +203,10 @@ class ArmCorrector:
                                other_upper)
         points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
                             intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
-        wrist = (positions[chain.wrist]
-                 if states[chain.wrist] == _TRACKED and usable[chain.wrist] else None)
         end = follow_arm(points, geometry, state.track.predict(stamp_s),
                          state.track.gate(stamp_s), config.min_hand_pixels)
         if end is None:
             return None
-        end = with_tracked_wrist(end, wrist)
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
         # An end beside the body (not in front of it) still places a hidden wrist on the
         # arm, but its hand is left to the paper's search, which is right more often there

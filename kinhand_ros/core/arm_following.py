@@ -11,7 +11,7 @@ end found: a hand does not jump 30 cm in 33 ms.
 The wrist lies on the arm between the elbow and the hand, at the learned forearm length.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Optional
 
 import numba
@@ -36,8 +36,6 @@ _FRONT_MARGIN_M = 0.02
 # the forearm length, and its distance from the nearest of the arm's points.
 _WRIST_LENGTH_TOLERANCE_M = 0.07
 _WRIST_ON_ARM_M = 0.05
-# A TRACKED wrist nearer the arm's end than this gives no direction to cut the hand along.
-_MIN_WRIST_TO_HAND_M = 0.03
 
 
 @dataclass(frozen=True)
@@ -167,19 +165,6 @@ def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool,
     norm = float(np.linalg.norm(direction))
     direction = direction / norm if norm > 1e-3 else along
     return ArmEnd(hand, wrist, direction, count, in_front, tracked)
-
-
-def with_tracked_wrist(end: ArmEnd, wrist: Optional[np.ndarray]) -> ArmEnd:
-    """The arm's end cut at a TRACKED wrist (the paper's wrist) instead of the one put on
-    the line from the elbow; unchanged without one, or with one on the hand itself."""
-    if wrist is None:
-        return end
-    toward = end.hand - wrist
-    length = float(np.linalg.norm(toward))
-    if length < _MIN_WRIST_TO_HAND_M:
-        return end
-    return replace(end, wrist=np.asarray(wrist, dtype=np.float64).copy(),
-                   direction=toward / length)
 
 
 def wrist_fits_arm(arm: ArmPoints, elbow: np.ndarray, forearm_m: float,

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 from flat_scene import KINECT, bar, disc, plane, render
 
-from kinhand_ros.core.arm_following import (ArmGeometry, arm_candidates, follow_arm,
-                                            with_tracked_wrist, wrist_fits_arm)
+from kinhand_ros.core.arm_following import ArmGeometry, arm_candidates, follow_arm, wrist_fits_arm
 from kinhand_ros.core.hand_cut import ArmPoints, arm_points
 
 ARM_DEPTH_M = 1.8
@@ -156,19 +155,3 @@ def test_wrist_fits_arm_refuses_a_wrist_off_the_arm_or_drifted_toward_the_hip():
     assert not wrist_fits_arm(arm, ELBOW, FOREARM_M, ELBOW + (FOREARM_M + 0.08) * OUT)
     empty = ArmPoints(np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64), 0.005)
     assert not wrist_fits_arm(empty, ELBOW, FOREARM_M, WRIST)
-
-
-def test_with_tracked_wrist_cuts_the_end_at_the_tracked_wrist(arm):
-    end = follow_arm(arm, _geometry(), None, 0.1, MIN_PIXELS)
-    # A TRACKED wrist 3 cm above the line from the elbow to the hand (a bent wrist).
-    tracked = WRIST + np.array([0.0, -0.03, 0.0])
-    cut = with_tracked_wrist(end, tracked)
-    np.testing.assert_allclose(cut.wrist, tracked)
-    expected = (end.hand - tracked) / np.linalg.norm(end.hand - tracked)
-    np.testing.assert_allclose(cut.direction, expected, atol=1e-12)
-    # The hand, its points and flags are the end's own.
-    np.testing.assert_allclose(cut.hand, end.hand)
-    assert (cut.count, cut.in_front, cut.tracked) == (end.count, end.in_front, end.tracked)
-    # Without a TRACKED wrist, or with one on the hand itself, the end is left as it is.
-    assert with_tracked_wrist(end, None) is end
-    assert with_tracked_wrist(end, end.hand + np.array([0.01, 0.0, 0.0])) is end
