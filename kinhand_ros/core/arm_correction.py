@@ -3,7 +3,9 @@
 ``ArmCorrector`` takes one arm of a body region through the swing table and the wrist
 (step 3) and the hand (step 4): the paper's hand search beyond the wrist, or, where the
 tracker lost the hand and the swing table has not shown that it predicts this arm, the arm
-followed from its TRACKED elbow through the depth (``arm_following``). ``ArmState`` is
+followed from its TRACKED elbow through the depth (``arm_following``): its end is the hand
+in front of the body; beside the body the followed arm places the hidden wrist, and its end
+is the hand only where the paper's search finds none (or another body part). ``ArmState`` is
 what the arm remembers between frames.
 """
 
@@ -36,6 +38,9 @@ _KERNEL_REACH = 3.5
 _CUT_LENGTH_M = 0.20
 _CUT_RADIUS_M = 0.10
 _CUT_DEPTH_BAND_M = 0.06
+# The paper's search found a hand farther than this from the end of the arm followed beside
+# the body: it took another body part, and the arm's end is the hand.
+_BESIDE_END_M = 0.15
 # A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
 _MIN_HAND_DIRECTION_M = 0.015
 
@@ -110,7 +115,7 @@ class ArmCorrector:
         kinematic_hand = wrist + hand_offset * axis
         depth_hand = self._depth_hand(state, chain, skeleton, usable, region, split, intrinsics,
                                       stamp_s, exclude, forearm_length)
-        if depth_hand is not None:
+        if depth_hand is not None and depth_hand.hand_usable:
             return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
                             depth_hand.end.direction, kinematic_hand, False, all_tracked,
                             stamp_s=stamp_s, depth_hand=depth_hand, upper_frame=upper_frame)
@@ -118,7 +123,7 @@ class ArmCorrector:
         hand_tracked = bool(skeleton.states[chain.hand] == _TRACKED and usable[chain.hand])
         work = _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
                         kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s,
-                        upper_frame=upper_frame)
+                        upper_frame=upper_frame, beside_end=depth_hand)
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
     def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
@@ -204,7 +209,11 @@ class ArmCorrector:
         if end is None:
             return None
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
-        return None if cut is None else _DepthHand(cut, end, points)
+        # An end beside the body (not in front of it) still places a hidden wrist on the
+        # arm, but its hand is left to the paper's search, which is right more often there
+        # (real depth, subjects 1-4, the same 267 samples: 32% against 7%); the end is the
+        # hand only where that search finds none.
+        return None if cut is None else _DepthHand(cut, end, points, end.in_front)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
         """Step 4's outcome for one arm, and the hand's track."""
@@ -222,15 +231,22 @@ class ArmCorrector:
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
         """The hand (and a hidden wrist) at the end of the followed arm."""
-        state, chain, skeleton = work.state, work.chain, work.skeleton
+        state, chain = work.state, work.chain
         cut, end = work.depth_hand.cut, work.depth_hand.end
-        wrist = estimate(work.wrist, work.wrist_method, work.wrist_reason)
         hand = estimate(cut.position, _DEPTH_CENTROID,
                         'arm_end_in_front' if end.in_front else 'arm_end')
-        if skeleton.states[chain.wrist] != _TRACKED and end.tracked:
-            wrist = (self._wrist_kept(work, work.depth_hand.points)
-                     or estimate(end.wrist, _DEPTH_REFINED, 'wrist_on_arm'))
+        wrist = (self._arm_end_wrist(work, work.depth_hand)
+                 or estimate(work.wrist, work.wrist_method, work.wrist_reason))
         return ArmResult(chain.side, wrist, hand, state.table.size(), cut.count)
+
+    def _arm_end_wrist(self, work: '_ArmWork', depth_hand: '_DepthHand'
+                       ) -> Optional[JointEstimate]:
+        """A hidden wrist on the followed arm (None: the wrist is TRACKED, or the arm's end
+        was not where the hand's track expected it)."""
+        if work.skeleton.states[work.chain.wrist] == _TRACKED or not depth_hand.end.tracked:
+            return None
+        return (self._wrist_kept(work, depth_hand.points)
+                or estimate(depth_hand.end.wrist, _DEPTH_REFINED, 'wrist_on_arm'))
 
     def _wrist_kept(self, work: '_ArmWork', points: Optional[ArmPoints]
                     ) -> Optional[JointEstimate]:
@@ -252,7 +268,7 @@ class ArmCorrector:
         positions = skeleton.positions
         segment, seg_reason = work.segment, work.reason
         if segment is not None:
-            seg_reason = self._segment_problem(segment, work.kinematic_hand)
+            seg_reason = self._segment_problem(segment, work.kinematic_hand, work.beside_end)
         count = segment.count if segment is not None else 0
         if segment is not None and not seg_reason:
             found = segment.position
@@ -270,14 +286,19 @@ class ArmCorrector:
                 offset = float((found - work.wrist) @ work.axis)
                 if HAND_OFFSET_RANGE_M[0] <= offset <= HAND_OFFSET_RANGE_M[1]:
                     state.hand_offsets.append(offset)
+        elif work.beside_end is not None:
+            # The search found no hand beyond the wrist, or one far from the followed arm's
+            # end: that end still is a hand.
+            hand = estimate(work.beside_end.cut.position, _DEPTH_CENTROID, 'arm_end')
         elif usable[chain.hand]:
             # Without a usable segment (the hand hidden or cut off) the tracker's own guess,
             # which sees the whole image, beats the kinematic hand.
             hand = estimate(positions[chain.hand], _TRACKER_FALLBACK, seg_reason)
         else:
             hand = estimate(work.kinematic_hand, _KINEMATICS, seg_reason)
-        wrist_estimate = None
-        if work.wrist_method == _KINEMATICS:
+        wrist_estimate = (self._arm_end_wrist(work, work.beside_end)
+                          if work.beside_end is not None else None)
+        if wrist_estimate is None and work.wrist_method == _KINEMATICS:
             wrist_estimate = (self._wrist_kept(work, work.arm_points)
                               or _kinematic_wrist_off_arm(work))
         wrist_estimate = wrist_estimate or estimate(work.wrist, work.wrist_method,
@@ -286,7 +307,8 @@ class ArmCorrector:
             hand = tracker_estimate(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
 
-    def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray) -> str:
+    def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray,
+                         beside_end: Optional['_DepthHand'] = None) -> str:
         """Why the hand segment cannot be used, or ''."""
         config = self._config
         if segment.count < config.min_hand_pixels:
@@ -295,6 +317,10 @@ class ArmCorrector:
             return 'hand_no_depth'
         if norm(segment.position - kinematic_hand) > config.max_correction_m:
             return 'hand_correction_too_large'
+        if (beside_end is not None
+                and norm(segment.position - beside_end.cut.position) > _BESIDE_END_M):
+            # The search took another body part (a torso beside a drifted wrist).
+            return 'hand_off_the_arm_end'
         return ''
 
 
@@ -345,6 +371,7 @@ class _ArmWork:
     result: Optional[ArmResult] = None
     stamp_s: float = 0.0
     depth_hand: Optional['_DepthHand'] = None
+    beside_end: Optional['_DepthHand'] = None
     tracked_cut: Optional[HandCut] = None
     arm_points: Optional[ArmPoints] = None
     upper_frame: Optional[np.ndarray] = None
@@ -352,8 +379,13 @@ class _ArmWork:
 
 @dataclass(frozen=True)
 class _DepthHand:
-    """The hand cut beyond the wrist of the followed arm, and the arm's end."""
+    """The hand cut beyond the wrist of the followed arm, and the arm's end.
+
+    ``hand_usable`` is False for an end beside the body: its wrist is used, and its hand
+    only where the paper's search finds none.
+    """
 
     cut: HandCut
     end: ArmEnd
     points: ArmPoints
+    hand_usable: bool = True
