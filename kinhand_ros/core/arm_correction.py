@@ -8,7 +8,8 @@ what the arm remembers between frames.
 """
 
 from dataclasses import dataclass
-from typing import Optional
+from functools import partial
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -20,9 +21,10 @@ from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate,
                                         tracker_estimate)
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.hand_contact import contact_share
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
-from kinhand_ros.core.hand_fusion import fuse, off_centre, wants_cut
+from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.swing_wrist import choose_wrist, learn_swing, table_trusted
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -144,6 +146,8 @@ class ArmCorrector:
                                      (region.roi.top, region.roi.left), intrinsics,
                                      split.threshold_m)
         work.reason = '' if work.segment is not None else 'hand_outside_image'
+        if work.hand_tracked and work.segment is not None:
+            work.contact = partial(contact_share, work.segment, region, intrinsics, elbow, wrist)
         if work.wrist_method == _KINEMATICS:
             work.arm_points = arm_points(region.raw_depth, region.mask,
                                          (region.roi.top, region.roi.left), intrinsics, elbow,
@@ -164,7 +168,7 @@ class ArmCorrector:
             direction = bent if bent is not None else axis
         points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
                             intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
-        return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, _CUT_RADIUS_M,
+        return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, TRACKED_CUT_RADIUS_M,
                         _CUT_DEPTH_BAND_M, self._config.wrist_cut_m, exclude,
                         self._config.min_hand_pixels)
 
@@ -255,7 +259,7 @@ class ArmCorrector:
                 hand = replaced
             elif work.hand_tracked:
                 hand = fuse(state, self._config, positions[chain.hand], found, work.axis,
-                            count * state.pixel_area)
+                            count * state.pixel_area, work.contact)
             else:
                 hand = estimate(found, _DEPTH_CENTROID)
             if work.all_tracked and work.wrist_method == _PASSED_THROUGH:
@@ -334,6 +338,7 @@ class _ArmWork:
     depth_hand: Optional['_DepthHand'] = None
     tracked_cut: Optional[HandCut] = None
     arm_points: Optional[ArmPoints] = None
+    contact: Optional[Callable[[], float]] = None
 
 
 @dataclass(frozen=True)

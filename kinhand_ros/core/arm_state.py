@@ -48,6 +48,9 @@ class ArmState:
         default_factory=lambda: RecentValues(_TRACKER_OFFSETS, 3))
     # TRACKED frames seen with a TRACKED wrist (paces the hand cuts of ``hand_fusion``).
     tracked_frames: int = 0
+    # Whether the tracker's hand joint is shown to be another point than the visible hand
+    # centre (``hand_fusion``: set and released by its steady gap, with hysteresis).
+    hand_off_centre: bool = False
 
     def to_dict(self) -> dict:
         """What is kept across restarts, as plain values."""

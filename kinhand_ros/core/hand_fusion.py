@@ -1,12 +1,20 @@
 """A TRACKED hand against the depth: passed through, refined by a steady offset, or replaced.
 
 A TRACKED hand is replaced only where the depth evidence is clearly better: where the
-depth centroid disagrees with it beyond the tracker's learned steady offset (``fuse``), or
-where the tracker's hand joint is shown, over TRACKED frames, to be another point than the
-visible hand centre (``off_centre``).
+tracker's hand joint is shown, over TRACKED frames, to be another point than the visible
+hand centre (``off_centre``), or where the depth centroid of a hand free of contact
+disagrees with it beyond the tracker's learned steady offset (``fuse``). A hand touching
+another surface (``hand_contact``) keeps a tracker not shown to be off the hand centre:
+its segment may hold part of that surface.
+
+The tracker's steady gap from the hand cut is measured in the arm's frame. Its part across
+the arm tells the trackers apart: a visible-centre tracker's stays within a few millimetres
+(the cut of a hand resting on a surface is off along the arm only), a palm, knuckle or
+Kinect v1 SDK hand joint's is 1.5-5 cm.
 """
 
-from typing import Optional
+import math
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -17,12 +25,28 @@ from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.types import JointEstimate, Method
 
 # A tracker whose hand joint lies this far from the hand cut beyond its wrist (the steady
-# part, over TRACKED frames) reports another point than the visible hand centre.
+# part, over TRACKED frames), at least _CENTRE_ACROSS_M of it across the arm, or whose
+# steady gap across the arm alone is _OFF_ACROSS_M, reports another point than the visible
+# hand centre; it is taken for a visible-centre one again once the gap across the arm is
+# below _RELEASE_ACROSS_M (a real tracker's gap dips for a few frames as a gesture changes).
 _OFF_CENTRE_M = 0.025
+_CENTRE_ACROSS_M = 0.01
+_OFF_ACROSS_M = 0.018
+_RELEASE_ACROSS_M = 0.01
+# The gap across the arm alone sets it once it holds this many cuts (the first ones, while
+# the forearm is learnt, are biased: on the walker the first 40 lie 1.8 cm off across).
+_ACROSS_SAMPLES = 60
+# A hand whose rim continues on another surface at its depth for this share touches it.
+_TOUCHING_SHARE = 0.3
 # While a tracker's steady gap is below this share of _OFF_CENTRE_M, its hand is cut only
 # every _CUT_EVERY TRACKED frames (enough to follow the gap, at a quarter of the cost).
 _NEAR_OFF_CENTRE = 0.5
 _CUT_EVERY = 4
+# The lateral reach of a TRACKED hand's cut around its wrist-to-hand line: an open hand's
+# half span, as the paper's reference hand has it (the arm's 0.10 m, used to find a lost
+# hand, also takes a thigh or torso beside a hanging hand: on real depth the cut was then
+# right for 56-92% of TRACKED hands per subject-arm, against 95-98% at 0.08 m).
+TRACKED_CUT_RADIUS_M = 0.08
 # Along the forearm, the depth must disagree this many times the agreement tolerance.
 _ALONG_FACTOR = 2.0
 # A segment smaller than this share of the learned hand size shows only part of the hand.
@@ -30,16 +54,19 @@ _PARTIAL_HAND = 0.5
 
 
 def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, found: np.ndarray,
-         axis: np.ndarray, count: int) -> JointEstimate:
+         axis: np.ndarray, count: int, contact: Callable[[], float]) -> JointEstimate:
     """A TRACKED hand and the depth centroid: the tracker unless the depth disagrees.
 
     The difference is compared after removing its learned steady part (the tracker's
     joint sits inside the hand, the centroid on its visible surface), so a good tracker
-    is passed through and only a noisy or drifting one is replaced.
+    is passed through and only a noisy or drifting one is replaced. Where the hand would be
+    moved but touches another surface (``contact()``, the share of its rim on it, measured
+    only then), a tracker not shown to be off the hand centre is passed through.
     """
     difference = found - tracked_hand
     steady = np.zeros(3)
-    if len(state.tracker_offsets) >= config.forearm_min_samples:
+    offset_learned = len(state.tracker_offsets) >= config.forearm_min_samples
+    if offset_learned:
         steady = state.tracker_offsets.medians()
     residual = difference - steady
     # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
@@ -49,8 +76,6 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
     tolerance = config.agree_tolerance_m
     agrees = bool(abs(along) <= _ALONG_FACTOR * tolerance
                   and (np.abs(across) <= tolerance).all())
-    if (np.abs(difference) <= TRACKER_OFFSET_LIMIT_M).all():
-        state.tracker_offsets.append(difference)
     size = count * float(found[2]) ** 2
     learned = len(state.hand_sizes) >= config.forearm_min_samples
     partial = learned and size < _PARTIAL_HAND * state.hand_sizes.median()
@@ -58,12 +83,19 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
         state.hand_sizes.append(size)
     # A segment showing only part of the hand has its centroid off along the hand.
     agrees = agrees or partial
-    if agrees and len(state.tracker_offsets) >= config.forearm_min_samples:
+    far = not agrees and norm(residual) > config.tracker_trust_m
+    moved = not far and (offset_learned or not agrees)
+    if moved and not state.hand_off_centre and contact() >= _TOUCHING_SHARE:
+        # Its segment may hold part of the surface it touches; nor does it teach the offset.
+        return estimate(tracked_hand, Method.PASSED_THROUGH, 'hand_touching')
+    if (np.abs(difference) <= TRACKER_OFFSET_LIMIT_M).all():
+        state.tracker_offsets.append(difference)
+    if agrees and offset_learned:
         # Moved by the steady offset onto the visible surface the centroid measures.
         return estimate(tracked_hand + steady, Method.DEPTH_REFINED, 'tracker_offset')
     if agrees:
         return estimate(tracked_hand, Method.PASSED_THROUGH, 'agrees_with_depth')
-    if norm(difference - steady) > config.tracker_trust_m:
+    if far:
         # Far beyond the tracker's noise: the segment, not the TRACKED hand, is wrong.
         return estimate(tracked_hand, Method.PASSED_THROUGH, 'depth_implausible')
     return estimate(found, Method.DEPTH_CENTROID, 'tracker_disagrees')
@@ -83,11 +115,29 @@ def off_centre(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarra
     gap = cut.position - tracked_hand
     # The steady part of the gap, in the arm's frame: the tracker's noise averages out.
     state.tracker_gaps.append(arm_offset_frame(axis) @ gap)
-    if (len(state.tracker_gaps) < config.forearm_min_samples
-            or norm(state.tracker_gaps.medians()) < _OFF_CENTRE_M
-            or norm(gap) > config.max_correction_m):
+    _learn_off_centre(state, config)
+    if not state.hand_off_centre or norm(gap) > config.max_correction_m:
         return None
     return estimate(cut.position, Method.DEPTH_CENTROID, 'tracker_off_hand_centre')
+
+
+def _steady_gap(state: ArmState) -> tuple[float, float]:
+    """The learned steady gap's length, and its length across the arm."""
+    gap = state.tracker_gaps.medians()
+    return norm(gap), math.hypot(float(gap[1]), float(gap[2]))
+
+
+def _learn_off_centre(state: ArmState, config: CorrectorConfig) -> None:
+    """Set or release ``state.hand_off_centre`` from the tracker's steady gap."""
+    if len(state.tracker_gaps) < config.forearm_min_samples:
+        return
+    length, across = _steady_gap(state)
+    if state.hand_off_centre:
+        state.hand_off_centre = across >= _RELEASE_ACROSS_M
+    else:
+        state.hand_off_centre = ((length >= _OFF_CENTRE_M and across >= _CENTRE_ACROSS_M)
+                                 or (across >= _OFF_ACROSS_M
+                                     and len(state.tracker_gaps) >= _ACROSS_SAMPLES))
 
 
 def wants_cut(state: ArmState, config: CorrectorConfig) -> bool:
@@ -99,6 +149,7 @@ def wants_cut(state: ArmState, config: CorrectorConfig) -> bool:
     state.tracked_frames += 1
     if len(state.tracker_gaps) < config.forearm_min_samples:
         return True
-    if norm(state.tracker_gaps.medians()) >= _NEAR_OFF_CENTRE * _OFF_CENTRE_M:
+    length, across = _steady_gap(state)
+    if length >= _NEAR_OFF_CENTRE * _OFF_CENTRE_M or across >= _NEAR_OFF_CENTRE * _OFF_ACROSS_M:
         return True
     return state.tracked_frames % _CUT_EVERY == 0
