@@ -250,11 +250,12 @@ class ArmCorrector:
         if segment is not None:
             seg_reason = self._segment_problem(segment, work.kinematic_hand)
         count = segment.count if segment is not None else 0
+        # An off-centre tracker's hand is the cut, whether or not the segment is usable.
+        replaced = (off_centre(state, self._config, positions[chain.hand], work.axis,
+                               work.tracked_cut)
+                    if work.hand_tracked else None)
         if segment is not None and not seg_reason:
             found = segment.position
-            replaced = (off_centre(state, self._config, positions[chain.hand], work.axis,
-                                   work.tracked_cut)
-                        if work.hand_tracked else None)
             if replaced is not None:
                 hand = replaced
             elif work.hand_tracked:
@@ -266,6 +267,8 @@ class ArmCorrector:
                 offset = float((found - work.wrist) @ work.axis)
                 if HAND_OFFSET_RANGE_M[0] <= offset <= HAND_OFFSET_RANGE_M[1]:
                     state.hand_offsets.append(offset)
+        elif replaced is not None:
+            hand = replaced
         elif usable[chain.hand]:
             # Without a usable segment (the hand hidden or cut off) the tracker's own guess,
             # which sees the whole image, beats the kinematic hand.

@@ -83,7 +83,10 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
         state.hand_sizes.append(size)
     # A segment showing only part of the hand has its centroid off along the hand.
     agrees = agrees or partial
-    far = not agrees and norm(residual) > config.tracker_trust_m
+    # Far beyond the tracker's noise, the segment is wrong, unless the tracker is shown to
+    # report another point than the hand centre.
+    far = (not agrees and not state.hand_off_centre
+           and norm(residual) > config.tracker_trust_m)
     moved = not far and (offset_learned or not agrees)
     if moved and not state.hand_off_centre and contact() >= _TOUCHING_SHARE:
         # Its segment may hold part of the surface it touches; nor does it teach the offset.
@@ -96,7 +99,6 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
     if agrees:
         return estimate(tracked_hand, Method.PASSED_THROUGH, 'agrees_with_depth')
     if far:
-        # Far beyond the tracker's noise: the segment, not the TRACKED hand, is wrong.
         return estimate(tracked_hand, Method.PASSED_THROUGH, 'depth_implausible')
     return estimate(found, Method.DEPTH_CENTROID, 'tracker_disagrees')
 

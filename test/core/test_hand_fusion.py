@@ -144,3 +144,15 @@ def test_cuts_are_paced_once_the_tracker_is_clearly_a_visible_centre_one(gap, ev
     wanted = [wants_cut(state, CONFIG) for _ in range(8)]
     assert all(wanted) == every_frame
     assert sum(wanted) >= 2
+
+
+def test_a_far_segment_is_believed_over_an_off_centre_tracker():
+    far_segment = TRACKED + np.array([0.0, 0.0, 0.06])
+    trusted = fuse(_state(), CONFIG, TRACKED, far_segment, AXIS, HAND_PIXELS, _no_contact)
+    assert trusted.reason == 'depth_implausible'
+    np.testing.assert_array_equal(trusted.position, TRACKED)
+    state = _state()
+    _learn_gaps(state, np.array([0.0, 0.0, 0.03]), CONFIG.forearm_min_samples)
+    hand = fuse(state, CONFIG, TRACKED, far_segment, AXIS, HAND_PIXELS, _no_contact)
+    assert hand.reason == 'tracker_disagrees'
+    np.testing.assert_allclose(hand.position, far_segment)
