@@ -14,7 +14,8 @@ from typing import Optional
 import numpy as np
 
 from kinhand_ros.core import (arm_following, arm_segmentation, body_region, density,
-                              hand_centroid, hand_cut, kinematics, swing_table)
+                              hand_centroid, hand_contact, hand_cut, kinematics,
+                              swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
@@ -54,6 +55,7 @@ def warm_up() -> None:
     arm_segmentation.warm_up()
     hand_centroid.warm_up()
     hand_cut.warm_up()
+    hand_contact.warm_up()
     arm_following.warm_up()
     swing_table.warm_up()
     kinematics.warm_up()

@@ -8,6 +8,7 @@ centroid is no longer the visible hand (at a desk it lies 2-3 cm deep). The fore
 always continues the hand at its depth, is not counted.
 """
 
+import numba
 import numpy as np
 
 from kinhand_ros.core.body_region import BodyRegion
@@ -38,62 +39,83 @@ def contact_share(segment: HandSegment, region: BodyRegion, intrinsics: Intrinsi
             crop lies inside ``region``).
         region: the body's region the segment was found in.
         intrinsics: the intrinsics of the grid the region is worked on.
-        elbow: (3,) the arm's elbow.
-        wrist: (3,) the arm's wrist.
+        elbow: (3,) float64, the arm's elbow.
+        wrist: (3,) float64, the arm's wrist.
     """
-    if segment.count == 0 or not np.isfinite(segment.centroid).all():
+    if segment.count == 0 or not np.isfinite(segment.position).all():
         return 0.0
     # The segment's crop lies inside the region; its offset is what its centroid adds to the
     # mean of its (integer) columns and rows.
-    left = int(round(segment.centroid[0] - float(segment.cols.mean()))) - region.roi.left
-    top = int(round(segment.centroid[1] - float(segment.rows.mean()))) - region.roi.top
-    height, width = region.mask.shape
-    rows, cols = segment.rows + top, segment.cols + left
-    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-    rows, cols, depths = rows[inside], cols[inside], segment.depth[inside]
-    in_hand = np.zeros((height, width), dtype=bool)
-    in_hand[rows, cols] = True
-    row_offsets, col_offsets = _ring(intrinsics, float(np.median(depths)) if depths.size else 0.0)
-    near_rows, near_cols = (rows + row_offsets).ravel(), (cols + col_offsets).ravel()
-    hand_depth = np.broadcast_to(depths, (row_offsets.size, depths.size)).ravel()
-    keep = (near_rows >= 0) & (near_rows < height) & (near_cols >= 0) & (near_cols < width)
-    near_rows, near_cols, hand_depth = near_rows[keep], near_cols[keep], hand_depth[keep]
-    outside = ~in_hand[near_rows, near_cols]
-    near_rows, near_cols, hand_depth = near_rows[outside], near_cols[outside], hand_depth[outside]
-    if near_rows.size == 0:
-        return 0.0
-    depth = region.raw_depth[near_rows, near_cols].astype(np.float64)
-    close = (region.mask[near_rows, near_cols] & (depth > 0)
-             & (np.abs(depth - hand_depth) < _CONTACT_DEPTH_M))
-    if not close.any():
-        return 0.0
-    u = near_cols[close] + region.roi.left
-    v = near_rows[close] + region.roi.top
-    z = depth[close]
-    points = np.stack([(u - intrinsics.cx) * z / intrinsics.fx,
-                       (v - intrinsics.cy) * z / intrinsics.fy, z], axis=1)
-    off_arm = int((_distance_to_segment(points, elbow, wrist) > _FOREARM_RADIUS_M).sum())
+    count = segment.count
+    left = int(round(segment.centroid[0] - int(segment.cols.sum()) / count)) - region.roi.left
+    top = int(round(segment.centroid[1] - int(segment.rows.sum()) / count)) - region.roi.top
+    near, far = _ring(intrinsics, float(segment.position[2]))
+    camera = np.array([intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy,
+                       float(region.roi.top), float(region.roi.left)])
+    contact, counted = _contact_kernel(
+        segment.rows + top, segment.cols + left, segment.depth, region.mask, region.raw_depth,
+        camera, elbow, wrist, near, far, _CONTACT_DEPTH_M, _FOREARM_RADIUS_M)
+    return contact / counted if counted else 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _contact_kernel(rows: np.ndarray, cols: np.ndarray, depths: np.ndarray, mask: np.ndarray,
+                    raw_depth: np.ndarray, camera: np.ndarray, elbow: np.ndarray,
+                    wrist: np.ndarray, near: int, far: int, contact_depth: float,
+                    forearm_radius: float):
+    """``contact_share`` compiled: (contact neighbours, counted neighbours)."""
+    fx, fy, cx, cy, top, left = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5]
+    height, width = mask.shape
+    in_hand = np.zeros((height, width), np.bool_)
+    for index in range(rows.size):
+        if 0 <= rows[index] < height and 0 <= cols[index] < width:
+            in_hand[rows[index], cols[index]] = True
+    steps = (near, -near, far, -far)
+    direction = wrist - elbow
+    length_sq = direction[0] ** 2 + direction[1] ** 2 + direction[2] ** 2
+    contact, on_forearm, total = 0, 0, 0
+    for index in range(rows.size):
+        row, col, hand_depth = rows[index], cols[index], depths[index]
+        if not (0 <= row < height and 0 <= col < width):
+            continue
+        for axis in range(2):
+            for step in steps:
+                r = row + step if axis == 0 else row
+                c = col + step if axis == 1 else col
+                if not (0 <= r < height and 0 <= c < width) or in_hand[r, c]:
+                    continue
+                total += 1
+                z = np.float64(raw_depth[r, c])
+                if not mask[r, c] or not z > 0 or abs(z - hand_depth) >= contact_depth:
+                    continue
+                x = (c + left - cx) * z / fx - elbow[0]
+                y = (r + top - cy) * z / fy - elbow[1]
+                dz = z - elbow[2]
+                along = 0.0
+                if length_sq > 0:
+                    along = (x * direction[0] + y * direction[1] + dz * direction[2]) / length_sq
+                    along = min(max(along, 0.0), 1.0)
+                qx, qy = x - along * direction[0], y - along * direction[1]
+                qz = dz - along * direction[2]
+                if qx * qx + qy * qy + qz * qz > forearm_radius * forearm_radius:
+                    contact += 1
+                else:
+                    on_forearm += 1
     # The forearm's own neighbours are neither contact nor free rim.
-    counted = near_rows.size - (z.size - off_arm)
-    return off_arm / counted if counted else 0.0
+    return contact, total - on_forearm
 
 
-def _ring(intrinsics: Intrinsics, depth_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """(8, 1) row and column offsets of the rim's neighbours for a hand at ``depth_m``."""
+def _ring(intrinsics: Intrinsics, depth_m: float) -> tuple[int, int]:
+    """The near and far steps (pixels) of the rim's neighbours for a hand at ``depth_m``."""
     pixels_per_m = intrinsics.fx / depth_m if depth_m > 0 else 0.0
-    near = max(1, int(round(_RING_M * pixels_per_m)))
-    far = max(2, int(round(2.0 * _RING_M * pixels_per_m)))
-    steps = np.array([near, -near, far, -far])
-    zeros = np.zeros(4, dtype=np.int64)
-    return (np.concatenate([steps, zeros])[:, None], np.concatenate([zeros, steps])[:, None])
+    return (max(1, int(round(_RING_M * pixels_per_m))),
+            max(2, int(round(2.0 * _RING_M * pixels_per_m))))
 
 
-def _distance_to_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """(n,) distance of each point from the segment ``start``-``end``."""
-    start = np.asarray(start, dtype=np.float64)
-    direction = np.asarray(end, dtype=np.float64) - start
-    length_sq = float(direction @ direction)
-    if length_sq <= 0.0:
-        return np.linalg.norm(points - start, axis=1)
-    along = np.clip((points - start) @ direction / length_sq, 0.0, 1.0)
-    return np.linalg.norm(points - (start + along[:, None] * direction), axis=1)
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the contact kernel now."""
+    mask = np.ones((3, 3), dtype=np.bool_)
+    depth = np.ones((3, 3), dtype=np.float32)
+    _contact_kernel(np.array([1], np.int64), np.array([1], np.int64), np.ones(1), mask, depth,
+                    np.array([100.0, 100.0, 1.0, 1.0, 0.0, 0.0]), np.zeros(3),
+                    np.array([0.1, 0.0, 0.0]), 1, 2, 0.04, 0.05)
