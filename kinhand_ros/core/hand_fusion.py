@@ -8,9 +8,10 @@ another surface (``hand_contact``) keeps a tracker not shown to be off the hand 
 its segment may hold part of that surface.
 
 The tracker's steady gap from the hand cut is measured in the arm's frame. Its part across
-the arm tells the trackers apart: a visible-centre tracker's stays within a few millimetres
-(the cut of a hand resting on a surface is off along the arm only), a palm, knuckle or
-Kinect v1 SDK hand joint's is 1.5-5 cm.
+the arm tells the trackers apart: a visible-centre tracker's stays below about 1.4 cm on the
+simulator (mostly its joint lying behind the visible surface; the cut of a hand resting on a
+surface is off along the arm only), a palm or knuckle tracker's is 1.3-3.5 cm, and the
+Kinect v1 SDK hand joint's, on real depth, 1.6-4.7 cm (median per subject-arm).
 """
 
 import math
@@ -38,8 +39,9 @@ _RELEASE_ACROSS_M = 0.01
 _ACROSS_SAMPLES = 60
 # A hand whose rim continues on another surface at its depth for this share touches it.
 _TOUCHING_SHARE = 0.3
-# While a tracker's steady gap is below this share of _OFF_CENTRE_M, its hand is cut only
-# every _CUT_EVERY TRACKED frames (enough to follow the gap, at a quarter of the cost).
+# While a tracker's steady gap is below this share of _OFF_CENTRE_M (and its part across the
+# arm below this share of _OFF_ACROSS_M), its hand is cut only every _CUT_EVERY TRACKED
+# frames (enough to follow the gap, at a quarter of the cost).
 _NEAR_OFF_CENTRE = 0.5
 _CUT_EVERY = 4
 # The lateral reach of a TRACKED hand's cut around its wrist-to-hand line: an open hand's
