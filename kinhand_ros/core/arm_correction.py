@@ -10,7 +10,8 @@ what the arm remembers between frames.
 """
 
 from dataclasses import dataclass, replace
-from typing import Optional
+from functools import partial
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -22,9 +23,10 @@ from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate,
                                         tracker_estimate)
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.hand_contact import contact_share
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
-from kinhand_ros.core.hand_fusion import fuse, off_centre, wants_cut
+from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
 from kinhand_ros.core.inferred_wrist import settle_inferred_wrist, unfreeze
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.swing_wrist import choose_wrist, learn_swing, table_trusted
@@ -151,6 +153,8 @@ class ArmCorrector:
                                      (region.roi.top, region.roi.left), intrinsics,
                                      split.threshold_m)
         work.reason = '' if work.segment is not None else 'hand_outside_image'
+        if work.hand_tracked and work.segment is not None:
+            work.contact = partial(contact_share, work.segment, region, intrinsics, elbow, wrist)
         if work.wrist_method == _KINEMATICS:
             work.arm_points = arm_points(region.raw_depth, region.mask,
                                          (region.roi.top, region.roi.left), intrinsics, elbow,
@@ -171,7 +175,7 @@ class ArmCorrector:
             direction = bent if bent is not None else axis
         points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
                             intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
-        return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, _CUT_RADIUS_M,
+        return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, TRACKED_CUT_RADIUS_M,
                         _CUT_DEPTH_BAND_M, self._config.wrist_cut_m, exclude,
                         self._config.min_hand_pixels)
 
@@ -270,22 +274,25 @@ class ArmCorrector:
         if segment is not None:
             seg_reason = self._segment_problem(segment, work.kinematic_hand, work.beside_end)
         count = segment.count if segment is not None else 0
+        # An off-centre tracker's hand is the cut, whether or not the segment is usable.
+        replaced = (off_centre(state, self._config, positions[chain.hand], work.axis,
+                               work.tracked_cut)
+                    if work.hand_tracked else None)
         if segment is not None and not seg_reason:
             found = segment.position
-            replaced = (off_centre(state, self._config, positions[chain.hand], work.axis,
-                                   work.tracked_cut)
-                        if work.hand_tracked else None)
             if replaced is not None:
                 hand = replaced
             elif work.hand_tracked:
                 hand = fuse(state, self._config, positions[chain.hand], found, work.axis,
-                            count * state.pixel_area)
+                            count * state.pixel_area, work.contact)
             else:
                 hand = estimate(found, _DEPTH_CENTROID)
             if work.all_tracked and work.wrist_method == _PASSED_THROUGH:
                 offset = float((found - work.wrist) @ work.axis)
                 if HAND_OFFSET_RANGE_M[0] <= offset <= HAND_OFFSET_RANGE_M[1]:
                     state.hand_offsets.append(offset)
+        elif replaced is not None:
+            hand = replaced
         elif work.beside_end is not None:
             # The search found no hand beyond the wrist, or one far from the followed arm's
             # end: that end still is a hand.
@@ -375,6 +382,7 @@ class _ArmWork:
     tracked_cut: Optional[HandCut] = None
     arm_points: Optional[ArmPoints] = None
     upper_frame: Optional[np.ndarray] = None
+    contact: Optional[Callable[[], float]] = None
 
 
 @dataclass(frozen=True)

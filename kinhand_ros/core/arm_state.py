@@ -51,6 +51,9 @@ class ArmState:
     tracked_frames: int = 0
     # The last TRACKED elbow bend and the tracker's last wrist (``inferred_wrist``).
     wrist_memory: WristMemory = field(default_factory=WristMemory)
+    # Whether the tracker's hand joint is shown to be another point than the visible hand
+    # centre (``hand_fusion``: set and released by its steady gap, with hysteresis).
+    hand_off_centre: bool = False
 
     def to_dict(self) -> dict:
         """What is kept across restarts, as plain values."""
