@@ -16,8 +16,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from kinhand_ros.core import kinematics
-from kinhand_ros.core.arm_following import (ArmEnd, ArmGeometry, follow_arm, on_arm,
-                                            wrist_fits_arm)
+from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm, wrist_fits_arm
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate, norm,
                                         tracker_estimate)
@@ -27,9 +26,11 @@ from kinhand_ros.core.hand_contact import contact_share
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
+from kinhand_ros.core.inferred_hand import agreed_hand
 from kinhand_ros.core.inferred_wrist import settle_inferred_wrist, unfreeze
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
-from kinhand_ros.core.swing_wrist import choose_wrist, learn_swing, table_trusted
+from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
+                                          table_trusted)
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 
 # Region B's seeds, between the elbow (0) and the kinematic hand (1).
@@ -153,6 +154,12 @@ class ArmCorrector:
                                      (region.roi.top, region.roi.left), intrinsics,
                                      split.threshold_m)
         work.reason = '' if work.segment is not None else 'hand_outside_image'
+        if (work.segment is not None and not work.hand_tracked and usable[chain.hand]
+                and usable[chain.wrist]):
+            wrist_fits = partial(self._guess_wrist_fits, work, region, intrinsics,
+                                 forearm_length)
+            work.agreed_hand = agreed_hand(region, intrinsics, tracked_hand,
+                                           work.segment.position, wrist, wrist_fits)
         if work.hand_tracked and work.segment is not None:
             work.contact = partial(contact_share, work.segment, region, intrinsics, elbow, wrist)
         if work.wrist_method == _KINEMATICS:
@@ -164,6 +171,16 @@ class ArmCorrector:
             work.tracked_cut = self._tracked_cut(region, intrinsics, elbow, wrist, tracked_hand,
                                                  axis, forearm_length, exclude)
         return work
+
+    @staticmethod
+    def _guess_wrist_fits(work: '_ArmWork', region: BodyRegion, intrinsics: Intrinsics,
+                          forearm_length: float) -> bool:
+        """Whether the tracker's own wrist lies on the arm at the forearm length."""
+        elbow = work.skeleton.positions[work.chain.elbow]
+        points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
+                            intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
+        return wrist_fits_arm(points, elbow, norm(work.wrist - elbow),
+                              work.skeleton.positions[work.chain.wrist])
 
     def _tracked_cut(self, region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
                      wrist: np.ndarray, hand: np.ndarray, axis: np.ndarray,
@@ -285,6 +302,8 @@ class ArmCorrector:
             elif work.hand_tracked:
                 hand = fuse(state, self._config, positions[chain.hand], found, work.axis,
                             count * state.pixel_area, work.contact)
+            elif work.agreed_hand is not None:
+                hand = estimate(work.agreed_hand, _DEPTH_REFINED, 'tracker_hand_agrees')
             else:
                 hand = estimate(found, _DEPTH_CENTROID)
             if work.all_tracked and work.wrist_method == _PASSED_THROUGH:
@@ -307,7 +326,9 @@ class ArmCorrector:
                           if work.beside_end is not None else None)
         if wrist_estimate is None and work.wrist_method == _KINEMATICS:
             wrist_estimate = (self._wrist_kept(work, work.arm_points)
-                              or _kinematic_wrist_off_arm(work))
+                              or kinematic_wrist_off_arm(state, work.skeleton, chain, usable,
+                                                         work.wrist, work.wrist_reason,
+                                                         work.arm_points))
         wrist_estimate = wrist_estimate or estimate(work.wrist, work.wrist_method,
                                                     work.wrist_reason)
         if hand.method == _FAILED:
@@ -329,30 +350,6 @@ class ArmCorrector:
             # The search took another body part (a torso beside a drifted wrist).
             return 'hand_off_the_arm_end'
         return ''
-
-
-def _kinematic_wrist_off_arm(work: '_ArmWork') -> Optional[JointEstimate]:
-    """The tracker's wrist where the kinematic one is no better a guess (None: it is).
-
-    Forward kinematics predicts the wrist from the upper arm alone; one that lands on no
-    pixel of the arm (a gesture the swing table never saw), or one that is only the
-    tracker's wrist rescaled (no swing-table entry), is no better than the tracker's own.
-    """
-    chain = work.chain
-    if not work.usable[chain.wrist]:
-        return None
-    if work.wrist_reason == 'no_swing_entry':
-        # Only the tracker's own wrist rescaled to the forearm: it searched the hand, but
-        # it is no better a wrist than the tracker's.
-        return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'no_swing_entry')
-    errors = work.state.table_errors
-    if len(errors) and norm(work.wrist - work.skeleton.positions[chain.wrist]) <= errors.median():
-        # The guess lies within the table's own error (on TRACKED frames) of its wrist:
-        # nothing shows it wrong.
-        return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'tracker_agrees')
-    if work.arm_points is None or on_arm(work.arm_points, work.wrist):
-        return None
-    return tracker_estimate(work.skeleton, chain.wrist, work.usable, 'kinematic_wrist_off_arm')
 
 
 @dataclass
@@ -383,6 +380,7 @@ class _ArmWork:
     arm_points: Optional[ArmPoints] = None
     upper_frame: Optional[np.ndarray] = None
     contact: Optional[Callable[[], float]] = None
+    agreed_hand: Optional[np.ndarray] = None
 
 
 @dataclass(frozen=True)

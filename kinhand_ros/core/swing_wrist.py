@@ -7,14 +7,18 @@ wrist. Its wrist replaces the tracker's only while that error is small (a period
 as the paper's walking swing); a TRACKED wrist is never replaced.
 """
 
+from typing import Optional
+
 import numpy as np
 
 from kinhand_ros.core import kinematics
-from kinhand_ros.core.arm_state import ArmState, norm
+from kinhand_ros.core.arm_following import on_arm
+from kinhand_ros.core.arm_state import ArmState, norm, tracker_estimate
 from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.hand_cut import ArmPoints
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.swing_table import SwingHalf
-from kinhand_ros.core.types import BodySkeleton, Method
+from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
 
 # Smoothing of the upper-arm angle's rate, which says which half of the swing the arm is in.
 _ALPHA_RATE_SMOOTHING = 0.5
@@ -84,6 +88,31 @@ def choose_wrist(state: ArmState, config: CorrectorConfig, chain: ArmChain,
         return elbow + forearm_length * direction, Method.KINEMATICS, 'no_swing_entry'
     return (elbow + forearm_length * upper_frame[0], Method.KINEMATICS,
             'no_swing_entry_straight_arm')
+
+
+def kinematic_wrist_off_arm(state: ArmState, skeleton: BodySkeleton, chain: ArmChain,
+                            usable: np.ndarray, wrist: np.ndarray, wrist_reason: str,
+                            arm: Optional[ArmPoints]) -> Optional[JointEstimate]:
+    """The tracker's wrist where the kinematic ``wrist`` is no better a guess (None: it is).
+
+    Forward kinematics predicts the wrist from the upper arm alone; one that lands on no
+    pixel of the ``arm`` (a gesture the swing table never saw), or one that is only the
+    tracker's wrist rescaled (no swing-table entry), is no better than the tracker's own.
+    """
+    if not usable[chain.wrist]:
+        return None
+    if wrist_reason == 'no_swing_entry':
+        # Only the tracker's own wrist rescaled to the forearm: it searched the hand, but
+        # it is no better a wrist than the tracker's.
+        return tracker_estimate(skeleton, chain.wrist, usable, 'no_swing_entry')
+    errors = state.table_errors
+    if len(errors) and norm(wrist - skeleton.positions[chain.wrist]) <= errors.median():
+        # The guess lies within the table's own error (on TRACKED frames) of its wrist:
+        # nothing shows it wrong.
+        return tracker_estimate(skeleton, chain.wrist, usable, 'tracker_agrees')
+    if arm is None or on_arm(arm, wrist):
+        return None
+    return tracker_estimate(skeleton, chain.wrist, usable, 'kinematic_wrist_off_arm')
 
 
 def _check_table(state: ArmState, config: CorrectorConfig, alpha: float, elbow: np.ndarray,

@@ -7,8 +7,9 @@ offline through the core (``evaluation.offline``) and scored as the reports are
 - TRACKED and INFERRED hands: the paper's 2 cm criterion against the visible hand centre;
 - INFERRED and TRACKED wrists (by the tracker's state of the wrist): mean 3D error.
 
-A cell is flagged where the corrected output is worse than the raw tracker's: TRACKED hands
-less accurate, INFERRED wrists' mean error larger, or INFERRED hands below 92%.
+A cell is flagged where the corrected output is worse than the raw tracker's (TRACKED or
+INFERRED hands less accurate, INFERRED wrists' mean error larger) or INFERRED hands are
+below 92%.
 
     python -m kinhand_ros.evaluation --matrix [--quick] [--out out/matrix]
 """
@@ -143,6 +144,8 @@ def flags(figures: dict[str, Any]) -> list[str]:
     wrist = figures['wrist_mm']['inferred']
     if tracked['n'] and tracked['corrected'] < tracked['raw']:
         found.append('TRACKED hands worse')
+    if inferred['n'] and inferred['corrected'] < inferred['raw']:
+        found.append('INFERRED hands worse')
     if wrist['n'] and not wrist['corrected'] <= wrist['raw']:
         found.append('INFERRED wrists worse')
     if inferred['n'] and not inferred['corrected'] >= INFERRED_HAND_TARGET:

@@ -76,9 +76,10 @@ def _correct(region: BodyRegion, skeleton: BodySkeleton):
 def test_a_hand_beside_the_body_comes_from_the_search_beyond_the_wrist():
     region, visible = _scene()
     result = _correct(region, _skeleton())
-    assert result.hand.method == Method.DEPTH_CENTROID
-    # The paper's search, not the followed arm's end ('arm_end').
-    assert result.hand.reason == ''
+    # The paper's search (here averaged with the tracker's guess, which the depth bears
+    # out: 'tracker_hand_agrees'), not the followed arm's end ('arm_end').
+    assert result.hand.method == Method.DEPTH_REFINED
+    assert result.hand.reason == 'tracker_hand_agrees'
     assert np.all(np.abs(result.hand.position - visible) <= 0.02)
     # The followed arm still places the hidden wrist: the tracker's own guess lies on it.
     assert result.wrist.reason in ('tracker_wrist_on_arm', 'wrist_on_arm')
@@ -103,3 +104,16 @@ def test_where_the_search_finds_no_hand_or_another_body_part_the_arm_end_is_the_
         assert result.hand.method == Method.DEPTH_CENTROID
         assert result.hand.reason == 'arm_end'
         assert np.all(np.abs(result.hand.position - visible) <= 0.02)
+
+
+def test_an_inferred_guess_the_depth_bears_out_is_averaged_with_the_search():
+    region, visible = _scene()
+    guess = _skeleton().positions[Joint.HAND_LEFT]
+    agreed = _correct(region, _skeleton()).hand.position
+    # The search's own hand: the same guess moved off the body (in front of the disc), where
+    # the depth does not bear it out.
+    off_body = _skeleton()
+    off_body.positions[Joint.HAND_LEFT] = guess + np.array([0.0, 0.0, -0.10])
+    searched = _correct(region, off_body)
+    assert searched.hand.reason == '' and searched.hand.method == Method.DEPTH_CENTROID
+    np.testing.assert_allclose(agreed, (guess + searched.hand.position) / 2, atol=1e-9)

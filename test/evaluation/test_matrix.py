@@ -66,6 +66,7 @@ def test_flags_name_each_way_the_correction_is_worse():
     assert matrix.flags(_figures((95, 94.9), (50, 95), (30, 30))) == ['TRACKED hands worse']
     assert matrix.flags(_figures((95, 96), (50, 95), (30, 31))) == ['INFERRED wrists worse']
     assert matrix.flags(_figures((95, 96), (50, 91.9), (30, 20))) == ['INFERRED hands < 92%']
+    assert matrix.flags(_figures((95, 96), (100, 93), (30, 20))) == ['INFERRED hands worse']
     # A missing corrected wrist mean (no output at all) is worse, never silently fine.
     assert 'INFERRED wrists worse' in matrix.flags(_figures((95, 96), (50, 95),
                                                             (30, float('nan'))))
