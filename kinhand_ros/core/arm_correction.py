@@ -29,6 +29,7 @@ from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre,
 from kinhand_ros.core.inferred_hand import agreed_hand
 from kinhand_ros.core.inferred_wrist import settle_inferred_wrist, unfreeze
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
+from kinhand_ros.core.occlusion import behind_body, hidden_guess
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
                                           table_trusted)
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -47,8 +48,7 @@ _BESIDE_END_M = 0.15
 # A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
 _MIN_HAND_DIRECTION_M = 0.015
 
-# Enum members as plain constants: looking a member up on its class costs more than the
-# arithmetic around it in the per-arm code.
+# Enum members as plain constants (a lookup on the class costs more than per-arm arithmetic).
 _TRACKED = int(TrackingState.TRACKED)
 _FAILED = Method.FAILED
 _PASSED_THROUGH = Method.PASSED_THROUGH
@@ -163,24 +163,19 @@ class ArmCorrector:
         if work.hand_tracked and work.segment is not None:
             work.contact = partial(contact_share, work.segment, region, intrinsics, elbow, wrist)
         if work.wrist_method == _KINEMATICS:
-            work.arm_points = arm_points(region.raw_depth, region.mask,
-                                         (region.roi.top, region.roi.left), intrinsics, elbow,
-                                         forearm_length + _CUT_LENGTH_M + 0.05)
+            work.arm_points = _points_around_arm(region, intrinsics, elbow, forearm_length)
         if (work.hand_tracked and work.wrist_method == _PASSED_THROUGH
                 and wants_cut(work.state, config)):
             work.tracked_cut = self._tracked_cut(region, intrinsics, elbow, wrist, tracked_hand,
                                                  axis, forearm_length, exclude)
         return work
 
-    @staticmethod
-    def _guess_wrist_fits(work: '_ArmWork', region: BodyRegion, intrinsics: Intrinsics,
+    def _guess_wrist_fits(self, work: '_ArmWork', region: BodyRegion, intrinsics: Intrinsics,
                           forearm_length: float) -> bool:
         """Whether the tracker's own wrist lies on the arm at the forearm length."""
         elbow = work.skeleton.positions[work.chain.elbow]
-        points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
-                            intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
-        return wrist_fits_arm(points, elbow, norm(work.wrist - elbow),
-                              work.skeleton.positions[work.chain.wrist])
+        points = _points_around_arm(region, intrinsics, elbow, forearm_length)
+        return self._wrist_kept(work, points) is not None
 
     def _tracked_cut(self, region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
                      wrist: np.ndarray, hand: np.ndarray, axis: np.ndarray,
@@ -190,8 +185,7 @@ class ArmCorrector:
         if norm(hand - wrist) > _MIN_HAND_DIRECTION_M:
             bent = kinematics.unit(hand - wrist)
             direction = bent if bent is not None else axis
-        points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
-                            intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
+        points = _points_around_arm(region, intrinsics, elbow, forearm_length)
         return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, TRACKED_CUT_RADIUS_M,
                         _CUT_DEPTH_BAND_M, self._config.wrist_cut_m, exclude,
                         self._config.min_hand_pixels)
@@ -223,8 +217,7 @@ class ArmCorrector:
         front = split.threshold_m if split.threshold_m is not None else np.nan
         geometry = ArmGeometry(positions[chain.shoulder], elbow, forearm_length, front,
                                other_upper)
-        points = arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
-                            intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
+        points = _points_around_arm(region, intrinsics, elbow, forearm_length)
         end = follow_arm(points, geometry, state.track.predict(stamp_s),
                          state.track.gate(stamp_s), config.min_hand_pixels)
         if end is None:
@@ -234,7 +227,9 @@ class ArmCorrector:
         # arm, but its hand is left to the paper's search, which is right more often there
         # (real depth, subjects 1-4, the same 267 samples: 32% against 7%); the end is the
         # hand only where that search finds none.
-        return None if cut is None else _DepthHand(cut, end, points, end.in_front)
+        hidden = bool(states[chain.wrist] != _TRACKED and usable[chain.wrist]
+                      and behind_body(region, intrinsics, positions[chain.wrist]))
+        return None if cut is None else _DepthHand(cut, end, points, end.in_front, hidden)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
         """Step 4's outcome for one arm, and the hand's track."""
@@ -266,7 +261,9 @@ class ArmCorrector:
         was not where the hand's track expected it)."""
         if work.skeleton.states[work.chain.wrist] == _TRACKED or not depth_hand.end.tracked:
             return None
-        return (self._wrist_kept(work, depth_hand.points)
+        forearm = norm(work.wrist - work.skeleton.positions[work.chain.elbow])
+        return ((depth_hand.wrist_hidden and hidden_guess(work.skeleton, work.chain, forearm))
+                or self._wrist_kept(work, depth_hand.points)
                 or estimate(depth_hand.end.wrist, _DEPTH_REFINED, 'wrist_on_arm'))
 
     def _wrist_kept(self, work: '_ArmWork', points: Optional[ArmPoints]
@@ -275,11 +272,9 @@ class ArmCorrector:
         length from the elbow: it is then no worse than a wrist put there (None: it is not).
         """
         chain, positions = work.chain, work.skeleton.positions
-        if points is None or not work.usable[chain.wrist]:
-            return None
         elbow = positions[chain.elbow]
-        forearm = norm(work.wrist - elbow)
-        if not wrist_fits_arm(points, elbow, forearm, positions[chain.wrist]):
+        if (points is None or not work.usable[chain.wrist] or not wrist_fits_arm(
+                points, elbow, norm(work.wrist - elbow), positions[chain.wrist])):
             return None
         return estimate(positions[chain.wrist], _TRACKER_FALLBACK, 'tracker_wrist_on_arm')
 
@@ -352,6 +347,13 @@ class ArmCorrector:
         return ''
 
 
+def _points_around_arm(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
+                       forearm_length: float) -> ArmPoints:
+    """The body's points within reach of the elbow: forearm, hand and a margin."""
+    return arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
+                      intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
+
+
 @dataclass
 class _ArmWork:
     """One arm after step 3 and its hand search: what ``_end_arm`` needs.
@@ -395,3 +397,4 @@ class _DepthHand:
     end: ArmEnd
     points: ArmPoints
     hand_usable: bool = True
+    wrist_hidden: bool = False

@@ -1,0 +1,63 @@
+"""A tracker's INFERRED wrist hidden behind the body's own surface.
+
+A wrist behind the torso (a body turned away, an arm hanging on the far side) leaves no
+arm pixels where the tracker puts it. There the missing arm is no evidence against the
+tracker's guess, and the arm followed through the depth ends on what is seen instead: the
+near half of the torso. Such a guess, at the forearm length from the TRACKED elbow, is
+kept (the simulator's crossing scene: 5 wrists 0.35 m off from the followed arm; real depth,
+UTD-MHAD subjects 1-4: the INFERRED wrist mean unchanged, 79 mm).
+"""
+
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core.body_region import BodyRegion
+from kinhand_ros.core.joints import ArmChain
+from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
+
+# The body's surface must lie this much in front of the guess (a joint lies a few
+# centimetres inside its own visible surface).
+_HIDDEN_MARGIN_M = 0.10
+# Half the side of the pixel window looked at, and the share of it that must hide the guess.
+_WINDOW_PX = 2
+_HIDDEN_SHARE = 0.6
+# A hidden guess is kept within this of the forearm length from the elbow.
+_LENGTH_TOLERANCE_M = 0.07
+HIDDEN = 'tracker_wrist_hidden'
+
+
+def behind_body(region: BodyRegion, intrinsics: Intrinsics, point: np.ndarray) -> bool:
+    """Whether most pixels around ``point``'s projection show the body well in front of it.
+
+    Args:
+        region: the body's region (``raw_depth`` in metres, 0 off the body).
+        intrinsics: the intrinsics of the grid ``region`` lies on.
+        point: (3,) camera frame, metres.
+
+    Returns:
+        True where at least 60% of a 5x5 window around the pixel is this body's surface
+        more than 10 cm nearer than ``point``; False outside the region.
+    """
+    if not np.all(np.isfinite(point)) or point[2] <= 0:
+        return False
+    u, v = intrinsics.project(point)
+    row = int(round(float(v))) - region.roi.top
+    column = int(round(float(u))) - region.roi.left
+    height, width = region.raw_depth.shape
+    if not (0 <= row < height and 0 <= column < width):
+        return False
+    window = region.raw_depth[max(0, row - _WINDOW_PX):row + _WINDOW_PX + 1,
+                              max(0, column - _WINDOW_PX):column + _WINDOW_PX + 1]
+    nearer = (window > 0) & (window < point[2] - _HIDDEN_MARGIN_M)
+    return bool(np.count_nonzero(nearer) >= _HIDDEN_SHARE * window.size)
+
+
+def hidden_guess(skeleton: BodySkeleton, chain: ArmChain,
+                 forearm_m: float) -> Optional[JointEstimate]:
+    """The tracker's hidden wrist, where it lies at the forearm length (None: it does not)."""
+    guess = skeleton.positions[chain.wrist]
+    length = float(np.linalg.norm(guess - skeleton.positions[chain.elbow]))
+    if not abs(length - forearm_m) <= _LENGTH_TOLERANCE_M:
+        return None
+    return JointEstimate(guess.copy(), Method.TRACKER_FALLBACK, HIDDEN)

@@ -1,0 +1,43 @@
+"""Tests of core/occlusion.py: a tracker's wrist hidden behind the body's own surface."""
+
+import numpy as np
+
+from kinhand_ros.core.body_region import BodyRegion, Roi
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
+from kinhand_ros.core.occlusion import HIDDEN, behind_body, hidden_guess
+from kinhand_ros.core.types import BodySkeleton, Intrinsics, Method
+
+INTRINSICS = Intrinsics(365.0, 365.0, 256.0, 212.0, 512, 424)
+ROI = Roi(150, 200, 270, 320)
+ARM = ARMS[Side.LEFT]
+GUESS = np.array([0.05, 0.02, 2.40])
+
+
+def region(surface_m: float) -> BodyRegion:
+    shape = (ROI.bottom - ROI.top, ROI.right - ROI.left)
+    raw = np.full(shape, surface_m, dtype=np.float32)
+    return BodyRegion(ROI, raw > 0, raw.copy(), 'body_index', raw)
+
+
+def test_a_guess_behind_the_torso_is_hidden():
+    assert behind_body(region(2.20), INTRINSICS, GUESS)
+
+
+def test_a_guess_on_or_just_inside_the_surface_or_off_the_body_is_not():
+    for surface_m in (2.38, 2.31, 0.0):
+        assert not behind_body(region(surface_m), INTRINSICS, GUESS), surface_m
+    assert not behind_body(region(2.20), INTRINSICS, np.array([1.5, 0.0, 2.4]))
+    assert not behind_body(region(2.20), INTRINSICS, np.array([np.nan, 0.0, 2.4]))
+
+
+def test_a_hidden_guess_is_kept_only_at_the_forearm_length():
+    positions = np.zeros((JOINT_COUNT, 3))
+    positions[ARM.elbow] = GUESS + [0.0, -0.26, 0.0]
+    positions[ARM.wrist] = GUESS
+    skeleton = BodySkeleton(1, positions, np.full(JOINT_COUNT, int(TrackingState.INFERRED),
+                                                  dtype=np.uint8))
+    kept = hidden_guess(skeleton, ARM, 0.25)
+    assert kept is not None and kept.method == Method.TRACKER_FALLBACK and kept.reason == HIDDEN
+    np.testing.assert_allclose(kept.position, GUESS)
+    assert hidden_guess(skeleton, ARM, 0.15) is None
+    assert hidden_guess(skeleton, ARM, 0.40) is None
