@@ -15,14 +15,14 @@ from typing import Callable, Optional
 import numpy as np
 
 from kinhand_ros.core.body_region import BodyRegion
+from kinhand_ros.core.occlusion import depth_around
 from kinhand_ros.core.types import Intrinsics
 
 # The visible surface lies this far in front of the hand joint at most (a hand is 3-5 cm
 # thick) and not behind it by more than the depth noise.
 _SURFACE_IN_FRONT_M = 0.04
 _SURFACE_BEHIND_M = 0.015
-# Half the side of the pixel window, and the share of it that must show that surface.
-_WINDOW_PX = 2
+# The share of the pixel window (``occlusion.depth_around``) that must show that surface.
 _SURFACE_SHARE = 0.6
 # A hand joint lies at most this far from its wrist.
 _HAND_REACH_M = 0.2
@@ -74,14 +74,9 @@ def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
         return False
     if float(np.linalg.norm(guess - wrist)) > _HAND_REACH_M:
         return False
-    u, v = intrinsics.project(guess)
-    row = int(round(float(v))) - region.roi.top
-    column = int(round(float(u))) - region.roi.left
-    height, width = region.raw_depth.shape
-    if not (0 <= row < height and 0 <= column < width):
+    window = depth_around(region, intrinsics, guess)
+    if window is None:
         return False
-    window = region.raw_depth[max(0, row - _WINDOW_PX):row + _WINDOW_PX + 1,
-                              max(0, column - _WINDOW_PX):column + _WINDOW_PX + 1]
     surface = ((window > 0) & (window >= guess[2] - _SURFACE_IN_FRONT_M)
                & (window <= guess[2] + _SURFACE_BEHIND_M))
     return bool(np.count_nonzero(surface) >= _SURFACE_SHARE * window.size)

@@ -27,6 +27,26 @@ _LENGTH_TOLERANCE_M = 0.07
 HIDDEN = 'tracker_wrist_hidden'
 
 
+def depth_around(region: BodyRegion, intrinsics: Intrinsics,
+                 point: np.ndarray) -> Optional[np.ndarray]:
+    """The body's raw depth (metres, 0 off the body) in a 5x5 window around ``point``'s pixel.
+
+    Returns:
+        The window (clipped at the region's edges), or None where ``point`` is not finite,
+        not in front of the camera or projects outside the region.
+    """
+    if not np.all(np.isfinite(point)) or point[2] <= 0:
+        return None
+    u, v = intrinsics.project(point)
+    row = int(round(float(v))) - region.roi.top
+    column = int(round(float(u))) - region.roi.left
+    height, width = region.raw_depth.shape
+    if not (0 <= row < height and 0 <= column < width):
+        return None
+    return region.raw_depth[max(0, row - _WINDOW_PX):row + _WINDOW_PX + 1,
+                            max(0, column - _WINDOW_PX):column + _WINDOW_PX + 1]
+
+
 def behind_body(region: BodyRegion, intrinsics: Intrinsics, point: np.ndarray) -> bool:
     """Whether most pixels around ``point``'s projection show the body well in front of it.
 
@@ -39,16 +59,9 @@ def behind_body(region: BodyRegion, intrinsics: Intrinsics, point: np.ndarray) -
         True where at least 60% of a 5x5 window around the pixel is this body's surface
         more than 10 cm nearer than ``point``; False outside the region.
     """
-    if not np.all(np.isfinite(point)) or point[2] <= 0:
+    window = depth_around(region, intrinsics, point)
+    if window is None:
         return False
-    u, v = intrinsics.project(point)
-    row = int(round(float(v))) - region.roi.top
-    column = int(round(float(u))) - region.roi.left
-    height, width = region.raw_depth.shape
-    if not (0 <= row < height and 0 <= column < width):
-        return False
-    window = region.raw_depth[max(0, row - _WINDOW_PX):row + _WINDOW_PX + 1,
-                              max(0, column - _WINDOW_PX):column + _WINDOW_PX + 1]
     nearer = (window > 0) & (window < point[2] - _HIDDEN_MARGIN_M)
     return bool(np.count_nonzero(nearer) >= _HIDDEN_SHARE * window.size)
 
