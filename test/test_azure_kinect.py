@@ -8,10 +8,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kinhand_ros.azure_kinect import (BODY_COLOUR_PALETTE, JOINT_TABLE, JOINT_WEIGHTS,
-                                      AzureKinectConfig, ConversionStats, K4abtJoint,
-                                      MarkerFrame, bodies_from_markers, body_index_ids,
+from kinhand_ros.azure_kinect import (AzureKinectConfig, ConversionStats, MarkerFrame,
+                                      bodies_from_markers, body_index_ids,
                                       confidence_from_colours)
+from kinhand_ros.azure_kinect_joints import (BODY_COLOUR_PALETTE, JOINT_TABLE, JOINT_WEIGHTS,
+                                             K4abtJoint)
 from kinhand_ros.conversions import marker_frame_from_msg
 from kinhand_ros.core.config import validate_value
 from kinhand_ros.core.joints import JOINT_COUNT, Joint, TrackingState
