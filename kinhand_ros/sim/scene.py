@@ -265,41 +265,8 @@ def generate(config: SceneConfig, labels: bool = False,
         owner_part = np.where(scene.owner >= 0, parts[np.maximum(scene.owner, 0)], -1)
         warmup = t < config.warmup_s
 
-        skeletons, truths, index_ids = [], {}, {}
-        for other in others:
-            other.skeletons = []
-        for plan, body in zip(plans, poses):
-            mine = np.nonzero(slots == plan.slot)[0]
-            core = [int(i) for i in mine if Part(parts[i]) in CORE_PARTS]
-            hands = {}
-            for side in Side:
-                hand_index = int(mine[parts[mine] == HAND_PART[side]][0])
-                hands[side] = _hand_view(scene, grid, hand_index, core,
-                                         body.joints[ARMS[side].hand])
-            pixels = int((owner_slot == plan.slot).sum())
-            spine_uv = intrinsics.project(body.joints[Joint.SPINE_MID])
-            needed = KEEP_BODY_PIXELS if plan.body_id in tracked else MIN_BODY_PIXELS
-            reported = bool(pixels >= needed and 0 <= spine_uv[0] < intrinsics.width
-                            and 0 <= spine_uv[1] < intrinsics.height)
-            if reported:
-                view = BodyView(body.joints, _joint_visible(body.joints, plan.slot, scene, slots,
-                                                            grid), hands)
-                positions, states = tracker.observe(plan.body_id, view, warmup)
-                skeletons.append(BodySkeleton(plan.body_id, positions, states))
-                for other in others:
-                    other.skeletons.append(BodySkeleton(plan.body_id, *other.tracker.observe(
-                        plan.body_id, view, warmup)))
-                index_ids[plan.slot] = plan.body_id
-                tracked.add(plan.body_id)
-            else:
-                for forgetting in (tracker, *(other.tracker for other in others)):
-                    forgetting.forget(plan.body_id)
-                tracked.discard(plan.body_id)
-            truths[plan.body_id] = BodyTruth(plan.body_id, plan.slot, body.joints, {
-                side: HandTruth(view.visible_centre, view.visible_pixels,
-                                view.visible_pixels == 0, body.joints[ARMS[side].hand].copy(),
-                                body.joints[ARMS[side].wrist].copy(), view.front_overlap)
-                for side, view in hands.items()}, reported)
+        skeletons, truths, index_ids = _observe_bodies(
+            plans, poses, scene, slots, parts, owner_slot, grid, tracker, others, tracked, warmup)
 
         body_mask = owner_slot != NO_BODY
         head_tops = _hair(owner_slot, owner_part, plans, poses, intrinsics)
@@ -318,6 +285,56 @@ def generate(config: SceneConfig, labels: bool = False,
                                for other in others)
         yield SimFrame(frame, FrameTruth(stamp_ns, index, warmup, truths), label_map,
                        variant_frames)
+
+
+def _observe_bodies(plans: list[BodyPlan], poses: list, scene: Render, slots: np.ndarray,
+                    parts: np.ndarray, owner_slot: np.ndarray, grid: RayGrid,
+                    tracker: KinectTracker, others: list['_Variant'], tracked: set[int],
+                    warmup: bool) -> tuple[list[BodySkeleton], dict, dict]:
+    """Each body's hands as seen, the tracker's skeletons of the bodies it reports, the truth.
+
+    Updates ``tracked`` (the bodies reported last frame) and each variant's ``skeletons``.
+
+    Returns:
+        (skeletons, truths by body id, body index value -> body id).
+    """
+    intrinsics = grid.intrinsics
+    skeletons, truths, index_ids = [], {}, {}
+    for other in others:
+        other.skeletons = []
+    for plan, body in zip(plans, poses):
+        mine = np.nonzero(slots == plan.slot)[0]
+        core = [int(i) for i in mine if Part(parts[i]) in CORE_PARTS]
+        hands = {}
+        for side in Side:
+            hand_index = int(mine[parts[mine] == HAND_PART[side]][0])
+            hands[side] = _hand_view(scene, grid, hand_index, core,
+                                     body.joints[ARMS[side].hand])
+        pixels = int((owner_slot == plan.slot).sum())
+        spine_uv = intrinsics.project(body.joints[Joint.SPINE_MID])
+        needed = KEEP_BODY_PIXELS if plan.body_id in tracked else MIN_BODY_PIXELS
+        reported = bool(pixels >= needed and 0 <= spine_uv[0] < intrinsics.width
+                        and 0 <= spine_uv[1] < intrinsics.height)
+        if reported:
+            view = BodyView(body.joints, _joint_visible(body.joints, plan.slot, scene, slots,
+                                                        grid), hands)
+            positions, states = tracker.observe(plan.body_id, view, warmup)
+            skeletons.append(BodySkeleton(plan.body_id, positions, states))
+            for other in others:
+                other.skeletons.append(BodySkeleton(plan.body_id, *other.tracker.observe(
+                    plan.body_id, view, warmup)))
+            index_ids[plan.slot] = plan.body_id
+            tracked.add(plan.body_id)
+        else:
+            for forgetting in (tracker, *(other.tracker for other in others)):
+                forgetting.forget(plan.body_id)
+            tracked.discard(plan.body_id)
+        truths[plan.body_id] = BodyTruth(plan.body_id, plan.slot, body.joints, {
+            side: HandTruth(view.visible_centre, view.visible_pixels,
+                            view.visible_pixels == 0, body.joints[ARMS[side].hand].copy(),
+                            body.joints[ARMS[side].wrist].copy(), view.front_overlap)
+            for side, view in hands.items()}, reported)
+    return skeletons, truths, index_ids
 
 
 def _hair(owner_slot: np.ndarray, owner_part: np.ndarray, plans: list[BodyPlan],

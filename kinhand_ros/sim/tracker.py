@@ -154,22 +154,7 @@ class KinectTracker:
             arm = ARMS[side]
             hand = view.hands[side]
             inferred = (not warmup) and self._hand_inferred(state, side, hand)
-            if inferred and not state.inferred[side]:
-                if draws[index, 0] < SMALL_PULL_PROB:
-                    low, high = SMALL_PULL_M
-                else:
-                    anchor = _closest_on_segment(view.joints[arm.hand], *spine)
-                    reach = float(np.linalg.norm(anchor - view.joints[arm.hand]))
-                    low, high = LARGE_PULL[0] * reach, LARGE_PULL[1] * reach
-                state.pull_target[side] = low + (high - low) * draws[index, 1]
-                state.pull_level[side] = 0.0
-            state.inferred[side] = inferred
-            if inferred and cfg.tracker_pull:
-                state.pull_level[side] += self._pull_rate * (
-                    state.pull_target[side] - state.pull_level[side])
-            else:
-                state.pull_level[side] = 0.0
-            level = state.pull_level[side]
+            level = self._pull(state, side, inferred, draws[index], view.joints[arm.hand], spine)
 
             self._place_hand(positions, view, side)
             hand_sigma = cfg.hand_noise_m * _distance_gain(np.array(view.joints[arm.hand, 2]))
@@ -191,6 +176,30 @@ class KinectTracker:
         if cfg.tracker_inferred_model == 'freeze':
             self._freeze(state, positions)
         return positions, states
+
+    def _pull(self, state: _BodyState, side: Side, inferred: bool, draws: np.ndarray,
+              hand: np.ndarray, spine: tuple[np.ndarray, np.ndarray]) -> float:
+        """The INFERRED hand's pull toward the spine this frame (0 while it is TRACKED).
+
+        An INFERRED episode draws its pull's target when it begins (small, or a share of
+        the hand's reach to the spine); the pull then rises toward it frame by frame.
+        """
+        if inferred and not state.inferred[side]:
+            if draws[0] < SMALL_PULL_PROB:
+                low, high = SMALL_PULL_M
+            else:
+                anchor = _closest_on_segment(hand, *spine)
+                reach = float(np.linalg.norm(anchor - hand))
+                low, high = LARGE_PULL[0] * reach, LARGE_PULL[1] * reach
+            state.pull_target[side] = low + (high - low) * draws[1]
+            state.pull_level[side] = 0.0
+        state.inferred[side] = inferred
+        if inferred and self._cfg.tracker_pull:
+            state.pull_level[side] += self._pull_rate * (
+                state.pull_target[side] - state.pull_level[side])
+        else:
+            state.pull_level[side] = 0.0
+        return state.pull_level[side]
 
     def _place_hand(self, positions: np.ndarray, view: BodyView, side: Side) -> None:
         """Put the hand joint where the tracker's hand model says (before noise)."""
