@@ -20,6 +20,7 @@ from typing import Any, Callable, Iterator, Optional
 import numpy as np
 import yaml
 from rosbags.rosbag2 import Reader
+from rosbags.typesys.store import Typestore
 
 from kinhand_ros import conversions
 from kinhand_ros.bag_io import BagWriter, read_messages
@@ -233,15 +234,8 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
             writer = BagWriter(out_path, version=9)
             writer.open()
         try:
-            copies, outputs = {}, {}
-            if writer is not None:
-                for connection in reader.connections if copy_inputs else ():
-                    copies[connection.id] = writer.add_connection(
-                        connection.topic, connection.msgtype, msgdef=connection.msgdef.data,
-                        rihs01=connection.digest)
-                for name, msgtype in OUTPUT_TYPES.items():
-                    outputs[topics.output(name)] = writer.add_connection(
-                        topics.output(name), msgtype, typestore=store)
+            copies, outputs = ({}, {}) if writer is None else _output_connections(
+                reader, writer, topics, store, copy_inputs)
             # rosbags decodes images straight into numpy arrays, much faster than rclpy; the
             # conversions module reads either kind of message. read_messages hands out views
             # of the bag's chunks, so neither the decoding nor the copy into the output bag
@@ -270,6 +264,20 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
                 writer.close()
     result.elapsed_s = time.perf_counter() - started
     return result
+
+
+def _output_connections(reader: Reader, writer: BagWriter, topics: Topics, store: Typestore,
+                        copy_inputs: bool) -> tuple[dict, dict]:
+    """The output bag's connections: (input connection id -> its copy, output topic -> one)."""
+    copies, outputs = {}, {}
+    for connection in reader.connections if copy_inputs else ():
+        copies[connection.id] = writer.add_connection(
+            connection.topic, connection.msgtype, msgdef=connection.msgdef.data,
+            rihs01=connection.digest)
+    for name, msgtype in OUTPUT_TYPES.items():
+        outputs[topics.output(name)] = writer.add_connection(
+            topics.output(name), msgtype, typestore=store)
+    return copies, outputs
 
 
 def main(argv: Optional[list[str]] = None) -> int:
