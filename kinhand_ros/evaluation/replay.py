@@ -14,7 +14,7 @@ import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -212,25 +212,9 @@ def replay_bag(bag_path: Path, speed: float = 1.0, ros_args: Sequence[str] = (),
         # Matched on this side does not mean matched on the node's side yet: the first
         # best-effort samples sent right now could still be lost. Let discovery settle.
         spin_until(executor, time.monotonic() + SETTLE_S)
-        start_wall = time.monotonic()
-        first_stamp = messages[0][1] if messages else 0
-        done_frames = 0
-        for index, (topic, stamp, raw) in enumerate(messages):
-            due = start_wall + (stamp - first_stamp) / 1e9 / speed
-            spin_until(executor, due)
-            collector.publishers[topic].publish(raw)
-            if topic == SKELETON_TOPIC:
-                header_stamp = _skeleton_stamp(raw)
-                next_is_same = (index + 1 < len(messages) and messages[index + 1][0] == topic
-                                and messages[index + 1][1] == stamp)
-                if not next_is_same:
-                    collector.publish_time[header_stamp] = time.monotonic()
-                    done_frames += 1
-                    if progress is not None:
-                        progress(done_frames, len(skeleton_stamps))
-            if process.poll() is not None:
-                raise RuntimeError(f'the corrector node exited with {process.returncode}')
-        result.frames_published = done_frames
+        result.frames_published = _publish_paced(
+            executor, collector, messages, speed, process,
+            lambda done: progress(done, len(skeleton_stamps)) if progress else None)
         collector.last_output = time.monotonic()
         spin_until(executor, time.monotonic() + 60.0,
                    lambda: time.monotonic() - collector.last_output > drain_timeout_s)
@@ -244,6 +228,38 @@ def replay_bag(bag_path: Path, speed: float = 1.0, ros_args: Sequence[str] = (),
         result.node_returncode, stderr = stop_node(process)
         result.node_stderr = stderr[-4000:]
     return result
+
+
+def _publish_paced(executor: SingleThreadedExecutor, collector: '_Collector',
+                   messages: list[tuple[str, int, bytes]], speed: float,
+                   process: subprocess.Popen,
+                   progress: Callable[[int], Any]) -> int:
+    """Publish the bag's messages at their recorded pace; return the frames published.
+
+    A frame is its skeleton message (the last of several with one stamp); its publish time
+    is kept for the latency.
+
+    Raises:
+        RuntimeError: the node died.
+    """
+    start_wall = time.monotonic()
+    first_stamp = messages[0][1] if messages else 0
+    done_frames = 0
+    for index, (topic, stamp, raw) in enumerate(messages):
+        due = start_wall + (stamp - first_stamp) / 1e9 / speed
+        spin_until(executor, due)
+        collector.publishers[topic].publish(raw)
+        if topic == SKELETON_TOPIC:
+            header_stamp = _skeleton_stamp(raw)
+            next_is_same = (index + 1 < len(messages) and messages[index + 1][0] == topic
+                            and messages[index + 1][1] == stamp)
+            if not next_is_same:
+                collector.publish_time[header_stamp] = time.monotonic()
+                done_frames += 1
+                progress(done_frames)
+        if process.poll() is not None:
+            raise RuntimeError(f'the corrector node exited with {process.returncode}')
+    return done_frames
 
 
 def _skeleton_stamp(raw: bytes) -> int:
