@@ -168,14 +168,12 @@ def plot(truth: TruthArrays, outputs: OutputTable, path: pathlib.Path,
     import matplotlib
     matplotlib.use('Agg')
     from matplotlib import pyplot
-    from matplotlib.patches import Patch
 
     if bodies is None:
         bodies = [int(np.argmax(truth.reported.sum(axis=0)))]
     hands = [(b, s) for b in bodies for s in range(len(SIDES))]
     figure, axes = pyplot.subplots(3 * len(hands), 1, figsize=(11, 2.1 * 3 * len(hands)),
                                    sharex=True, squeeze=False)
-    frames = np.arange(truth.n_frames)
     for row, (body, s) in enumerate(hands):
         side = SIDES[s]
         hand_joint = ARMS[side].hand
@@ -185,29 +183,7 @@ def plot(truth: TruthArrays, outputs: OutputTable, path: pathlib.Path,
         series = ((truth.hand_centre[:, body, s], 'black', 1.6, 'truth (visible hand centre)'),
                   (raw, 'tab:red', 1.0, 'raw tracker'),
                   (outputs.hand[:, body, s], 'tab:blue', 1.0, label))
-        for offset, (axis, name) in enumerate(((2, 'Z'), (1, 'Y'))):
-            ax = axes[3 * row + offset, 0]
-            _shade(ax, truth, body, state)
-            for values, colour, width, name_ in series:
-                ax.plot(frames, values[:, axis], color=colour, lw=width, label=name_)
-            ax.set_ylabel(f'{side.value} hand {name} (m)')
-            if name == 'Y':
-                ax.invert_yaxis()
-            if row == 0 and offset == 0:
-                handles, _ = ax.get_legend_handles_labels()
-                handles += [Patch(color='tab:orange', alpha=0.25, label='INFERRED'),
-                            Patch(color='tab:green', alpha=0.12, label='warm-up (TRACKED)'),
-                            Patch(color='grey', alpha=0.3, label='not reported')]
-                ax.legend(handles=handles, loc='upper right', fontsize=7, ncol=3)
-        ax = axes[3 * row + 2, 0]
-        _shade(ax, truth, body, state)
-        with np.errstate(invalid='ignore'):
-            for values, colour, width, name_ in series[1:]:
-                error = np.abs(values - truth.hand_centre[:, body, s]).max(axis=1)
-                ax.plot(frames, np.minimum(error, 0.15), color=colour, lw=width)
-        ax.axhline(metrics.TOLERANCE_M, color='black', ls='--', lw=0.8)
-        ax.set_ylim(0.0, 0.15)
-        ax.set_ylabel(f'{side.value} max axis\nerror (m)')
+        _plot_hand(axes[3 * row:3 * row + 3, 0], truth, body, s, state, series, row == 0)
     axes[-1, 0].set_xlabel(f'frame ({truth.config.fps:g} Hz)')
     body_ids = ', '.join(str(int(truth.body_ids[b])) for b in bodies)
     figure.suptitle(f'Hand position per frame (body {body_ids}); optical frame, y down; '
@@ -216,6 +192,38 @@ def plot(truth: TruthArrays, outputs: OutputTable, path: pathlib.Path,
     figure.savefig(path, dpi=80)
     pyplot.close(figure)
     return pathlib.Path(path)
+
+
+def _plot_hand(axes: np.ndarray, truth: TruthArrays, body: int, s: int, state: np.ndarray,
+               series: tuple, legend: bool) -> None:
+    """One hand's three panels: Z, Y (each series against the truth) and the paper's error."""
+    from matplotlib.patches import Patch
+
+    side = SIDES[s]
+    frames = np.arange(truth.n_frames)
+    for offset, (axis, name) in enumerate(((2, 'Z'), (1, 'Y'))):
+        ax = axes[offset]
+        _shade(ax, truth, body, state)
+        for values, colour, width, name_ in series:
+            ax.plot(frames, values[:, axis], color=colour, lw=width, label=name_)
+        ax.set_ylabel(f'{side.value} hand {name} (m)')
+        if name == 'Y':
+            ax.invert_yaxis()
+        if legend and offset == 0:
+            handles, _ = ax.get_legend_handles_labels()
+            handles += [Patch(color='tab:orange', alpha=0.25, label='INFERRED'),
+                        Patch(color='tab:green', alpha=0.12, label='warm-up (TRACKED)'),
+                        Patch(color='grey', alpha=0.3, label='not reported')]
+            ax.legend(handles=handles, loc='upper right', fontsize=7, ncol=3)
+    ax = axes[2]
+    _shade(ax, truth, body, state)
+    with np.errstate(invalid='ignore'):
+        for values, colour, width, name_ in series[1:]:
+            error = np.abs(values - truth.hand_centre[:, body, s]).max(axis=1)
+            ax.plot(frames, np.minimum(error, 0.15), color=colour, lw=width)
+    ax.axhline(metrics.TOLERANCE_M, color='black', ls='--', lw=0.8)
+    ax.set_ylim(0.0, 0.15)
+    ax.set_ylabel(f'{side.value} max axis\nerror (m)')
 
 
 def make_report(truth: TruthArrays, outputs: OutputTable, out_dir: pathlib.Path,
@@ -233,4 +241,3 @@ def make_report(truth: TruthArrays, outputs: OutputTable, out_dir: pathlib.Path,
     write_json(figures, out_dir / JSON_FILE)
     plot(truth, outputs, out_dir / PLOT_FILE, label=label)
     return figures, format_tables(figures, label)
-
