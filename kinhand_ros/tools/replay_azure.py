@@ -281,6 +281,22 @@ def _parse(argv: Sequence[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def _publish_depth(item: RecordedArray, args: argparse.Namespace, depth_pub: Any, info_pub: Any,
+                   index_pub: Any) -> None:
+    """Render and publish the synthetic depth (and body index) of one recorded array."""
+    bodies, _ = bodies_from_markers(marker_frame_from_msg(item.msg))
+    stamp_ns = bodies[0].stamp_ns if bodies else item.bag_time_ns
+    frame_id = bodies[0].frame_id if bodies else ''
+    intrinsics = DEPTH_MODES[args.depth_mode]
+    depth, index = render_depth(bodies, intrinsics)
+    depth_msg, info_msg, index_msg = depth_messages(
+        stamp_ns, frame_id, depth, index, args.depth_unit, intrinsics)
+    depth_pub.publish(depth_msg)
+    info_pub.publish(info_msg)
+    if index_pub is not None:
+        index_pub.publish(index_msg)
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Replay the bag; returns 0, or 1 when the bag has no usable MarkerArray topic."""
     import rclpy
@@ -328,17 +344,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             while time.monotonic() < due:
                 time.sleep(min(0.01, max(due - time.monotonic(), 0.0)))
             if depth_pub is not None:
-                bodies, _ = bodies_from_markers(marker_frame_from_msg(item.msg))
-                stamp_ns = bodies[0].stamp_ns if bodies else item.bag_time_ns
-                frame_id = bodies[0].frame_id if bodies else ''
-                intrinsics = DEPTH_MODES[args.depth_mode]
-                depth, index = render_depth(bodies, intrinsics)
-                depth_msg, info_msg, index_msg = depth_messages(
-                    stamp_ns, frame_id, depth, index, args.depth_unit, intrinsics)
-                depth_pub.publish(depth_msg)
-                info_pub.publish(info_msg)
-                if index_pub is not None:
-                    index_pub.publish(index_msg)
+                _publish_depth(item, args, depth_pub, info_pub, index_pub)
             markers_pub.publish(to_ros2_cdr(item.msg))
             published += 1
         time.sleep(0.5)  # let the last messages leave before the publishers go
