@@ -236,12 +236,9 @@ def correct_bag(in_path: Path, out_path: Optional[Path] = None,
         try:
             copies, outputs = ({}, {}) if writer is None else _output_connections(
                 reader, writer, topics, store, copy_inputs)
-            # rosbags decodes images straight into numpy arrays, much faster than rclpy; the
-            # conversions module reads either kind of message. read_messages hands out views
-            # of the bag's chunks, so neither the decoding nor the copy into the output bag
-            # copies the images (conversions makes the core's own copy).
-            wanted = {connection.id for connection in reader.connections
-                      if connection.topic in inputs}
+            # rosbags decodes images into numpy views of the bag's chunks (much faster than
+            # rclpy; conversions reads both and makes the core's own copy).
+            wanted = {conn.id for conn in reader.connections if conn.topic in inputs}
             last_time = 0
             for connection, log_time, raw in read_messages(reader):
                 last_time = log_time

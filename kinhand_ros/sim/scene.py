@@ -273,18 +273,23 @@ def generate(config: SceneConfig, labels: bool = False,
         depth = apply_sensor(scene.depth, radial, body_mask, head_tops, scene.floor_incidence,
                              config, sensor_rng)
         frame = _frame(stamp_ns, depth, owner_slot, index_ids, skeletons, intrinsics)
-        label_map = None
-        if labels:
-            label_map = np.where(scene.owner >= 0, owner_slot * PARTS_PER_BODY + owner_part,
-                                 -1).astype(np.int16)
-        variant_frames = tuple(_frame(stamp_ns, depth if other.sensor_rng is None else
-                                      apply_sensor(scene.depth, radial, body_mask, head_tops,
-                                                   scene.floor_incidence, other.config,
-                                                   other.sensor_rng),
-                                      owner_slot, index_ids, other.skeletons, intrinsics)
+        label_map = (np.where(scene.owner >= 0, owner_slot * PARTS_PER_BODY + owner_part,
+                              -1).astype(np.int16) if labels else None)
+        variant_frames = tuple(_variant_frame(other, stamp_ns, depth, scene, radial, body_mask,
+                                              head_tops, owner_slot, index_ids, intrinsics)
                                for other in others)
         yield SimFrame(frame, FrameTruth(stamp_ns, index, warmup, truths), label_map,
                        variant_frames)
+
+
+def _variant_frame(other: '_Variant', stamp_ns: int, depth: np.ndarray, scene: Render,
+                   radial: np.ndarray, body_mask: np.ndarray, head_tops: np.ndarray,
+                   owner_slot: np.ndarray, index_ids: dict, intrinsics: Intrinsics) -> Frame:
+    """A variant's frame: its own skeletons, and its own sensor's depth where it has one."""
+    if other.sensor_rng is not None:
+        depth = apply_sensor(scene.depth, radial, body_mask, head_tops, scene.floor_incidence,
+                             other.config, other.sensor_rng)
+    return _frame(stamp_ns, depth, owner_slot, index_ids, other.skeletons, intrinsics)
 
 
 def _observe_bodies(plans: list[BodyPlan], poses: list, scene: Render, slots: np.ndarray,
