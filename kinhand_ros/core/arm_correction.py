@@ -223,12 +223,12 @@ class ArmCorrector:
         if end is None:
             return None
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
+        hidden = bool(states[chain.wrist] != _TRACKED and usable[chain.wrist]
+                      and behind_body(region, intrinsics, positions[chain.wrist]))
         # An end beside the body (not in front of it) still places a hidden wrist on the
         # arm, but its hand is left to the paper's search, which is right more often there
         # (real depth, subjects 1-4, the same 267 samples: 32% against 7%); the end is the
         # hand only where that search finds none.
-        hidden = bool(states[chain.wrist] != _TRACKED and usable[chain.wrist]
-                      and behind_body(region, intrinsics, positions[chain.wrist]))
         return None if cut is None else _DepthHand(cut, end, points, end.in_front, hidden)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
