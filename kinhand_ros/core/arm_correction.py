@@ -126,7 +126,8 @@ class ArmCorrector:
         hand_tracked = bool(skeleton.states[chain.hand] == _TRACKED and usable[chain.hand])
         work = _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
                         kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s,
-                        upper_frame=upper_frame, beside_end=depth_hand)
+                        upper_frame=upper_frame, beside_end=depth_hand,
+                        arm_points=None if depth_hand is None else depth_hand.points)
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
     def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
@@ -162,7 +163,7 @@ class ArmCorrector:
                                            work.segment.position, wrist, wrist_fits)
         if work.hand_tracked and work.segment is not None:
             work.contact = partial(contact_share, work.segment, region, intrinsics, elbow, wrist)
-        if work.wrist_method == _KINEMATICS:
+        if work.wrist_method == _KINEMATICS and work.arm_points is None:
             work.arm_points = _points_around_arm(region, intrinsics, elbow, forearm_length)
         if (work.hand_tracked and work.wrist_method == _PASSED_THROUGH
                 and wants_cut(work.state, config)):
@@ -173,9 +174,10 @@ class ArmCorrector:
     def _guess_wrist_fits(self, work: '_ArmWork', region: BodyRegion, intrinsics: Intrinsics,
                           forearm_length: float) -> bool:
         """Whether the tracker's own wrist lies on the arm at the forearm length."""
-        elbow = work.skeleton.positions[work.chain.elbow]
-        points = _points_around_arm(region, intrinsics, elbow, forearm_length)
-        return self._wrist_kept(work, points) is not None
+        if work.arm_points is None:   # gathered once per arm and frame, kept for the wrist
+            work.arm_points = _points_around_arm(
+                region, intrinsics, work.skeleton.positions[work.chain.elbow], forearm_length)
+        return self._wrist_kept(work, work.arm_points) is not None
 
     def _tracked_cut(self, region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
                      wrist: np.ndarray, hand: np.ndarray, axis: np.ndarray,
@@ -387,11 +389,9 @@ class _ArmWork:
 
 @dataclass(frozen=True)
 class _DepthHand:
-    """The hand cut beyond the wrist of the followed arm, and the arm's end.
-
-    ``hand_usable`` is False for an end beside the body: its wrist is used, and its hand
-    only where the paper's search finds none.
-    """
+    """The hand cut beyond the followed arm's wrist, and the arm's end; ``hand_usable`` is
+    False for an end beside the body (its wrist is used, its hand only where the paper's
+    search finds none), ``wrist_hidden`` where the tracker's wrist lies behind the body."""
 
     cut: HandCut
     end: ArmEnd
