@@ -152,10 +152,20 @@ class NodeHarness:
         for status in message.status:
             self.diagnostics = {item.key: item.value for item in status.values}
 
-    def subscription_reliability(self, topic: str) -> dict[str, str]:
-        """Every subscription to ``topic`` on the domain: node name -> its reliability."""
-        return {info.node_name: info.qos_profile.reliability.name.lower()
-                for info in self.node.get_subscriptions_info_by_topic(topic)}
+    def subscription_reliability(self, topic: str, node_name: Optional[str] = None,
+                                 timeout_s: float = 5.0) -> dict[str, str]:
+        """Every subscription to ``topic`` on the domain: node name -> its reliability.
+
+        With ``node_name``, first spins (at most ``timeout_s``) until that node's
+        subscription is on the graph: node names reach the graph after the endpoints have
+        matched, so right after connecting they may not be there yet.
+        """
+        def graph() -> dict[str, str]:
+            return {info.node_name: info.qos_profile.reliability.name.lower()
+                    for info in self.node.get_subscriptions_info_by_topic(topic)}
+        if node_name is not None:
+            self.spin(time.monotonic() + timeout_s, lambda: node_name in graph())
+        return graph()
 
     @property
     def pid(self) -> int:

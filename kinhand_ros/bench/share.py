@@ -111,7 +111,7 @@ def reliable_override_benchmark(clip: Sequence[SerializedFrame], warmup: int,
         params = override_params(Path(directory) / 'reliable_inputs.yaml')
         ros_args = ['--params-file', str(params)]
         with NodeHarness(ros_args) as harness:
-            reliability = {topic: harness.subscription_reliability(topic).get(
+            reliability = {topic: harness.subscription_reliability(topic, CORRECTOR_NODE).get(
                 CORRECTOR_NODE, 'no subscription') for topic in OVERRIDDEN_TOPICS}
             applied = all(value == 'reliable' for value in reliability.values())
             if not applied:
@@ -121,4 +121,3 @@ def reliable_override_benchmark(clip: Sequence[SerializedFrame], warmup: int,
             at_30 = paced_run(harness, clip, sustained, RATE_HZ)
     return {'at_30hz': at_30, 'subscription_reliability': reliability,
             'override_applied': applied}
-
