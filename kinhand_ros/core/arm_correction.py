@@ -26,7 +26,7 @@ from kinhand_ros.core.hand_contact import contact_share
 from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
-from kinhand_ros.core.inferred_hand import agreed_hand
+from kinhand_ros.core.inferred_hand import borne_out_guess
 from kinhand_ros.core.inferred_wrist import settle_inferred_wrist, unfreeze
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
@@ -157,10 +157,10 @@ class ArmCorrector:
         work.reason = '' if work.segment is not None else 'hand_outside_image'
         if (work.segment is not None and not work.hand_tracked and usable[chain.hand]
                 and usable[chain.wrist]):
-            wrist_fits = partial(self._guess_wrist_fits, work, region, intrinsics,
-                                 forearm_length)
-            work.agreed_hand = agreed_hand(region, intrinsics, tracked_hand,
-                                           work.segment.position, wrist, wrist_fits)
+            work.agreed_hand = borne_out_guess(
+                work.state, work.stamp_s, region, intrinsics, tracked_hand, work.segment,
+                elbow, wrist, partial(self._guess_wrist_fits, work, region, intrinsics,
+                                      forearm_length))
         if work.hand_tracked and work.segment is not None:
             work.contact = partial(contact_share, work.segment, region, intrinsics, elbow, wrist)
         if work.wrist_method == _KINEMATICS and work.arm_points is None:
@@ -300,7 +300,7 @@ class ArmCorrector:
                 hand = fuse(state, self._config, positions[chain.hand], found, work.axis,
                             count * state.pixel_area, work.contact)
             elif work.agreed_hand is not None:
-                hand = estimate(work.agreed_hand, _DEPTH_REFINED, 'tracker_hand_agrees')
+                hand = work.agreed_hand
             else:
                 hand = estimate(found, _DEPTH_CENTROID)
             if work.all_tracked and work.wrist_method == _PASSED_THROUGH:
@@ -384,7 +384,7 @@ class _ArmWork:
     arm_points: Optional[ArmPoints] = None
     upper_frame: Optional[np.ndarray] = None
     contact: Optional[Callable[[], float]] = None
-    agreed_hand: Optional[np.ndarray] = None
+    agreed_hand: Optional[JointEstimate] = None
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,12 @@ import numpy as np
 
 from kinhand_ros.core.arm_state import (TRACKER_OFFSET_LIMIT_M, ArmState, arm_offset_frame,
                                         estimate, norm)
+from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.hand_centroid import HandSegment
+from kinhand_ros.core.hand_contact import contact_share
 from kinhand_ros.core.hand_cut import HandCut
-from kinhand_ros.core.types import JointEstimate, Method
+from kinhand_ros.core.types import Intrinsics, JointEstimate, Method
 
 # A tracker whose hand joint lies this far from the hand cut beyond its wrist (the steady
 # part, over TRACKED frames), at least _CENTRE_ACROSS_M of it across the arm, or whose
@@ -103,6 +106,13 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
     if far:
         return estimate(tracked_hand, Method.PASSED_THROUGH, 'depth_implausible')
     return estimate(found, Method.DEPTH_CENTROID, 'tracker_disagrees')
+
+
+def touches(segment: HandSegment, region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
+            wrist: np.ndarray) -> bool:
+    """Whether the hand ``segment`` touches another surface at its depth (``contact_share``:
+    at least _TOUCHING_SHARE of its rim off the forearm lies on it)."""
+    return contact_share(segment, region, intrinsics, elbow, wrist) >= _TOUCHING_SHARE
 
 
 def off_centre(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray,

@@ -5,18 +5,28 @@ held still in front of the body), and there the paper's hand beyond the wrist is
 cm off: the hand rests against the desk or the body. Such a guess is borne out by the depth
 when around its pixel the body's own surface lies just in front of it (as in front of a
 joint inside the hand), near its wrist, with the tracker's own wrist on the arm, and when it
-lies within a few centimetres of the hand found in the depth: then the two are averaged. A
-guess that froze where the hand was, or drifted toward the hip, fails one of these, and the
+lies within a few centimetres of the hand found in the depth: then the two are averaged, or
+the guess is kept as it is where that hand touches another surface (the desk, the body: its
+segment may hold part of it) and the tracker's TRACKED hands have sat on the visible hand
+centre (their steady gap across the arm from the hand cut is small).
+A guess that froze where the hand was, or drifted toward the hip, fails one of these, and the
 depth's hand is kept.
+
+A borne-out guess is also kept where the depth's hand jumped away from the hand's own track
+(``hand_track``: the search took another body part or the desk) while the guess stays on it.
 """
 
+import math
 from typing import Callable, Optional
 
 import numpy as np
 
+from kinhand_ros.core.arm_state import ArmState, estimate
 from kinhand_ros.core.body_region import BodyRegion
+from kinhand_ros.core.hand_centroid import HandSegment
+from kinhand_ros.core.hand_fusion import touches
 from kinhand_ros.core.occlusion import depth_around
-from kinhand_ros.core.types import Intrinsics
+from kinhand_ros.core.types import Intrinsics, JointEstimate, Method
 
 # The visible surface lies this far in front of the hand joint at most (a hand is 3-5 cm
 # thick) and not behind it by more than the depth noise.
@@ -30,12 +40,57 @@ _HAND_REACH_M = 0.2
 # cells: 0.03-0.04 m bring a tracker whose INFERRED hands are right from 67% back to
 # 82-91% and change no other cell for the worse; real depth loses 0.3 points (40.3 -> 40.0).
 _AGREE_M = 0.04
+# A tracker whose TRACKED hands' steady gap from the hand cut (``hand_fusion``) is below this
+# across the arm, over at least _CENTRE_SAMPLES cuts, reports the visible hand centre. The
+# simulator's visible-centre trackers stay below 0.6 cm, its palm and knuckle ones are at
+# 1.3-3.5 cm and the Kinect v1 SDK at 1.6-4.7 cm (hand_fusion.py).
+_CENTRE_ACROSS_M = 0.01
+_CENTRE_SAMPLES = 10
+# A guess within this of the track's prediction (every axis) is on the hand's track, and a
+# depth hand beyond _OFF_TRACK_M of it (on some axis) left it. The matrix's desk cells: at
+# 0.10 m a tracker whose INFERRED hands are right goes from 91.3 to 96.8% (desk_reach/close)
+# and stays at 85.7% (desk_point/sitting, whose depth hands are 4-6 cm off); at 0.05 m both
+# are at 100%, one desk_reach/freeze sample is lost (63.5 -> 62.7%) and real depth is
+# unchanged (40.0%).
+_ON_TRACK_M = 0.03
+_OFF_TRACK_M = 0.05
+
+
+def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
+                    intrinsics: Intrinsics, guess: np.ndarray, segment: HandSegment,
+                    elbow: np.ndarray, wrist: np.ndarray,
+                    wrist_fits_arm: Callable[[], bool]) -> Optional[JointEstimate]:
+    """The INFERRED hand from the tracker's guess, where the depth bears it out (``agreed_hand``).
+
+    Args:
+        state: the arm's state (the tracker's gaps from the hand cut, the hand's track).
+        stamp_s: this frame's time.
+        region: the body's region.
+        intrinsics: the intrinsics of the grid ``region`` lies on.
+        guess: (3,) the tracker's INFERRED hand.
+        segment: the hand found in the depth beyond the wrist.
+        elbow: (3,) the arm's elbow.
+        wrist: (3,) the wrist used for this arm.
+        wrist_fits_arm: see ``agreed_hand``.
+
+    Returns:
+        A DEPTH_REFINED estimate with ``agreed_hand``'s reason, or None.
+    """
+    gaps = state.tracker_gaps
+    centre_like = tracker_centre_like(len(gaps), gaps.medians() if len(gaps) else None)
+
+    def touching() -> bool:
+        return centre_like and touches(segment, region, intrinsics, elbow, wrist)
+    agreed = agreed_hand(region, intrinsics, guess, segment.position, wrist, wrist_fits_arm,
+                         state.track.predict(stamp_s), touching)
+    return None if agreed is None else estimate(agreed[0], Method.DEPTH_REFINED, agreed[1])
 
 
 def agreed_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
-                found: np.ndarray, wrist: np.ndarray,
-                wrist_fits_arm: Callable[[], bool]) -> Optional[np.ndarray]:
-    """The mean of the tracker's INFERRED hand and the depth's, where the depth bears it out.
+                found: np.ndarray, wrist: np.ndarray, wrist_fits_arm: Callable[[], bool],
+                predicted: Optional[np.ndarray] = None,
+                touching: Callable[[], bool] = lambda: False) -> Optional[tuple[np.ndarray, str]]:
+    """The tracker's INFERRED hand (or its mean with the depth's), where the depth bears it out.
 
     Args:
         region: the body's region.
@@ -45,15 +100,61 @@ def agreed_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
         wrist: (3,) the wrist used for this arm.
         wrist_fits_arm: whether the tracker's own wrist lies on the arm at the forearm
             length (called last: it gathers the arm's points).
+        predicted: (3,) where the hand's track expects the hand, or None.
+        touching: whether the depth's hand touches another surface at its depth, with a
+            tracker shown to report the visible hand centre (called only for an agreeing,
+            borne-out guess): the segment may hold part of that surface, and the guess is
+            kept as it is.
 
     Returns:
-        (3,) the mean of the two, or None where the guess is not borne out.
+        The hand and its reason (``tracker_hand_agrees``: the mean of the two, or the guess
+        of a centre-like tracker; ``tracker_hand_on_track``: the guess, the depth's hand
+        having jumped off the track), or None where the guess is not borne out.
     """
-    if not (np.all(np.isfinite(found)) and np.abs(found - guess).max() <= _AGREE_M):
+    if not (np.all(np.isfinite(found)) and np.all(np.isfinite(guess))):
+        return None
+    if np.abs(found - guess).max() <= _AGREE_M:
+        hand, reason = None, 'tracker_hand_agrees'
+    elif on_track(guess, found, predicted):
+        hand, reason = guess.copy(), 'tracker_hand_on_track'
+    else:
         return None
     if not guess_on_hand(region, intrinsics, guess, wrist) or not wrist_fits_arm():
         return None
-    return 0.5 * (guess + found)
+    if hand is None:
+        hand = guess.copy() if touching() else 0.5 * (guess + found)
+    return hand, reason
+
+
+def on_track(guess: np.ndarray, found: np.ndarray, predicted: Optional[np.ndarray]) -> bool:
+    """Whether ``guess`` follows the hand's track where the depth's hand ``found`` left it.
+
+    Args:
+        guess: (3,) the tracker's INFERRED hand.
+        found: (3,) the hand found in the depth.
+        predicted: (3,) the track's prediction for this frame, or None (no recent track).
+    """
+    if predicted is None or not np.all(np.isfinite(predicted)):
+        return False
+    return bool(np.abs(guess - predicted).max() <= _ON_TRACK_M
+                and np.abs(found - predicted).max() > _OFF_TRACK_M)
+
+
+def tracker_centre_like(count: int, median_gap: Optional[np.ndarray]) -> bool:
+    """Whether the tracker's TRACKED hands sit on the visible hand centre.
+
+    Args:
+        count: how many TRACKED hands' gaps from the hand cut are known.
+        median_gap: (3,) their median in the arm's frame (along, across in the image, the
+            third axis), or None without any.
+
+    Returns:
+        True where at least _CENTRE_SAMPLES gaps are known and their median across the arm
+        is below _CENTRE_ACROSS_M.
+    """
+    if count < _CENTRE_SAMPLES or median_gap is None:
+        return False
+    return math.hypot(float(median_gap[1]), float(median_gap[2])) < _CENTRE_ACROSS_M
 
 
 def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,

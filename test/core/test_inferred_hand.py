@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from kinhand_ros.core.body_region import BodyRegion, Roi
-from kinhand_ros.core.inferred_hand import agreed_hand, guess_on_hand
+from kinhand_ros.core.inferred_hand import (agreed_hand, guess_on_hand, on_track,
+                                            tracker_centre_like)
 from kinhand_ros.core.types import Intrinsics
 
 INTRINSICS = Intrinsics(365.0, 365.0, 256.0, 212.0, 512, 424)
@@ -49,9 +50,56 @@ def test_a_guess_far_from_its_wrist_or_outside_the_region_is_not():
 def test_an_agreeing_guess_borne_out_by_the_depth_is_averaged_with_the_depth():
     found = HAND + [0.02, -0.01, 0.03]
     wrist_fits_arm, calls = fits()
-    mean = agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, wrist_fits_arm)
+    mean, reason = agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, wrist_fits_arm)
     np.testing.assert_allclose(mean, (HAND + found) / 2)
+    assert reason == 'tracker_hand_agrees'
     assert calls == [1]
+
+
+def test_an_agreeing_guess_on_a_hand_touching_a_surface_is_kept_as_it_is():
+    found = HAND + [0.02, -0.01, 0.03]
+    touching = []
+    kept, reason = agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, fits()[0], None,
+                               lambda: touching.append(1) or True)
+    np.testing.assert_allclose(kept, HAND)
+    assert reason == 'tracker_hand_agrees' and touching == [1]
+    # Not borne out: the contact is never measured.
+    assert agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, fits(False)[0], None,
+                       lambda: touching.append(1) or True) is None
+    assert touching == [1]
+
+
+def test_a_guess_on_the_track_is_kept_where_the_depth_hand_left_the_track():
+    predicted = HAND + [0.01, 0.0, -0.01]
+    jumped = HAND + [0.0, 0.12, 0.0]           # the search took the desk or the torso
+    kept, reason = agreed_hand(region(1.48), INTRINSICS, HAND, jumped, WRIST, fits()[0],
+                               predicted)
+    np.testing.assert_allclose(kept, HAND)
+    assert reason == 'tracker_hand_on_track'
+    # Without a track, or a guess off the track, the depth's hand stays.
+    assert agreed_hand(region(1.48), INTRINSICS, HAND, jumped, WRIST, fits()[0]) is None
+    assert agreed_hand(region(1.48), INTRINSICS, HAND, jumped, WRIST, fits()[0],
+                       HAND + [0.05, 0.0, 0.0]) is None
+    # On the track but not borne out by the depth (inside the body).
+    assert agreed_hand(region(1.40), INTRINSICS, HAND, jumped, WRIST, fits()[0],
+                       predicted) is None
+
+
+def test_on_track_needs_the_guess_near_the_prediction_and_the_depth_hand_away_from_it():
+    predicted = np.array([0.0, 0.0, 1.0])
+    assert on_track(predicted + [0.02, 0.0, 0.0], predicted + [0.0, 0.06, 0.0], predicted)
+    assert not on_track(predicted + [0.04, 0.0, 0.0], predicted + [0.0, 0.06, 0.0], predicted)
+    assert not on_track(predicted, predicted + [0.0, 0.04, 0.0], predicted)
+    assert not on_track(predicted, predicted + [0.0, 0.06, 0.0], None)
+    assert not on_track(predicted, predicted + [0.0, 0.06, 0.0], np.full(3, np.nan))
+
+
+def test_a_tracker_is_centre_like_once_enough_gaps_are_small_across_the_arm():
+    # Along the arm (the first axis) the gap may be large: a hand resting on a desk.
+    assert tracker_centre_like(10, np.array([0.03, 0.006, 0.006]))
+    assert not tracker_centre_like(9, np.array([0.03, 0.006, 0.006]))
+    assert not tracker_centre_like(60, np.array([0.0, 0.008, 0.008]))   # 1.13 cm across
+    assert not tracker_centre_like(60, None)
 
 
 def test_a_guess_the_depth_does_not_bear_out_is_not_used():
