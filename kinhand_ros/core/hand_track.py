@@ -1,7 +1,9 @@
 """Each hand's track over time: the last corrected hand and its velocity.
 
 The track is a seed and a gate for the hand search: a hand moves at most a few metres a
-second, so it does not jump 30 cm in 33 ms. It forgets itself after a gap.
+second, so it does not jump 30 cm in 33 ms. It forgets itself after a gap. It also keeps the
+tracker's own last hand guess: a guess that has not moved at all since the last frame is a
+frozen one (a tracker holding the last position it saw), whatever the hand did.
 """
 
 import math
@@ -30,11 +32,24 @@ class HandTrack:
         position: (3,) the last corrected hand, or None before the first.
         velocity: (3,) its smoothed velocity, metres per second.
         stamp_s: when ``position`` was measured.
+        guess: (3,) the tracker's hand joint at the last ``guess_moved`` call, or None.
     """
 
     position: Optional[np.ndarray] = None
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     stamp_s: float = float('nan')
+    guess: Optional[np.ndarray] = None
+
+    def guess_moved(self, guess: np.ndarray) -> bool:
+        """Whether the tracker's hand ``guess`` differs from the one it gave last time.
+
+        A tracker's live joints always carry some noise; one that repeats its joint to the
+        last bit holds a frozen position. The first guess seen counts as moved.
+        """
+        guess = np.asarray(guess, dtype=np.float64)
+        moved = self.guess is None or not np.array_equal(guess, self.guess)
+        self.guess = guess.copy()
+        return moved
 
     def predict(self, stamp_s: float) -> Optional[np.ndarray]:
         """Where the hand is expected at ``stamp_s``, or None without a recent track."""
@@ -72,3 +87,4 @@ class HandTrack:
         self.position = None
         self.velocity = np.zeros(3)
         self.stamp_s = float('nan')
+        self.guess = None

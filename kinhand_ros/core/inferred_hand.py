@@ -40,6 +40,13 @@ _HAND_REACH_M = 0.2
 # cells: 0.03-0.04 m bring a tracker whose INFERRED hands are right from 67% back to
 # 82-91% and change no other cell for the worse; real depth loses 0.3 points (40.3 -> 40.0).
 _AGREE_M = 0.04
+# An agreeing guess is kept as it is (not averaged with a depth hand that touches a surface)
+# only within these of the depth's hand and of the track's prediction: in the matrix's
+# desk cells a right guess lies 1.6-2.6 cm from such a depth hand and a drifted one 2.7-3.3
+# cm; without the track condition the out_of_plane scene's left INFERRED hands fall from
+# 98.4 to 95.1%.
+_KEEP_AGREE_M = 0.025
+_KEEP_ON_TRACK_M = 0.02
 # A tracker whose TRACKED hands' steady gap from the hand cut (``hand_fusion``) is below this
 # across the arm, over at least _CENTRE_SAMPLES cuts, reports the visible hand centre. The
 # simulator's visible-centre trackers stay below 0.6 cm, its palm and knuckle ones are at
@@ -49,11 +56,10 @@ _CENTRE_SAMPLES = 10
 # A guess within this of the track's prediction (every axis) is on the hand's track, and a
 # depth hand beyond _OFF_TRACK_M of it (on some axis) left it. The matrix's desk cells: at
 # 0.10 m a tracker whose INFERRED hands are right goes from 91.3 to 96.8% (desk_reach/close)
-# and stays at 85.7% (desk_point/sitting, whose depth hands are 4-6 cm off); at 0.05 m both
-# are at 100%, one desk_reach/freeze sample is lost (63.5 -> 62.7%) and real depth is
-# unchanged (40.0%).
+# and stays at 85.7% (desk_point/sitting, whose depth hands are 4-6 cm off); at 0.045 m both
+# are at 100% and no other cell changes for the worse.
 _ON_TRACK_M = 0.03
-_OFF_TRACK_M = 0.05
+_OFF_TRACK_M = 0.045
 
 
 def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
@@ -81,8 +87,11 @@ def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
 
     def touching() -> bool:
         return centre_like and touches(segment, region, intrinsics, elbow, wrist)
-    agreed = agreed_hand(region, intrinsics, guess, segment.position, wrist, wrist_fits_arm,
-                         state.track.predict(stamp_s), touching)
+    found = segment.position
+    # A frozen guess is not on the hand's track, however near its prediction it lies.
+    predicted = state.track.predict(stamp_s) if state.track.guess_moved(guess) else None
+    agreed = agreed_hand(region, intrinsics, guess, found, wrist, wrist_fits_arm,
+                         predicted, touching)
     return None if agreed is None else estimate(agreed[0], Method.DEPTH_REFINED, agreed[1])
 
 
@@ -113,17 +122,31 @@ def agreed_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
     """
     if not (np.all(np.isfinite(found)) and np.all(np.isfinite(guess))):
         return None
-    if np.abs(found - guess).max() <= _AGREE_M:
-        hand, reason = None, 'tracker_hand_agrees'
-    elif on_track(guess, found, predicted):
+    if on_track(guess, found, predicted):
         hand, reason = guess.copy(), 'tracker_hand_on_track'
+    elif np.abs(found - guess).max() <= _AGREE_M:
+        hand, reason = None, 'tracker_hand_agrees'
     else:
         return None
     if not guess_on_hand(region, intrinsics, guess, wrist) or not wrist_fits_arm():
         return None
     if hand is None:
-        hand = guess.copy() if touching() else 0.5 * (guess + found)
+        hand = (guess.copy() if kept_as_is(guess, found, predicted, touching)
+                else 0.5 * (guess + found))
     return hand, reason
+
+
+def kept_as_is(guess: np.ndarray, found: np.ndarray, predicted: Optional[np.ndarray],
+               touching: Callable[[], bool]) -> bool:
+    """Whether an agreeing, borne-out guess is kept as it is rather than averaged.
+
+    It is where it lies nearer the depth's hand than a hand resting on a desk biases that
+    hand (_KEEP_AGREE_M), on the hand's track (within _KEEP_ON_TRACK_M of its prediction),
+    and the depth's hand touches another surface (``touching``, measured last).
+    """
+    if predicted is None or np.abs(guess - found).max() > _KEEP_AGREE_M:
+        return False
+    return bool(np.abs(guess - predicted).max() <= _KEEP_ON_TRACK_M) and touching()
 
 
 def on_track(guess: np.ndarray, found: np.ndarray, predicted: Optional[np.ndarray]) -> bool:

@@ -94,3 +94,13 @@ def test_reset_forgets_the_track():
     # After a reset the next update starts without a velocity.
     track.update(START, 1.2)
     np.testing.assert_array_equal(track.velocity, np.zeros(3))
+
+
+def test_a_guess_repeated_to_the_last_bit_has_not_moved():
+    track = HandTrack()
+    guess = np.array([0.1, 0.2, 1.5])
+    assert track.guess_moved(guess)            # the first one seen
+    assert not track.guess_moved(guess.copy())
+    assert track.guess_moved(guess + [1e-6, 0.0, 0.0])
+    track.reset()
+    assert track.guess_moved(guess + [1e-6, 0.0, 0.0])

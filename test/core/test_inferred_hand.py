@@ -1,11 +1,16 @@
 """Tests of core/inferred_hand.py: the tracker's INFERRED hand where the depth bears it out."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from kinhand_ros.core.body_region import BodyRegion, Roi
-from kinhand_ros.core.inferred_hand import (agreed_hand, guess_on_hand, on_track,
-                                            tracker_centre_like)
+from kinhand_ros.core.hand_centroid import HandSegment
+from kinhand_ros.core.hand_track import HandTrack
+from kinhand_ros.core.inferred_hand import (agreed_hand, borne_out_guess, guess_on_hand,
+                                            on_track, tracker_centre_like)
+from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.types import Intrinsics
 
 INTRINSICS = Intrinsics(365.0, 365.0, 256.0, 212.0, 512, 424)
@@ -56,22 +61,49 @@ def test_an_agreeing_guess_borne_out_by_the_depth_is_averaged_with_the_depth():
     assert calls == [1]
 
 
-def test_an_agreeing_guess_on_a_hand_touching_a_surface_is_kept_as_it_is():
-    found = HAND + [0.02, -0.01, 0.03]
+def test_an_agreeing_guess_on_the_track_of_a_hand_touching_a_surface_is_kept_as_it_is():
+    found = HAND + [0.02, -0.01, 0.02]
+    predicted = HAND + [0.01, 0.0, 0.0]
     touching = []
-    kept, reason = agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, fits()[0], None,
-                               lambda: touching.append(1) or True)
+
+    def touches() -> bool:
+        touching.append(1)
+        return True
+    kept, reason = agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, fits()[0],
+                               predicted, touches)
     np.testing.assert_allclose(kept, HAND)
     assert reason == 'tracker_hand_agrees' and touching == [1]
     # Not borne out: the contact is never measured.
-    assert agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, fits(False)[0], None,
-                       lambda: touching.append(1) or True) is None
+    assert agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, fits(False)[0],
+                       predicted, touches) is None
     assert touching == [1]
+
+
+@pytest.mark.parametrize('found_offset, predicted_offset, touching', [
+    ([0.02, -0.01, 0.03], [0.01, 0.0, 0.0], True),    # 3 cm from the depth's hand
+    ([0.02, -0.01, 0.02], [0.025, 0.0, 0.0], True),   # 2.5 cm off the track
+    ([0.02, -0.01, 0.02], None, True),                # no track
+    ([0.02, -0.01, 0.02], [0.01, 0.0, 0.0], False),   # a free hand
+])
+def test_an_agreeing_guess_is_averaged_unless_all_keep_conditions_hold(
+        found_offset, predicted_offset, touching):
+    found = HAND + found_offset
+    predicted = None if predicted_offset is None else HAND + predicted_offset
+    mean, reason = agreed_hand(region(1.48), INTRINSICS, HAND, found, WRIST, fits()[0],
+                               predicted, lambda: touching)
+    np.testing.assert_allclose(mean, (HAND + found) / 2)
+    assert reason == 'tracker_hand_agrees'
 
 
 def test_a_guess_on_the_track_is_kept_where_the_depth_hand_left_the_track():
     predicted = HAND + [0.01, 0.0, -0.01]
     jumped = HAND + [0.0, 0.12, 0.0]           # the search took the desk or the torso
+    # Even a depth hand that agrees with the guess is not taken once it left the track.
+    near = HAND + [0.0, 0.035, 0.0]
+    kept, reason = agreed_hand(region(1.48), INTRINSICS, HAND, near, WRIST, fits()[0],
+                               HAND + [0.0, -0.015, 0.0])
+    np.testing.assert_allclose(kept, HAND)
+    assert reason == 'tracker_hand_on_track'
     kept, reason = agreed_hand(region(1.48), INTRINSICS, HAND, jumped, WRIST, fits()[0],
                                predicted)
     np.testing.assert_allclose(kept, HAND)
@@ -90,6 +122,7 @@ def test_on_track_needs_the_guess_near_the_prediction_and_the_depth_hand_away_fr
     assert on_track(predicted + [0.02, 0.0, 0.0], predicted + [0.0, 0.06, 0.0], predicted)
     assert not on_track(predicted + [0.04, 0.0, 0.0], predicted + [0.0, 0.06, 0.0], predicted)
     assert not on_track(predicted, predicted + [0.0, 0.04, 0.0], predicted)
+    assert on_track(predicted, predicted + [0.0, 0.05, 0.0], predicted)
     assert not on_track(predicted, predicted + [0.0, 0.06, 0.0], None)
     assert not on_track(predicted, predicted + [0.0, 0.06, 0.0], np.full(3, np.nan))
 
@@ -115,3 +148,28 @@ def test_a_guess_the_depth_does_not_bear_out_is_not_used():
     assert calls == []
     assert agreed_hand(region(1.48), INTRINSICS, HAND, np.full(3, np.nan), WRIST,
                        wrist_fits_arm) is None
+
+
+def _state(track_at):
+    """The parts of an arm's state ``borne_out_guess`` reads: no TRACKED gaps, a still track."""
+    track = HandTrack()
+    track.update(track_at, 0.0)
+    return SimpleNamespace(tracker_gaps=RecentValues(60, 3), track=track)
+
+
+def _segment(position):
+    return HandSegment(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), (0.0, 0.0),
+                       np.asarray(position, dtype=np.float64))
+
+
+def test_a_frozen_guess_is_not_on_the_track():
+    jumped = HAND + [0.0, 0.12, 0.0]
+    state = _state(HAND)
+    first = borne_out_guess(state, 0.033, region(1.48), INTRINSICS, HAND, _segment(jumped),
+                            WRIST - [0.0, 0.2, 0.0], WRIST, fits()[0])
+    assert first.reason == 'tracker_hand_on_track'
+    np.testing.assert_allclose(first.position, HAND)
+    # The same guess to the last bit the next frame: a frozen tracker, the depth's hand stays.
+    assert borne_out_guess(state, 0.066, region(1.48), INTRINSICS, HAND.copy(),
+                           _segment(jumped), WRIST - [0.0, 0.2, 0.0], WRIST,
+                           fits()[0]) is None
