@@ -23,10 +23,12 @@ from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate,
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_contact import contact_share
-from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, search_settings
-from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
+from kinhand_ros.core.hand_centroid import (ArmHand, HandSegment, find_arm_hand,
+                                            search_settings, segment_problem)
+from kinhand_ros.core.hand_cut import ArmPoints, HandCut, cut_hand, points_around_arm
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
-from kinhand_ros.core.inferred_hand import borne_out_guess
+from kinhand_ros.core.inferred_hand import (borne_out_guess, hand_at_tracked_wrist,
+                                            hand_lost_at_tracked_wrist)
 from kinhand_ros.core.inferred_wrist import settle_inferred_wrist, unfreeze
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
@@ -42,9 +44,6 @@ _KERNEL_REACH = 3.5
 _CUT_LENGTH_M = 0.20
 _CUT_RADIUS_M = 0.10
 _CUT_DEPTH_BAND_M = 0.06
-# The paper's search found a hand farther than this from the end of the arm followed beside
-# the body: it took another body part, and the arm's end is the hand.
-_BESIDE_END_M = 0.15
 # A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
 _MIN_HAND_DIRECTION_M = 0.015
 
@@ -85,6 +84,7 @@ class ArmCorrector:
                                stamp_s, exclude)
         if work.result is not None:
             return work.result
+        work.view = (region, intrinsics, exclude)
         return self._end_arm(work)
 
     def _begin_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
@@ -164,7 +164,7 @@ class ArmCorrector:
         if work.hand_tracked and work.segment is not None:
             work.contact = partial(contact_share, work.segment, region, intrinsics, elbow, wrist)
         if work.wrist_method == _KINEMATICS and work.arm_points is None:
-            work.arm_points = _points_around_arm(region, intrinsics, elbow, forearm_length)
+            work.arm_points = points_around_arm(region, intrinsics, elbow, forearm_length)
         if (work.hand_tracked and work.wrist_method == _PASSED_THROUGH
                 and wants_cut(work.state, config)):
             work.tracked_cut = self._tracked_cut(region, intrinsics, elbow, wrist, tracked_hand,
@@ -175,7 +175,7 @@ class ArmCorrector:
                           forearm_length: float) -> bool:
         """Whether the tracker's own wrist lies on the arm at the forearm length."""
         if work.arm_points is None:   # gathered once per arm and frame, kept for the wrist
-            work.arm_points = _points_around_arm(
+            work.arm_points = points_around_arm(
                 region, intrinsics, work.skeleton.positions[work.chain.elbow], forearm_length)
         return self._wrist_kept(work, work.arm_points) is not None
 
@@ -187,7 +187,7 @@ class ArmCorrector:
         if norm(hand - wrist) > _MIN_HAND_DIRECTION_M:
             bent = kinematics.unit(hand - wrist)
             direction = bent if bent is not None else axis
-        points = _points_around_arm(region, intrinsics, elbow, forearm_length)
+        points = points_around_arm(region, intrinsics, elbow, forearm_length)
         return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, TRACKED_CUT_RADIUS_M,
                         _CUT_DEPTH_BAND_M, self._config.wrist_cut_m, exclude,
                         self._config.min_hand_pixels)
@@ -219,7 +219,7 @@ class ArmCorrector:
         front = split.threshold_m if split.threshold_m is not None else np.nan
         geometry = ArmGeometry(positions[chain.shoulder], elbow, forearm_length, front,
                                other_upper)
-        points = _points_around_arm(region, intrinsics, elbow, forearm_length)
+        points = points_around_arm(region, intrinsics, elbow, forearm_length)
         end = follow_arm(points, geometry, state.track.predict(stamp_s),
                          state.track.gate(stamp_s), config.min_hand_pixels)
         if end is None:
@@ -237,6 +237,7 @@ class ArmCorrector:
         """Step 4's outcome for one arm, and the hand's track."""
         result = (self._end_depth_arm(work) if work.depth_hand is not None
                   else self._end_segment_arm(work))
+        result = self._hand_at_tracked_wrist(work, result)
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
         state = work.state
@@ -246,6 +247,21 @@ class ArmCorrector:
             wrist = unfreeze(wrist, work.skeleton, work.chain, state.wrist_memory,
                              work.upper_frame, state.forearm.length())
         return result if wrist is result.wrist else replace(result, wrist=wrist)
+
+    def _hand_at_tracked_wrist(self, work: '_ArmWork', result: ArmResult) -> ArmResult:
+        """A lost hand beside a TRACKED wrist: the paper's hand cut at that wrist."""
+        chain, positions, config = work.chain, work.skeleton.positions, self._config
+        if not hand_lost_at_tracked_wrist(work.skeleton.states, work.usable, chain):
+            return result
+        region, intrinsics, exclude = work.view
+        elbow, wrist = positions[chain.elbow], positions[chain.wrist]
+        cut = hand_at_tracked_wrist(
+            points_around_arm(region, intrinsics, elbow, norm(wrist - elbow)), elbow, wrist,
+            (_CUT_LENGTH_M, TRACKED_CUT_RADIUS_M, _CUT_DEPTH_BAND_M, config.wrist_cut_m,
+             exclude, config.min_hand_pixels))
+        return result if cut is None else replace(
+            result, hand=estimate(cut.position, _DEPTH_CENTROID, 'hand_at_tracked_wrist'),
+            hand_pixel_count=cut.count)
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
         """The hand (and a hidden wrist) at the end of the followed arm."""
@@ -286,7 +302,8 @@ class ArmCorrector:
         positions = skeleton.positions
         segment, seg_reason = work.segment, work.reason
         if segment is not None:
-            seg_reason = self._segment_problem(segment, work.kinematic_hand, work.beside_end)
+            seg_reason = segment_problem(segment, work.kinematic_hand, self._config, None
+                                         if work.beside_end is None else work.beside_end.cut)
         count = segment.count if segment is not None else 0
         # An off-centre tracker's hand is the cut, whether or not the segment is usable.
         replaced = (off_centre(state, self._config, positions[chain.hand], work.axis,
@@ -332,29 +349,6 @@ class ArmCorrector:
             hand = tracker_estimate(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
 
-    def _segment_problem(self, segment: HandSegment, kinematic_hand: np.ndarray,
-                         beside_end: Optional['_DepthHand'] = None) -> str:
-        """Why the hand segment cannot be used, or ''."""
-        config = self._config
-        if segment.count < config.min_hand_pixels:
-            return 'hand_too_few_pixels'
-        if not np.isfinite(segment.position).all():
-            return 'hand_no_depth'
-        if norm(segment.position - kinematic_hand) > config.max_correction_m:
-            return 'hand_correction_too_large'
-        if (beside_end is not None
-                and norm(segment.position - beside_end.cut.position) > _BESIDE_END_M):
-            # The search took another body part (a torso beside a drifted wrist).
-            return 'hand_off_the_arm_end'
-        return ''
-
-
-def _points_around_arm(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
-                       forearm_length: float) -> ArmPoints:
-    """The body's points within reach of the elbow: forearm, hand and a margin."""
-    return arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
-                      intrinsics, elbow, forearm_length + _CUT_LENGTH_M + 0.05)
-
 
 @dataclass
 class _ArmWork:
@@ -385,6 +379,7 @@ class _ArmWork:
     upper_frame: Optional[np.ndarray] = None
     contact: Optional[Callable[[], float]] = None
     agreed_hand: Optional[JointEstimate] = None
+    view: Optional[tuple] = None       # the region, its intrinsics, the excluded body parts
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,8 @@ from typing import Optional, Sequence
 import numpy as np
 
 from kinhand_ros.core.capsules import Capsule, capsule_table
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_kernels import (HAND_INLIER_M, arm_hand_kernel, basis_of,
                                            hand_kernel, robust_depth_of)
 from kinhand_ros.core.types import Intrinsics
@@ -326,3 +328,35 @@ def find_hand_in(query: HandQuery, intrinsics: Intrinsics) -> HandSegment:
         u0 = float(cols.sum()) / cols.size + query.offset[1]
         v0 = float(rows.sum()) / rows.size + query.offset[0]
     return _segment(rows, cols, depth, hand_count, hand_depth, u0, v0, intrinsics)
+
+
+# The paper's search found a hand farther than this from the end of the arm followed beside
+# the body: it took another body part, and the arm's end is the hand.
+BESIDE_END_M = 0.15
+
+
+def segment_problem(segment: HandSegment, kinematic_hand: np.ndarray, config: CorrectorConfig,
+                    beside_end: Optional[HandCut] = None) -> str:
+    """Why the hand segment cannot be used, or ''.
+
+    Args:
+        segment: the hand search's segment.
+        kinematic_hand: (3,) the kinematic hand the correction is bounded around.
+        config: ``min_hand_pixels`` (fewer segment pixels are too few) and
+            ``max_correction_m`` (a segment farther from ``kinematic_hand`` is refused).
+        beside_end: the hand cut at the end of the arm followed beside the body, or None.
+    """
+    min_pixels, max_correction_m = config.min_hand_pixels, config.max_correction_m
+    if segment.count < min_pixels:
+        return 'hand_too_few_pixels'
+    if not np.isfinite(segment.position).all():
+        return 'hand_no_depth'
+    diff = segment.position - kinematic_hand
+    if float(np.sqrt(diff @ diff)) > max_correction_m:
+        return 'hand_correction_too_large'
+    if beside_end is not None:
+        # The search took another body part (a torso beside a drifted wrist).
+        gap = segment.position - beside_end.position
+        if float(np.sqrt(gap @ gap)) > BESIDE_END_M:
+            return 'hand_off_the_arm_end'
+    return ''

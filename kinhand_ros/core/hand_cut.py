@@ -18,6 +18,7 @@ from typing import Optional
 import numba
 import numpy as np
 
+from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.capsules import in_capsules
 from kinhand_ros.core.types import Intrinsics
 
@@ -84,6 +85,14 @@ def arm_points(raw_depth: np.ndarray, mask: np.ndarray, origin: tuple[int, int],
                        float(origin[0]), float(origin[1])])
     points, rows, cols = _ball_points(raw_depth, mask, camera, centre, float(radius_m))
     return ArmPoints(points, rows, cols, float(max(centre[2], 0.1) / intrinsics.fx))
+
+
+def points_around_arm(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
+                      forearm_length: float, beyond_m: float = 0.25) -> ArmPoints:
+    """The body's points within reach of the elbow: the forearm, and ``beyond_m`` more (a
+    hand and a margin); ``arm_points`` on the body's region."""
+    return arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
+                      intrinsics, elbow, forearm_length + beyond_m)
 
 
 @numba.njit(cache=True, nogil=True)

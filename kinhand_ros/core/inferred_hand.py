@@ -12,6 +12,13 @@ centre (their steady gap across the arm from the hand cut is small).
 A guess that froze where the hand was, or drifted toward the hip, fails one of these, and the
 depth's hand is kept.
 
+A hand lost beside a TRACKED wrist is the paper's hand cut at that wrist along the forearm
+(``hand_at_tracked_wrist``): a drifted or frozen guess says nothing of the hand's direction,
+and the wrist places the cut. On real depth (subjects 1-4) that cut is right for 64% of the
+200 such INFERRED hands, against 53% for the arm's end or the search around the guess; the
+direction toward the last corrected hand (the track) gets 40%, a re-cut along the first
+cut's direction 52%.
+
 A borne-out guess is also kept where the depth's hand jumped away from the hand's own track
 (``hand_track``: the search took another body part or the desk) while the guess stays on it.
 """
@@ -24,7 +31,9 @@ import numpy as np
 from kinhand_ros.core.arm_state import ArmState, estimate
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.hand_centroid import HandSegment
+from kinhand_ros.core.hand_cut import ArmPoints, HandCut, cut_hand
 from kinhand_ros.core.hand_fusion import touches
+from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.occlusion import depth_around
 from kinhand_ros.core.types import Intrinsics, JointEstimate, Method
 
@@ -60,6 +69,46 @@ _CENTRE_SAMPLES = 10
 # are at 100% and no other cell changes for the worse.
 _ON_TRACK_M = 0.03
 _OFF_TRACK_M = 0.045
+
+
+_TRACKED = int(TrackingState.TRACKED)
+# The cut's depth is seeded this far beyond the wrist along the forearm (mid-palm).
+_SEED_BEYOND_WRIST_M = 0.07
+
+
+def hand_lost_at_tracked_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain) -> bool:
+    """Whether the arm's hand is not TRACKED while its wrist is, with a usable elbow.
+
+    Args:
+        states: (25,) the tracker's joint states.
+        usable: (25,) which joints are usable (finite, in front of the camera).
+        chain: the arm's joints.
+    """
+    return bool(states[chain.hand] != _TRACKED and states[chain.wrist] == _TRACKED
+                and usable[chain.wrist] and usable[chain.elbow])
+
+
+def hand_at_tracked_wrist(points: ArmPoints, elbow: np.ndarray, wrist: np.ndarray,
+                          settings: tuple) -> Optional[HandCut]:
+    """The hand cut beyond a TRACKED wrist along the forearm, for a hand the tracker lost.
+
+    Args:
+        points: the body's points around the arm.
+        elbow: (3,) the elbow.
+        wrist: (3,) the TRACKED wrist.
+        settings: ``cut_hand``'s length, radius, depth band, cut, exclusion and minimum
+            pixel count, in that order.
+
+    Returns:
+        The cut, or None (elbow and wrist on top of each other, or too few points).
+    """
+    forearm = np.asarray(wrist, np.float64) - np.asarray(elbow, np.float64)
+    length = float(np.sqrt(forearm @ forearm))
+    if not np.isfinite(length) or length < 1e-6:
+        return None
+    direction = forearm / length
+    return cut_hand(points, wrist, direction, wrist + _SEED_BEYOND_WRIST_M * direction,
+                    *settings)
 
 
 def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,

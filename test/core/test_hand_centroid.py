@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from kinhand_ros.core import hand_centroid as hc
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.types import Intrinsics
 
 INTRINSICS = Intrinsics(fx=400.0, fy=400.0, cx=100.0, cy=80.0, width=200, height=160)
@@ -266,3 +268,22 @@ def test_find_arm_hand_equals_the_crop_region_b_and_find_hand_in_step_by_step():
                                           err_msg=f'{name}, trial {trial}')
         np.testing.assert_array_equal(got.centroid, want.centroid)
     assert found > 50
+
+
+def _segment_at(position, count=30):
+    return hc.HandSegment(np.zeros(count, np.int64), np.zeros(count, np.int64),
+                          np.ones(count), (0.0, 0.0), np.asarray(position, np.float64))
+
+
+@pytest.mark.parametrize('segment, beside_end, reason', [
+    (_segment_at([0.0, 0.0, 1.5], count=3), None, 'hand_too_few_pixels'),
+    (_segment_at([np.nan, 0.0, 1.5]), None, 'hand_no_depth'),
+    (_segment_at([0.4, 0.0, 1.5]), None, 'hand_correction_too_large'),
+    (_segment_at([0.1, 0.0, 1.5]), [0.1, 0.16, 1.5], 'hand_off_the_arm_end'),
+    (_segment_at([0.1, 0.0, 1.5]), [0.1, 0.14, 1.5], ''),
+    (_segment_at([0.1, 0.0, 1.5]), None, ''),
+])
+def test_segment_problem_names_why_a_segment_is_not_used(segment, beside_end, reason):
+    kinematic_hand = np.array([0.0, 0.0, 1.5])
+    end = None if beside_end is None else HandCut(np.array(beside_end), 40, 0.1)
+    assert hc.segment_problem(segment, kinematic_hand, CorrectorConfig(), end) == reason

@@ -7,7 +7,8 @@ import pytest
 from flat_scene import KINECT, bar, box, disc, pixel_area_m2, plane, render, shape_points
 
 from kinhand_ros.core.capsules import Capsule, capsule_table
-from kinhand_ros.core.hand_cut import arm_points, cut_hand
+from kinhand_ros.core.body_region import BodyRegion, Roi
+from kinhand_ros.core.hand_cut import arm_points, cut_hand, points_around_arm
 
 HAND_DEPTH_M = 1.8
 TORSO_DEPTH_M = 2.0
@@ -171,3 +172,16 @@ def test_arm_points_of_a_ball_off_the_optical_axis():
     assert list(zip(rows, cols)) == [(row, col)]
     arm = arm_points(depth, depth > 0, (0, 0), KINECT, centre, radius)
     assert list(zip(arm.rows, arm.cols)) == [(row, col)]
+
+
+def test_points_around_arm_reach_a_hand_beyond_the_forearm():
+    depth = _straight_scene()
+    region = BodyRegion(Roi(0, 0, depth.shape[0], depth.shape[1]), depth > 0, depth, 'test',
+                        depth)
+    forearm = float(np.linalg.norm(WRIST - ELBOW))
+    around = points_around_arm(region, KINECT, ELBOW, forearm)
+    expected = _points_of(depth, ELBOW, forearm + 0.25)
+    assert around.count == expected.count > 0
+    np.testing.assert_array_equal(around.points, expected.points)
+    # Without the reach beyond the forearm the hand's far side is left out.
+    assert points_around_arm(region, KINECT, ELBOW, forearm, 0.0).count < around.count

@@ -4,12 +4,16 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from flat_scene import KINECT, bar, disc, plane, render
 
 from kinhand_ros.core.body_region import BodyRegion, Roi
 from kinhand_ros.core.hand_centroid import HandSegment
+from kinhand_ros.core.hand_cut import arm_points
 from kinhand_ros.core.hand_track import HandTrack
 from kinhand_ros.core.inferred_hand import (agreed_hand, borne_out_guess, guess_on_hand,
+                                            hand_at_tracked_wrist, hand_lost_at_tracked_wrist,
                                             on_track, tracker_centre_like)
+from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.types import Intrinsics
 
@@ -173,3 +177,32 @@ def test_a_frozen_guess_is_not_on_the_track():
     assert borne_out_guess(state, 0.066, region(1.48), INTRINSICS, HAND.copy(),
                            _segment(jumped), WRIST - [0.0, 0.2, 0.0], WRIST,
                            fits()[0]) is None
+
+
+def test_a_lost_hand_beside_a_tracked_wrist_is_cut_along_the_forearm():
+    # A forearm along x at 1.8 m, its hand a disc 9 cm beyond the wrist, a torso at 2 m.
+    elbow, wrist = np.array([-0.15, 0.05, 1.8]), np.array([0.10, 0.05, 1.8])
+    hand = wrist + [0.09, 0.0, 0.0]
+    depth = render((plane(2.0), bar(elbow, wrist, 0.03), disc(hand, 0.04)))
+    points = arm_points(depth, depth > 0, (0, 0), KINECT, elbow, 0.6)
+    settings = (0.20, 0.08, 0.06, 0.03, np.zeros((0, 8)), 20)
+    cut = hand_at_tracked_wrist(points, elbow, wrist, settings)
+    np.testing.assert_allclose(cut.position, hand, atol=0.004)
+    # Cut the other way (the wrist taken for the elbow) it finds the forearm, not the hand.
+    back = hand_at_tracked_wrist(points, wrist, elbow, settings)
+    assert back is None or np.linalg.norm(back.position - hand) > 0.1
+    assert hand_at_tracked_wrist(points, wrist, wrist, settings) is None
+
+
+def test_a_hand_is_lost_at_a_tracked_wrist_only_when_the_wrist_is_tracked():
+    chain = ARMS[Side.LEFT]
+    states = np.full(25, int(TrackingState.TRACKED))
+    usable = np.ones(25, bool)
+    assert not hand_lost_at_tracked_wrist(states, usable, chain)
+    states[chain.hand] = int(TrackingState.INFERRED)
+    assert hand_lost_at_tracked_wrist(states, usable, chain)
+    usable[chain.elbow] = False
+    assert not hand_lost_at_tracked_wrist(states, usable, chain)
+    usable[chain.elbow] = True
+    states[chain.wrist] = int(TrackingState.INFERRED)
+    assert not hand_lost_at_tracked_wrist(states, usable, chain)
