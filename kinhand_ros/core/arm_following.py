@@ -11,6 +11,7 @@ end found: a hand does not jump 30 cm in 33 ms.
 The wrist lies on the arm between the elbow and the hand, at the learned forearm length.
 """
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
@@ -36,6 +37,10 @@ _FRONT_MARGIN_M = 0.02
 # the forearm length, and its distance from the nearest of the arm's points.
 _WRIST_LENGTH_TOLERANCE_M = 0.07
 _WRIST_ON_ARM_M = 0.05
+# Squared once, as the numpy code squared them.
+_UPPER_ARM_RADIUS_SQ = _UPPER_ARM_RADIUS_M ** 2
+_HAND_RADIUS_SQ = _HAND_RADIUS_M ** 2
+_NO_UPPER_ARM = np.zeros((2, 3))
 
 
 @dataclass(frozen=True)
@@ -78,41 +83,11 @@ class ArmGeometry:
     other_upper_arm: Optional[np.ndarray] = None
 
 
-def _near_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray,
-                  radius_m: float, max_fraction: float = 1.0) -> np.ndarray:
-    """(n,) bool: points within ``radius_m`` of the segment, up to ``max_fraction`` of it."""
-    segment = end - start
-    length_sq = max(float(segment @ segment), 1e-12)
-    fraction = np.clip((points - start) @ segment / length_sq, 0.0, 1.0)
-    offset = points - start - fraction[:, None] * segment
-    return (np.einsum('ij,ij->i', offset, offset) <= radius_m ** 2) & (fraction < max_fraction)
-
-
 def arm_candidates(arm: ArmPoints, geometry: ArmGeometry) -> tuple[np.ndarray, np.ndarray]:
     """The points that can be forearm or hand, and their distance from the elbow."""
-    points = arm.points
-    elbow = geometry.elbow
-    offsets = points - elbow
-    distance = np.sqrt(np.einsum('ij,ij->i', offsets, offsets))
-    keep = (distance >= _ELBOW_CLEARANCE_M) & (distance <= geometry.forearm_m + _HAND_REACH_M)
-    keep &= ~_near_segment(points, geometry.shoulder, elbow, _UPPER_ARM_RADIUS_M, 0.9)
-    if geometry.other_upper_arm is not None:
-        keep &= ~_near_segment(points, geometry.other_upper_arm[0], geometry.other_upper_arm[1],
-                               _UPPER_ARM_RADIUS_M)
-    return keep, distance
-
-
-def _shift(points: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, int]:
-    """A few mean-shift steps of a hand-sized ball over ``points``: (centre, count)."""
-    centre, count = start, 0
-    for _ in range(_SHIFT_STEPS):
-        offsets = points - centre
-        near = np.einsum('ij,ij->i', offsets, offsets) <= _HAND_RADIUS_M ** 2
-        found = int(near.sum())
-        if found == 0:
-            break
-        centre, count = points[near].mean(axis=0), found
-    return centre, count
+    other, has_other = _other_upper_arm(geometry)
+    return _candidates(arm.points, _vector(geometry.shoulder), _vector(geometry.elbow),
+                       float(geometry.forearm_m), other, has_other)
 
 
 def follow_arm(arm: ArmPoints, geometry: ArmGeometry, prediction: Optional[np.ndarray],
@@ -130,25 +105,162 @@ def follow_arm(arm: ArmPoints, geometry: ArmGeometry, prediction: Optional[np.nd
         The arm's end, or None when it cannot be told (too few points, or only an end the
         track rules out).
     """
-    keep, distance = arm_candidates(arm, geometry)
+    other, has_other = _other_upper_arm(geometry)
+    tracked = prediction is not None
+    predicted = _vector(prediction) if tracked else np.zeros(3)
+    found, hand, count, in_front = _follow(
+        arm.points, _vector(geometry.shoulder), _vector(geometry.elbow),
+        float(geometry.forearm_m), other, has_other, float(geometry.front_depth_m),
+        int(min_pixels), predicted, tracked, float(gate_m))
+    if not found:
+        return None
+    return _end_of(geometry, hand, int(count), bool(in_front), tracked)
+
+
+def _vector(values) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype=np.float64).reshape(3)
+
+
+def _other_upper_arm(geometry: ArmGeometry) -> tuple[np.ndarray, bool]:
+    if geometry.other_upper_arm is None:
+        return _NO_UPPER_ARM, False
+    return np.ascontiguousarray(geometry.other_upper_arm, dtype=np.float64).reshape(2, 3), True
+
+
+# The compiled steps. Their arithmetic is the plain one (products summed left to right,
+# one rounding each), whatever numpy's BLAS or einsum would do on the host: the results
+# are the same on every machine.
+
+@numba.njit(cache=True, nogil=True)
+def _near_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray, radius_sq: float,
+                  max_fraction: float, near: np.ndarray) -> None:
+    """``near[i]`` set where point i lies within the radius of the segment, up to
+    ``max_fraction`` of it from ``start`` (others left as they are)."""
+    sx, sy, sz = end[0] - start[0], end[1] - start[1], end[2] - start[2]
+    length_sq = max(sx * sx + sy * sy + sz * sz, 1e-12)
+    for index in range(points.shape[0]):
+        rx = points[index, 0] - start[0]
+        ry = points[index, 1] - start[1]
+        rz = points[index, 2] - start[2]
+        fraction = min(max((rx * sx + ry * sy + rz * sz) / length_sq, 0.0), 1.0)
+        ox, oy, oz = rx - fraction * sx, ry - fraction * sy, rz - fraction * sz
+        if ox * ox + oy * oy + oz * oz <= radius_sq and fraction < max_fraction:
+            near[index] = True
+
+
+@numba.njit(cache=True, nogil=True)
+def _candidates(points: np.ndarray, shoulder: np.ndarray, elbow: np.ndarray,
+                forearm_m: float, other: np.ndarray, has_other: bool):
+    """``arm_candidates`` compiled: (keep, distance from the elbow)."""
+    count = points.shape[0]
+    distance = np.empty(count)
+    reach = forearm_m + _HAND_REACH_M
+    for index in range(count):
+        dx = points[index, 0] - elbow[0]
+        dy = points[index, 1] - elbow[1]
+        dz = points[index, 2] - elbow[2]
+        distance[index] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    upper = np.zeros(count, np.bool_)
+    _near_segment(points, shoulder, elbow, _UPPER_ARM_RADIUS_SQ, 0.9, upper)
+    if has_other:
+        _near_segment(points, other[0], other[1], _UPPER_ARM_RADIUS_SQ, 1.0, upper)
+    keep = np.empty(count, np.bool_)
+    for index in range(count):
+        keep[index] = (distance[index] >= _ELBOW_CLEARANCE_M and distance[index] <= reach
+                       and not upper[index])
+    return keep, distance
+
+
+@numba.njit(cache=True, nogil=True)
+def _follow(points: np.ndarray, shoulder: np.ndarray, elbow: np.ndarray, forearm_m: float,
+            other: np.ndarray, has_other: bool, front_depth_m: float, min_pixels: int,
+            prediction: np.ndarray, tracked: bool, gate_m: float):
+    """``follow_arm`` compiled: (found, hand, count, in_front)."""
+    keep, distance = _candidates(points, shoulder, elbow, forearm_m, other, has_other)
     in_front = False
-    if np.isfinite(geometry.front_depth_m):
-        front = keep & (arm.points[:, 2] < geometry.front_depth_m - _FRONT_MARGIN_M)
-        if int(front.sum()) >= min_pixels:
-            keep, in_front = front, True
-    if int(keep.sum()) < min_pixels:
-        return None
-    points, reach = arm.points[keep], distance[keep]
-    farthest = float(np.percentile(reach, 90.0))
-    end = reach >= farthest - _END_DEPTH_M
-    hand, count = _shift(points, points[end].mean(axis=0))
-    if prediction is not None and float(np.linalg.norm(hand - prediction)) > gate_m:
-        hand, count = _shift(points, np.asarray(prediction, dtype=np.float64))
-        if count == 0 or float(np.linalg.norm(hand - prediction)) > gate_m:
-            return None
+    if math.isfinite(front_depth_m):
+        limit = front_depth_m - _FRONT_MARGIN_M
+        front = 0
+        for index in range(keep.shape[0]):
+            if keep[index] and points[index, 2] < limit:
+                front += 1
+        if front >= min_pixels:
+            in_front = True
+            for index in range(keep.shape[0]):
+                keep[index] = keep[index] and points[index, 2] < limit
+    kept = int(keep.sum())
+    nothing = (False, np.zeros(3), 0, in_front)
+    if kept < min_pixels or kept == 0:
+        return nothing
+    chosen = np.empty((kept, 3))
+    reach = np.empty(kept)
+    filled = 0
+    for index in range(keep.shape[0]):
+        if keep[index]:
+            chosen[filled] = points[index]
+            reach[filled] = distance[index]
+            filled += 1
+    # The arm's end: its points near the farthest (np.percentile's 90th, linear).
+    threshold = _percentile_linear(reach, 0.9) - _END_DEPTH_M
+    start = np.zeros(3)
+    ends = 0
+    for index in range(kept):
+        if reach[index] >= threshold:
+            start += chosen[index]
+            ends += 1
+    hand, count = _shift(chosen, start / ends)
+    if tracked and _distance(hand, prediction) > gate_m:
+        hand, count = _shift(chosen, prediction.copy())
+        if count == 0 or _distance(hand, prediction) > gate_m:
+            return nothing
     if count < min_pixels:
-        return None
-    return _end_of(geometry, hand, count, in_front, prediction is not None)
+        return nothing
+    return True, hand, count, in_front
+
+
+@numba.njit(cache=True, nogil=True)
+def _shift(points: np.ndarray, start: np.ndarray):
+    """A few mean-shift steps of a hand-sized ball over ``points``: (centre, count)."""
+    centre, count = start, 0
+    for _ in range(_SHIFT_STEPS):
+        total = np.zeros(3)
+        found = 0
+        for index in range(points.shape[0]):
+            dx = points[index, 0] - centre[0]
+            dy = points[index, 1] - centre[1]
+            dz = points[index, 2] - centre[2]
+            if dx * dx + dy * dy + dz * dz <= _HAND_RADIUS_SQ:
+                total += points[index]
+                found += 1
+        if found == 0:
+            break
+        centre, count = total / found, found
+    return centre, count
+
+
+@numba.njit(cache=True, nogil=True)
+def _distance(first: np.ndarray, second: np.ndarray) -> float:
+    dx, dy, dz = first[0] - second[0], first[1] - second[1], first[2] - second[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@numba.njit(cache=True, nogil=True)
+def _percentile_linear(values: np.ndarray, share: float) -> float:
+    """``np.percentile(values, 100 * share)`` of a non-empty array, numpy's arithmetic
+    (the 'linear' method, its interpolation from the nearer neighbour)."""
+    count = values.shape[0]
+    virtual = (count - 1) * share
+    if virtual >= count - 1:
+        return values.max()
+    below = int(math.floor(virtual))
+    ordered = np.partition(values, below)
+    lower = ordered[below]
+    upper = ordered[below + 1:].min()
+    gamma = virtual - below
+    difference = upper - lower
+    if gamma >= 0.5:
+        return upper - difference * (1.0 - gamma)
+    return lower + difference * gamma
 
 
 def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool,
@@ -198,6 +310,9 @@ def _nearest_sq(points: np.ndarray, x: float, y: float, z: float) -> float:
 
 
 def warm_up() -> None:
-    """Compile (or load from numba's cache) the kernel of this module."""
-    on_arm(ArmPoints(np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(1, np.int64), 0.001),
-           np.zeros(3))
+    """Compile (or load from numba's cache) the kernels of this module."""
+    arm = ArmPoints(np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(1, np.int64), 0.001)
+    on_arm(arm, np.zeros(3))
+    geometry = ArmGeometry(np.array([0.0, -0.3, 1.0]), np.array([0.0, 0.0, 1.0]), 0.25, 1.0,
+                           np.array([[0.3, -0.3, 1.0], [0.3, 0.0, 1.0]]))
+    follow_arm(arm, geometry, np.zeros(3), 0.1, 1)
