@@ -19,6 +19,7 @@ import numba
 import numpy as np
 
 from kinhand_ros.core.hand_cut import ArmPoints
+from kinhand_ros.core.medians import quantile_linear
 
 # The elbow's own points are not the arm's end.
 _ELBOW_CLEARANCE_M = 0.08
@@ -201,7 +202,7 @@ def _follow(points: np.ndarray, shoulder: np.ndarray, elbow: np.ndarray, forearm
             reach[filled] = distance[index]
             filled += 1
     # The arm's end: its points near the farthest (np.percentile's 90th, linear).
-    threshold = _percentile_linear(reach, 0.9) - _END_DEPTH_M
+    threshold = quantile_linear(reach, 0.9) - _END_DEPTH_M
     start = np.zeros(3)
     ends = 0
     for index in range(kept):
@@ -242,25 +243,6 @@ def _shift(points: np.ndarray, start: np.ndarray):
 def _distance(first: np.ndarray, second: np.ndarray) -> float:
     dx, dy, dz = first[0] - second[0], first[1] - second[1], first[2] - second[2]
     return math.sqrt(dx * dx + dy * dy + dz * dz)
-
-
-@numba.njit(cache=True, nogil=True)
-def _percentile_linear(values: np.ndarray, share: float) -> float:
-    """``np.percentile(values, 100 * share)`` of a non-empty array, numpy's arithmetic
-    (the 'linear' method, its interpolation from the nearer neighbour)."""
-    count = values.shape[0]
-    virtual = (count - 1) * share
-    if virtual >= count - 1:
-        return values.max()
-    below = int(math.floor(virtual))
-    ordered = np.partition(values, below)
-    lower = ordered[below]
-    upper = ordered[below + 1:].min()
-    gamma = virtual - below
-    difference = upper - lower
-    if gamma >= 0.5:
-        return upper - difference * (1.0 - gamma)
-    return lower + difference * gamma
 
 
 def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool,

@@ -230,8 +230,7 @@ class ForearmLengthEstimator:
         length = self.length()
         if length is None:
             return None
-        deviations = np.abs(np.fromiter(self._samples, dtype=np.float64) - length)
-        return float(np.quantile(deviations, share))
+        return self._samples.deviation_quantile(length, share)
 
     def to_dict(self) -> dict:
         """The samples as a plain dict."""

@@ -1,12 +1,15 @@
-"""Medians of recent values without ``np.median``'s per-call overhead.
+"""Medians and quantiles of recent values without ``np.median``'s per-call overhead.
 
 The core takes medians of a few dozen to a hundred values several times per arm and frame
 (forearm lengths, learned hand and tracker offsets, hand sizes); a compiled sort of each
 column of a ring buffer gives the same values several times faster there (the middle
 values are the same whichever way they are found, and the even case averages them as
-``np.median`` does).
+``np.median`` does). ``quantile_linear`` is ``np.quantile``'s default method compiled, with
+numpy's arithmetic, for the quantiles the core takes of a few thousand distances or of a
+history's deviations.
 """
 
+import math
 from typing import Iterator, Optional
 
 import numba
@@ -32,9 +35,40 @@ def _column_medians(values: np.ndarray) -> np.ndarray:
     return result
 
 
+@numba.njit(cache=True, nogil=True)
+def quantile_linear(values: np.ndarray, share: float) -> float:
+    """``np.quantile(values, share)`` of a non-empty 1-D array, with numpy's arithmetic.
+
+    numpy's 'linear' method: the order statistics around (n - 1) * share, interpolated from
+    the nearer one (``a + (b - a) * t`` below half way, ``b - (b - a) * (1 - t)`` from it).
+    ``np.percentile(values, q)`` is ``share = q / 100``.
+    """
+    count = values.shape[0]
+    virtual = (count - 1) * share
+    if virtual >= count - 1:
+        return values.max()
+    below = int(math.floor(virtual))
+    ordered = np.partition(values, below)
+    lower = ordered[below]
+    upper = ordered[below + 1:].min()
+    gamma = virtual - below
+    difference = upper - lower
+    if gamma >= 0.5:
+        return upper - difference * (1.0 - gamma)
+    return lower + difference * gamma
+
+
+@numba.njit(cache=True, nogil=True)
+def _deviation_quantile(values: np.ndarray, centre: float, share: float) -> float:
+    if values.shape[0] == 0:
+        return np.nan
+    return quantile_linear(np.abs(values - centre), share)
+
+
 def warm_up() -> None:
-    """Compile the median kernel (or load it from numba's cache)."""
+    """Compile the median and quantile kernels (or load them from numba's cache)."""
     column_medians(np.zeros((2, 3)))
+    RecentValues(2).deviation_quantile(0.0, 0.9)
 
 
 class RecentValues:
@@ -85,3 +119,10 @@ class RecentValues:
     def median(self) -> float:
         """The median of the values held (width 1, at least one)."""
         return float(self.medians()[0])
+
+    def deviation_quantile(self, centre: float, share: float) -> float:
+        """``np.quantile(np.abs(values - centre), share)`` of the values held (width 1; NaN
+        when there are none). A quantile does not depend on the values' order, so the ring
+        is read as it lies."""
+        return float(_deviation_quantile(self._rows[:self._count, 0], float(centre),
+                                         float(share)))

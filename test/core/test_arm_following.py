@@ -155,3 +155,70 @@ def test_wrist_fits_arm_refuses_a_wrist_off_the_arm_or_drifted_toward_the_hip():
     assert not wrist_fits_arm(arm, ELBOW, FOREARM_M, ELBOW + (FOREARM_M + 0.08) * OUT)
     empty = ArmPoints(np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64), 0.005)
     assert not wrist_fits_arm(empty, ELBOW, FOREARM_M, WRIST)
+
+
+def _reference_near(points, start, end, radius_m, max_fraction=1.0):
+    """The numpy code the compiled step replaced (arm_following before the kernel)."""
+    segment = end - start
+    length_sq = max(float(segment @ segment), 1e-12)
+    fraction = np.clip((points - start) @ segment / length_sq, 0.0, 1.0)
+    offset = points - start - fraction[:, None] * segment
+    return (np.einsum('ij,ij->i', offset, offset) <= radius_m ** 2) & (fraction < max_fraction)
+
+
+def _reference_shift(points, start):
+    centre, count = start, 0
+    for _ in range(4):
+        offsets = points - centre
+        near = np.einsum('ij,ij->i', offsets, offsets) <= 0.06 ** 2
+        if not near.any():
+            break
+        centre, count = points[near].mean(axis=0), int(near.sum())
+    return centre, count
+
+
+def _reference_follow(arm, geometry, prediction, gate_m, min_pixels):
+    """(hand, count, in_front) of the numpy follow_arm, or None."""
+    points = arm.points
+    distance = np.linalg.norm(points - geometry.elbow, axis=1)
+    keep = (distance >= 0.08) & (distance <= geometry.forearm_m + 0.20)
+    keep &= ~_reference_near(points, geometry.shoulder, geometry.elbow, 0.06, 0.9)
+    if geometry.other_upper_arm is not None:
+        keep &= ~_reference_near(points, *geometry.other_upper_arm, 0.06)
+    in_front = False
+    if np.isfinite(geometry.front_depth_m):
+        front = keep & (points[:, 2] < geometry.front_depth_m - 0.02)
+        if front.sum() >= min_pixels:
+            keep, in_front = front, True
+    if keep.sum() < min_pixels:
+        return None
+    chosen, reach = points[keep], distance[keep]
+    end = reach >= np.percentile(reach, 90.0) - 0.06
+    hand, count = _reference_shift(chosen, chosen[end].mean(axis=0))
+    if prediction is not None and np.linalg.norm(hand - prediction) > gate_m:
+        hand, count = _reference_shift(chosen, prediction)
+        if count == 0 or np.linalg.norm(hand - prediction) > gate_m:
+            return None
+    return None if count < min_pixels else (hand, count, in_front)
+
+
+@pytest.mark.parametrize('front_m', [SPLIT_M, np.nan, 1.7])
+def test_follow_arm_gives_what_the_numpy_code_gave(front_m):
+    # The compiled step sums its products left to right where numpy's BLAS and einsum
+    # round in their own order: the same ends, to the last bits.
+    other = np.array([[-0.10, -0.25, ARM_DEPTH_M], [-0.10, 0.10, ARM_DEPTH_M]])
+    rng = np.random.default_rng(4)
+    arm = _arm_scene(bar(other[0], other[1], 0.04))
+    noisy = ArmPoints(arm.points + rng.normal(scale=0.004, size=arm.points.shape), arm.rows,
+                      arm.cols, arm.metres_per_pixel)
+    for points in (arm, noisy):
+        for geometry in (_geometry(front_m), _geometry(front_m, other_upper_arm=other),
+                         _geometry(front_m, shoulder=ELBOW + (ELBOW - SHOULDER))):
+            for prediction in (None, HAND + 0.03 * OUT, ELBOW + 0.13 * OUT,
+                               HAND + np.array([0.0, 0.35, 0.0])):
+                expected = _reference_follow(points, geometry, prediction, 0.1, MIN_PIXELS)
+                end = follow_arm(points, geometry, prediction, 0.1, MIN_PIXELS)
+                assert (end is None) == (expected is None)
+                if end is not None:
+                    np.testing.assert_allclose(end.hand, expected[0], rtol=0, atol=1e-12)
+                    assert (end.count, end.in_front) == expected[1:]

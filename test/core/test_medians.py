@@ -1,6 +1,7 @@
 """Tests of kinhand_ros.core.medians: the same values as np.median, odd and even sizes."""
 
 import numpy as np
+import pytest
 
 from kinhand_ros.core import medians
 
@@ -42,3 +43,26 @@ def test_recent_values_medians_equal_numpy_for_odd_and_even_counts_and_after_cle
     assert len(history) == 0 and list(history) == []
     history.append(2.5)
     assert history.median() == 2.5
+
+
+@pytest.mark.parametrize('share', [0.0, 0.05, 0.5, 0.9, 0.95, 1.0])
+def test_quantile_linear_equals_numpy_bit_for_bit(share):
+    rng = np.random.default_rng(7)
+    for size in list(range(1, 40)) + [99, 100, 101, 1000, 4321]:
+        values = rng.normal(size=size) * 0.3 + 1.0
+        if size % 5 == 0:
+            values[: size // 2] = values[0]         # ties
+        assert medians.quantile_linear(values, share) == np.quantile(values, share)
+        assert medians.quantile_linear(values, share) == np.percentile(values, 100 * share)
+
+
+def test_recent_values_deviation_quantile_equals_numpy_over_the_values_held():
+    rng = np.random.default_rng(5)
+    history = medians.RecentValues(50)
+    assert np.isnan(history.deviation_quantile(0.3, 0.9))
+    for size in range(1, 130):
+        history.append(0.25 + 0.02 * rng.normal())
+        held = np.fromiter(history, dtype=np.float64)
+        centre = history.median()
+        assert history.deviation_quantile(centre, 0.9) == float(
+            np.quantile(np.abs(held - centre), 0.9))
