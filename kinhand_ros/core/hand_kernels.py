@@ -122,8 +122,13 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
     grow_radius, grow_depth, recover = settings[11], settings[12], settings[13] > 0.5
     height, width = depth.shape
     has_front = front.shape[0] == height and front.shape[1] == width
-    # Every candidate pixel with a reading: back-projected, along and across the forearm.
-    capacity = height * width
+    # Every candidate pixel with a reading: back-projected, along and across the forearm
+    # (counted first: the arrays hold those pixels only, not the whole crop).
+    capacity = 0
+    for row in range(height):
+        for col in range(width):
+            if candidates[row, col] and depth[row, col] > 0:
+                capacity += 1
     pixel_row = np.empty(capacity, np.int64)
     pixel_col = np.empty(capacity, np.int64)
     pixel_z = np.empty(capacity, np.float64)
