@@ -273,11 +273,17 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     """
     rows, cols = roi.slices
     raw = depth[rows, cols]
+    # The readings are masked from the image itself (with the crop's origin) where they need
+    # no conversion: a whole image's rows are contiguous, a crop's are not, and only
+    # contiguous rows let the compiled loop vectorize.
+    readings, origin = depth, (roi.top, roi.left)
     if raw.dtype.kind == 'f':
         raw = np.nan_to_num(raw.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
         raw[raw < 0] = 0
     elif raw.dtype != np.uint16:
         raw = np.clip(raw, 0, 65535).astype(np.uint16)
+    if raw.base is None:    # converted: a new contiguous crop
+        readings, origin = raw, (0, 0)
     source = 'depth_band'
     mask = None
     bounds = None
@@ -299,7 +305,7 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     bottom, right = top + height, left + width
     reach = max(median_kernel // 2, 0)
     box = (max(top - reach, 0), max(left - reach, 0), bottom + reach, right + reach)
-    masked = _masked_box(raw, mask, *box)
+    masked = _masked_box(readings, origin[0], origin[1], mask, *box)
     filtered = _median(masked, median_kernel)
     # Keep the edges: the filter reads the background as zeros, so along the silhouette it
     # would erase the body's outer pixels (a hand at 4 m is only a few pixels wide); those
@@ -335,20 +341,28 @@ def _index_mask(index_crop: np.ndarray, value: int) -> tuple[np.ndarray, int, in
 
 
 @numba.njit(cache=True, nogil=True)
-def _masked_box(raw: np.ndarray, mask: np.ndarray, top: int, left: int, bottom: int,
-                right: int) -> np.ndarray:
-    """The readings of the body's pixels in the box (clipped to the crop), 0 elsewhere; the
-    body's pixels without a reading leave ``mask`` (in place)."""
-    bottom = min(bottom, raw.shape[0])
-    right = min(right, raw.shape[1])
-    masked = np.zeros((bottom - top, right - left), raw.dtype)
-    for row in range(top, bottom):
-        for col in range(left, right):
-            if mask[row, col]:
-                if raw[row, col] > 0:
-                    masked[row - top, col - left] = raw[row, col]
-                else:
-                    mask[row, col] = False
+def _masked_box(readings: np.ndarray, origin_top: int, origin_left: int, mask: np.ndarray,
+                top: int, left: int, bottom: int, right: int) -> np.ndarray:
+    """The readings of the body's pixels in the box (crop coordinates, clipped to the crop),
+    0 elsewhere; the body's pixels without a reading leave ``mask`` (in place).
+
+    ``readings`` holds the crop at (``origin_top``, ``origin_left``): the whole image, or
+    the crop itself at (0, 0).
+    """
+    bottom = min(bottom, mask.shape[0])
+    right = min(right, mask.shape[1])
+    height, width = bottom - top, right - left
+    masked = np.empty((height, width), readings.dtype)
+    first_col = origin_left + left
+    for row in range(height):
+        # Row views and no branch per pixel (a reading times 0 or 1): the loop vectorizes.
+        line = readings[origin_top + top + row, first_col:first_col + width]
+        body, out = mask[top + row, left:right], masked[row]
+        for col in range(width):
+            reading = line[col]
+            keep = body[col] & (reading > 0)
+            out[col] = reading * keep
+            body[col] = keep
     return masked
 
 
@@ -392,5 +406,5 @@ def warm_up() -> None:
     # A float depth is converted into a new (contiguous) array before masking.
     for raw in (image, image[1:5, 1:5], np.ones((4, 4), dtype=np.float32)):
         mask = np.ones(raw.shape, dtype=bool)
-        masked = _masked_box(raw, mask, 0, 0, 4, 4)
+        masked = _masked_box(raw, 0, 0, mask, 0, 0, 4, 4)
         _to_metres(masked, masked, mask, 0, 0, np.float32(0.001))
