@@ -374,17 +374,19 @@ def _to_metres(filtered: np.ndarray, masked: np.ndarray, mask: np.ndarray, top: 
     metres = np.zeros(mask.shape, np.float32)
     raw_metres = np.zeros(mask.shape, np.float32)
     height, width = masked.shape
+    zero = np.float32(0.0)
     for row in range(height):
+        # Row views, and a choice per pixel rather than a branch around it.
+        columns = slice(left, left + width)
+        body, filtered_row, readings = mask[top + row, columns], filtered[row], masked[row]
+        out, raw_out = metres[top + row, columns], raw_metres[top + row, columns]
         for col in range(width):
+            reading = readings[col]
+            value = filtered_row[col]
+            value = value if value > 0 else reading
             # Off the body both stay 0 (``masked`` holds no reading there).
-            if not mask[row + top, col + left]:
-                continue
-            reading = masked[row, col]
-            value = filtered[row, col]
-            if not value > 0:
-                value = reading
-            metres[row + top, col + left] = np.float32(value) * unit
-            raw_metres[row + top, col + left] = np.float32(reading) * unit
+            out[col] = np.float32(value) * unit if body[col] else zero
+            raw_out[col] = np.float32(reading) * unit if body[col] else zero
     return metres, raw_metres
 
 
