@@ -144,8 +144,11 @@ def rows(figures: dict) -> list[Row]:
 
 def _cell(item: dict) -> str:
     verdict = 'met' if item['ratio'] <= CORE_FLOOR_RATIO else '**missed**'
+    # The CPU-time ratio beside the wall-time one: on a shared host it is far less moved by
+    # the other processes.
     return (f'{item["ratio"]:.1f}x {verdict} ({_ms(item["core"]["median_ms"])} / '
-            f'{_ms(item["median_blur"]["median_ms"])}; hands from depth '
+            f'{_ms(item["median_blur"]["median_ms"])}; CPU time {item["cpu_ratio"]:.1f}x; '
+            f'hands from depth '
             f'{100 * item["hands_from_depth"]:.0f}%, {item["hand_pixels"]:.0f} px)')
 
 
