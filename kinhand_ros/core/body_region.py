@@ -15,6 +15,8 @@ import cv2
 import numba
 import numpy as np
 
+from kinhand_ros.core import body_pixels
+from kinhand_ros.core.body_pixels import index_mask, masked_box, to_metres
 from kinhand_ros.core.joints import ARMS, SPINE_JOINTS, Joint, TrackingState
 from kinhand_ros.core.types import BodySkeleton, Intrinsics
 
@@ -248,6 +250,23 @@ def _depth_band_mask(raw: np.ndarray, skeleton: BodySkeleton, intrinsics: Intrin
     return keep[labels] & band
 
 
+def _crop_readings(depth: np.ndarray, roi: Roi) -> tuple[np.ndarray, np.ndarray,
+                                                          tuple[int, int]]:
+    """The crop's readings (uint16 units, or float32 with no reading as 0), and where the
+    masking reads them: the image itself at the crop's origin when they need no conversion
+    (a whole image's rows are contiguous, a crop's are not, and only contiguous rows let
+    the compiled loop vectorize), else the converted crop at (0, 0)."""
+    raw = depth[roi.slices]
+    if raw.dtype.kind == 'f':
+        raw = np.nan_to_num(raw.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+        raw[raw < 0] = 0
+    elif raw.dtype != np.uint16:
+        raw = np.clip(raw, 0, 65535).astype(np.uint16)
+    else:
+        return raw, depth, (roi.top, roi.left)
+    return raw, raw, (0, 0)
+
+
 def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySkeleton,
                         intrinsics: Intrinsics, roi: Roi, median_kernel: int, band_m: float,
                         body_index: Optional[np.ndarray] = None,
@@ -272,18 +291,7 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
         The body region (its mask may be empty when nothing matched).
     """
     rows, cols = roi.slices
-    raw = depth[rows, cols]
-    # The readings are masked from the image itself (with the crop's origin) where they need
-    # no conversion: a whole image's rows are contiguous, a crop's are not, and only
-    # contiguous rows let the compiled loop vectorize.
-    readings, origin = depth, (roi.top, roi.left)
-    if raw.dtype.kind == 'f':
-        raw = np.nan_to_num(raw.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
-        raw[raw < 0] = 0
-    elif raw.dtype != np.uint16:
-        raw = np.clip(raw, 0, 65535).astype(np.uint16)
-    if raw.base is None:    # converted: a new contiguous crop
-        readings, origin = raw, (0, 0)
+    raw, readings, origin = _crop_readings(depth, roi)
     source = 'depth_band'
     mask = None
     bounds = None
@@ -292,7 +300,7 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
         if index_value is None:
             index_value = match_body_index(index_crop, skeleton, intrinsics, roi, usable)
         if index_value is not None:
-            mask, *bounds = _index_mask(index_crop, int(index_value))
+            mask, *bounds = index_mask(index_crop, int(index_value))
             source = 'body_index'
     if mask is None:
         mask = _depth_band_mask(raw, skeleton, intrinsics, roi, band_m, depth_unit_m)
@@ -305,93 +313,19 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     bottom, right = top + height, left + width
     reach = max(median_kernel // 2, 0)
     box = (max(top - reach, 0), max(left - reach, 0), bottom + reach, right + reach)
-    masked = _masked_box(readings, origin[0], origin[1], mask, *box)
+    masked = masked_box(readings, origin[0], origin[1], mask, *box)
     filtered = _median(masked, median_kernel)
     # Keep the edges: the filter reads the background as zeros, so along the silhouette it
     # would erase the body's outer pixels (a hand at 4 m is only a few pixels wide); those
     # keep their own reading. The filter may also fill background pixels next to the body:
     # the body's own silhouette is kept.
-    metres, raw_metres = _to_metres(filtered, masked, mask, box[0], box[1],
-                                    np.float32(depth_unit_m))
+    metres, raw_metres = to_metres(filtered, masked, mask, box[0], box[1],
+                                   np.float32(depth_unit_m))
     return BodyRegion(roi, mask, metres, source, raw_metres, Roi(top, left, bottom, right))
 
 
-@numba.njit(cache=True, nogil=True)
-def _index_mask(index_crop: np.ndarray, value: int) -> tuple[np.ndarray, int, int, int, int]:
-    """The pixels of ``index_crop`` equal to ``value``, and their bounding rectangle as
-    ``cv2.boundingRect`` gives it: (mask, left, top, width, height), all 0 when none."""
-    height, width = index_crop.shape
-    mask = np.empty((height, width), np.bool_)
-    columns = np.zeros(width, np.uint8)     # the columns holding a pixel: no branch per pixel
-    top, bottom = height, -1
-    for row in range(height):
-        found = np.uint8(0)
-        for col in range(width):
-            inside = np.uint8(index_crop[row, col] == value)
-            mask[row, col] = inside
-            columns[col] |= inside
-            found |= inside
-        if found:
-            top = min(top, row)
-            bottom = row
-    if bottom < 0:
-        return mask, 0, 0, 0, 0
-    left, right = np.argmax(columns), width - 1 - np.argmax(columns[::-1])
-    return mask, left, top, right - left + 1, bottom - top + 1
-
-
-@numba.njit(cache=True, nogil=True)
-def _masked_box(readings: np.ndarray, origin_top: int, origin_left: int, mask: np.ndarray,
-                top: int, left: int, bottom: int, right: int) -> np.ndarray:
-    """The readings of the body's pixels in the box (crop coordinates, clipped to the crop),
-    0 elsewhere; the body's pixels without a reading leave ``mask`` (in place).
-
-    ``readings`` holds the crop at (``origin_top``, ``origin_left``): the whole image, or
-    the crop itself at (0, 0).
-    """
-    bottom = min(bottom, mask.shape[0])
-    right = min(right, mask.shape[1])
-    height, width = bottom - top, right - left
-    masked = np.empty((height, width), readings.dtype)
-    first_col = origin_left + left
-    for row in range(height):
-        # Row views and no branch per pixel (a reading times 0 or 1): the loop vectorizes.
-        line = readings[origin_top + top + row, first_col:first_col + width]
-        body, out = mask[top + row, left:right], masked[row]
-        for col in range(width):
-            reading = line[col]
-            keep = body[col] & (reading > 0)
-            out[col] = reading * keep
-            body[col] = keep
-    return masked
-
-
-@numba.njit(cache=True, nogil=True)
-def _to_metres(filtered: np.ndarray, masked: np.ndarray, mask: np.ndarray, top: int,
-               left: int, unit: np.float32) -> tuple[np.ndarray, np.ndarray]:
-    """The crop's filtered and raw depth in metres: the filter's value on the body where it
-    found one, the body's own reading elsewhere on it, 0 off the body."""
-    metres = np.zeros(mask.shape, np.float32)
-    raw_metres = np.zeros(mask.shape, np.float32)
-    height, width = masked.shape
-    zero = np.float32(0.0)
-    for row in range(height):
-        # Row views, and a choice per pixel rather than a branch around it.
-        columns = slice(left, left + width)
-        body, filtered_row, readings = mask[top + row, columns], filtered[row], masked[row]
-        out, raw_out = metres[top + row, columns], raw_metres[top + row, columns]
-        for col in range(width):
-            reading = readings[col]
-            value = filtered_row[col]
-            value = value if value > 0 else reading
-            # Off the body both stay 0 (``masked`` holds no reading there).
-            out[col] = np.float32(value) * unit if body[col] else zero
-            raw_out[col] = np.float32(reading) * unit if body[col] else zero
-    return metres, raw_metres
-
-
 def warm_up() -> None:
-    """Compile this step's kernels (or load them from numba's cache) for every depth type.
+    """Compile this step's kernels (or load them from numba's cache) for every layout.
 
     The crops of the image are strided views, or contiguous when a crop spans whole rows:
     numba compiles each layout apart, and both are compiled here, not during a frame.
@@ -403,10 +337,4 @@ def warm_up() -> None:
     for index in (image_index, image_index[1:5, 1:5]):
         _matched_index(index, skeleton.positions, usable, _SEED_JOINT_ARRAY, 100.0, 100.0,
                        2.0, 2.0, 0, 0)
-        _index_mask(index, 0)
-    image = np.ones((6, 6), dtype=np.uint16)
-    # A float depth is converted into a new (contiguous) array before masking.
-    for raw in (image, image[1:5, 1:5], np.ones((4, 4), dtype=np.float32)):
-        mask = np.ones(raw.shape, dtype=bool)
-        masked = _masked_box(raw, 0, 0, mask, 0, 0, 4, 4)
-        _to_metres(masked, masked, mask, 0, 0, np.float32(0.001))
+    body_pixels.warm_up()
