@@ -27,7 +27,7 @@ from kinhand_ros.core.hand_centroid import ArmHand, HandSegment, find_arm_hand, 
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, arm_points, cut_hand
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
 from kinhand_ros.core.inferred_hand import agreed_hand
-from kinhand_ros.core.inferred_wrist import settle_inferred_wrist, unfreeze
+from kinhand_ros.core.inferred_wrist import final_wrist
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
@@ -85,7 +85,7 @@ class ArmCorrector:
                                stamp_s, exclude)
         if work.result is not None:
             return work.result
-        return self._end_arm(work)
+        return self._end_arm(work, region, intrinsics)
 
     def _begin_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                    usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
@@ -233,18 +233,16 @@ class ArmCorrector:
         # hand only where that search finds none.
         return None if cut is None else _DepthHand(cut, end, points, end.in_front, hidden)
 
-    def _end_arm(self, work: '_ArmWork') -> ArmResult:
-        """Step 4's outcome for one arm, and the hand's track."""
+    def _end_arm(self, work: '_ArmWork', region: BodyRegion,
+                 intrinsics: Intrinsics) -> ArmResult:
+        """Step 4's outcome for one arm, the hand's track, and the INFERRED wrist's last say."""
         result = (self._end_depth_arm(work) if work.depth_hand is not None
                   else self._end_segment_arm(work))
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
-        state = work.state
-        wrist = settle_inferred_wrist(result.wrist, work.skeleton, work.chain, work.usable,
-                                      state.forearm)
-        if state.wrist_memory.observe(work.skeleton, work.chain, work.upper_frame):
-            wrist = unfreeze(wrist, work.skeleton, work.chain, state.wrist_memory,
-                             work.upper_frame, state.forearm.length())
+        wrist = final_wrist(result.wrist, work.skeleton, work.chain, work.usable, work.state,
+                            work.upper_frame, result.hand.position, region, intrinsics,
+                            work.stamp_s)
         return result if wrist is result.wrist else replace(result, wrist=wrist)
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:

@@ -16,17 +16,23 @@ A guess that has not moved since the last frame is frozen where the arm was last
 (``WristMemory``): a wrist made from it is then averaged with the wrist of the last TRACKED
 elbow bend carried along with the upper arm (forward kinematics in the upper-arm frame).
 Neither is reliable alone on real gestures; on real depth their mean beats the first in
-every subject-arm.
+every subject-arm. A guess that moves was pulled toward the body instead, and is taken back
+(``pulled_wrist``).
 """
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
 from kinhand_ros.core import kinematics
+from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.joints import ArmChain, TrackingState
-from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.pulled_wrist import unpull
+from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
+
+if TYPE_CHECKING:   # arm_state keeps a WristMemory: imported for the type only
+    from kinhand_ros.core.arm_state import ArmState
 
 # The reason of a tracker's wrist moved to the forearm length.
 AT_FOREARM = 'tracker_wrist_at_forearm'
@@ -35,6 +41,8 @@ FROZEN = 'frozen_guess'
 # The forearm length is trusted to move a guess once learned from this many TRACKED frames
 # (a second at 30 Hz): a length from a few frames moved good guesses of a body seen late.
 _MIN_LENGTH_SAMPLES = 30
+# The last wrist put out predicts this frame's only when at most this old (3 frames at 30 Hz).
+_PREDICTION_AGE_S = 0.1
 # A guess that moved less than this since the last frame is frozen.
 _FROZEN_M = 0.001
 _TRACKED = int(TrackingState.TRACKED)
@@ -68,10 +76,29 @@ class WristMemory:
         tracked_local: (3,) the forearm's direction in the upper-arm frame on the last frame
             whose elbow and wrist were TRACKED, or None.
         previous_guess: (3,) the tracker's wrist on the previous frame, or None.
+        previous_wrist, previous_elbow: (3,) the wrist put out and the elbow on the last
+            frame the wrist step ran, or None; ``previous_stamp_s`` its time.
     """
 
     tracked_local: Optional[np.ndarray] = None
     previous_guess: Optional[np.ndarray] = None
+    previous_wrist: Optional[np.ndarray] = None
+    previous_elbow: Optional[np.ndarray] = None
+    previous_stamp_s: float = -np.inf
+
+    def predicted(self, elbow: np.ndarray, stamp_s: float) -> Optional[np.ndarray]:
+        """The last wrist put out, carried along with the elbow since (None: that wrist is
+        older than ``_PREDICTION_AGE_S``, or unknown)."""
+        if (self.previous_wrist is None or not 0.0 < stamp_s - self.previous_stamp_s
+                <= _PREDICTION_AGE_S):
+            return None
+        predicted = self.previous_wrist + (elbow - self.previous_elbow)
+        return predicted if np.isfinite(predicted).all() else None
+
+    def put_out(self, wrist: np.ndarray, elbow: np.ndarray, stamp_s: float) -> None:
+        """Remember the wrist put out on this frame, with its elbow."""
+        self.previous_wrist, self.previous_elbow = wrist.copy(), elbow.copy()
+        self.previous_stamp_s = stamp_s
 
     def observe(self, skeleton: BodySkeleton, chain: ArmChain,
                 upper_frame: Optional[np.ndarray]) -> bool:
@@ -137,3 +164,26 @@ def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: A
     if moved is None or not np.isfinite(moved).all():
         return wrist
     return JointEstimate(moved, Method.KINEMATICS, AT_FOREARM)
+
+
+def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+                usable: np.ndarray, state: 'ArmState', upper_frame: Optional[np.ndarray],
+                hand: np.ndarray, region: BodyRegion, intrinsics: Intrinsics,
+                stamp_s: float) -> JointEstimate:
+    """The arm's wrist estimate once the tracker's INFERRED guess is accounted for.
+
+    A passed-on guess is put at the forearm length (``settle_inferred_wrist``); then a
+    frozen guess is blended with the last TRACKED elbow bend (``unfreeze``), and a moving
+    one taken back from the body where the depth bears it out (``pulled_wrist.unpull``,
+    which also weighs how far each candidate lies from the last wrist put out).
+    """
+    memory, elbow = state.wrist_memory, skeleton.positions[chain.elbow]
+    wrist = settle_inferred_wrist(wrist, skeleton, chain, usable, state.forearm)
+    if memory.observe(skeleton, chain, upper_frame):
+        wrist = unfreeze(wrist, skeleton, chain, memory, upper_frame, state.forearm.length())
+    else:
+        wrist = unpull(wrist, skeleton, chain, usable, state.forearm, hand, region,
+                       intrinsics, memory.predicted(elbow, stamp_s))
+    if np.isfinite(wrist.position).all():
+        memory.put_out(wrist.position, elbow, stamp_s)
+    return wrist

@@ -4,10 +4,13 @@ import numpy as np
 import pytest
 
 from kinhand_ros.core import kinematics
+from kinhand_ros.core.arm_state import ArmState
+from kinhand_ros.core.body_region import BodyRegion, Roi
 from kinhand_ros.core.inferred_wrist import (AT_FOREARM, FROZEN, WristMemory, at_forearm,
-                                            settle_inferred_wrist, unfreeze)
+                                            final_wrist, settle_inferred_wrist, unfreeze)
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
-from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.swing_table import SwingTable
+from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
 
 ARM = ARMS[Side.LEFT]
 ELBOW = np.array([0.2, 0.0, 2.0])
@@ -129,3 +132,28 @@ def test_only_a_wrist_made_from_a_frozen_guess_is_unfrozen(case):
         estimate = JointEstimate(estimate.position, Method.DEPTH_REFINED, 'wrist_on_arm')
     length = None if case == 'no_length' else FOREARM_M
     assert unfreeze(estimate, body, ARM, memory, upper_frame(), length) is estimate
+
+
+def test_the_last_wrist_put_out_predicts_the_next_carried_with_the_elbow():
+    memory = WristMemory()
+    assert memory.predicted(ELBOW, 1.0) is None
+    memory.put_out(ELBOW + [0.0, 0.25, 0.0], ELBOW, 1.0)
+    moved_elbow = ELBOW + [0.02, 0.0, 0.0]
+    np.testing.assert_allclose(memory.predicted(moved_elbow, 1.033),
+                               moved_elbow + [0.0, 0.25, 0.0])
+    assert memory.predicted(moved_elbow, 1.2) is None           # too old
+    assert memory.predicted(moved_elbow, 1.0) is None           # not a later frame
+
+
+def test_the_final_wrist_blends_a_frozen_guess_and_remembers_what_it_put_out():
+    state = ArmState(SwingTable(), forearm())
+    state.wrist_memory.tracked_local = upper_frame() @ np.array([0.0, 0.6, -0.8])
+    body = skeleton(ELBOW + np.array([0.0, 0.25, 0.0]))
+    state.wrist_memory.previous_guess = body.positions[ARM.wrist].copy()   # frozen
+    depth = np.zeros((424, 512), np.float32)
+    region = BodyRegion(Roi(0, 0, 424, 512), depth > 0, depth, 'body_index', depth)
+    wrist = final_wrist(passed_on(body), body, ARM, USABLE, state, upper_frame(),
+                        ELBOW + [0.0, 0.33, 0.0], region, Intrinsics.kinect_v2(), 2.0)
+    assert wrist.reason == FROZEN
+    np.testing.assert_allclose(state.wrist_memory.previous_wrist, wrist.position)
+    assert state.wrist_memory.previous_stamp_s == 2.0

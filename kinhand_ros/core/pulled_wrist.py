@@ -1,0 +1,213 @@
+"""A drifting INFERRED wrist taken back from the body onto the forearm's sphere.
+
+A Kinect reports a wrist it cannot see as INFERRED and pulls it toward the body: the guess
+lies between the true wrist and a point of the body (the anchor), by a share that grows
+over the episode. The true wrist then lies on the ray from the anchor through the guess,
+beyond the guess, and at the learned forearm length from the TRACKED elbow; that point is
+the wrist taken back. Which point of the body pulls is not known, so two anchors are tried:
+the same side's hip and the nearest point of the lower spine (SPINE_BASE to SPINE_MID).
+
+Each candidate, and the estimate it would replace, is checked against the depth: the
+elbow-to-wrist segment of a right wrist lies on the body's surface or behind it (hidden),
+never over the background or floating in front of the body (``segment_off_share``). The
+candidate with the smallest share off the body is kept; the hip's is preferred on a tie,
+then the spine's, then the estimate as it was.
+
+A frozen guess (``inferred_wrist.WristMemory``) was not pulled, and is left to
+``inferred_wrist.unfreeze``.
+"""
+
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core.body_region import BodyRegion
+from kinhand_ros.core.joints import ArmChain, Joint, Side, TrackingState
+from kinhand_ros.core.kinematics import ForearmLengthEstimator
+from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
+
+UNPULLED = 'tracker_wrist_unpulled'
+# Shares of the elbow-to-wrist segment sampled (the part near the elbow is the upper arm's
+# and the elbow's own surface, whatever the forearm's direction).
+_SEGMENT_SHARES = np.linspace(0.3, 1.0, 10)
+# A sample lies on the surface within this depth of a pixel of its 3x3 window.
+_SURFACE_M = 0.05
+# Handicap of each later candidate (hip, spine, the estimate as it was), in off shares.
+_ORDER_HANDICAP = 0.05
+# A point on the ray this share of the guess's distance from the anchor is still beyond it.
+_BEFORE_GUESS = 0.95
+# The forearm length is trusted once learned from this many TRACKED frames.
+_MIN_LENGTH_SAMPLES = 30
+# Handicap per metre from the predicted wrist (the last one put out, moved with the elbow):
+# 5 cm weigh as much as a tenth of the segment off the body. On the simulator's walk at
+# 3.5-4 m, where the depth cannot tell the hip's ray from the spine's, the hip's took some
+# wrists 7-11 cm off without it.
+_JUMP_HANDICAP_PER_M = 2.0
+# The take-back is at most this share of the guess's distance from the anchor (a pull of
+# at most half the way); longer ones come from rays nearly tangent to the sphere.
+_MAX_TAKE_BACK = 1.0
+# The guess must lie this much nearer the elbow than the forearm is long.
+_MIN_INSIDE_M = 0.01
+# The tracker's INFERRED hand guess must be this far from the corrected hand; farther for
+# a guess already on the arm's points (the simulator's trackers that stay close, at a desk
+# and walking: 2 cm moved good guesses there).
+_HAND_GAP_M = 0.02
+_ON_ARM_HAND_GAP_M = 0.06
+_ON_ARM = 'tracker_wrist_on_arm'
+# The swing table's own wrists (``swing_wrist.choose_wrist``), proven on TRACKED frames.
+_TABLE_REASONS = frozenset(('', 'other_swing_half'))
+_HIPS = {Side.LEFT: Joint.HIP_LEFT, Side.RIGHT: Joint.HIP_RIGHT}
+_TRACKED = int(TrackingState.TRACKED)
+
+
+def beyond_on_sphere(anchor: np.ndarray, guess: np.ndarray, centre: np.ndarray,
+                     radius: float) -> Optional[np.ndarray]:
+    """The point at ``radius`` from ``centre`` on the ray from ``anchor`` through ``guess``,
+    nearest to the guess and beyond it (or just before it: a guess a little outside the
+    sphere).
+
+    Returns:
+        (3,) the point, or None where the ray misses the sphere beyond the guess or the
+        guess is on the anchor.
+    """
+    offset = np.asarray(guess, dtype=np.float64) - anchor
+    reach = float(np.linalg.norm(offset))
+    if not np.isfinite(reach) or reach < 1e-6 or not radius > 0.0:
+        return None
+    direction = offset / reach
+    from_centre = anchor - centre
+    half_b = float(from_centre @ direction)
+    discriminant = half_b * half_b - (float(from_centre @ from_centre) - radius * radius)
+    if discriminant < 0.0:
+        return None
+    root = np.sqrt(discriminant)
+    beyond = [t for t in (-half_b - root, -half_b + root) if t >= _BEFORE_GUESS * reach]
+    return anchor + min(beyond) * direction if beyond else None
+
+
+def segment_off_share(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
+                      wrist: np.ndarray) -> float:
+    """The share of the elbow-to-``wrist`` segment that lies off the body.
+
+    A sample is off where no pixel of its 3x3 window is the body's, where it falls outside
+    the region, or where the body's surface there is behind it by more than 5 cm (a forearm
+    floating in front of the body); it is on where a pixel is within 5 cm of its depth, or
+    where the body is in front of it (hidden).
+
+    Returns:
+        The share in [0, 1]; 1 where the segment is not in front of the camera.
+    """
+    samples = elbow + _SEGMENT_SHARES[:, None] * (np.asarray(wrist, dtype=np.float64) - elbow)
+    depth = samples[:, 2]
+    if not np.isfinite(samples).all() or np.any(depth <= 0.0):
+        return 1.0
+    rows = np.rint(intrinsics.fy * samples[:, 1] / depth + intrinsics.cy).astype(np.int64)
+    columns = np.rint(intrinsics.fx * samples[:, 0] / depth + intrinsics.cx).astype(np.int64)
+    rows -= region.roi.top
+    columns -= region.roi.left
+    height, width = region.raw_depth.shape
+    inside = (rows >= 0) & (rows < height) & (columns >= 0) & (columns < width)
+    steps = np.array([-1, 0, 1])
+    window_rows = np.clip(rows[:, None, None] + steps[None, :, None], 0, height - 1)
+    window_columns = np.clip(columns[:, None, None] + steps[None, None, :], 0, width - 1)
+    window = region.raw_depth[window_rows, window_columns].reshape(len(depth), 9)
+    body = window > 0
+    on_surface = (body & (np.abs(window - depth[:, None]) <= _SURFACE_M)).any(axis=1)
+    counts = body.sum(axis=1)
+    # The (lower) median of each window's body pixels: off-body pixels sort last.
+    ordered = np.sort(np.where(body, window, np.inf), axis=1)
+    median = ordered[np.arange(len(depth)), np.maximum(counts - 1, 0) // 2]
+    hidden = (counts > 0) & (median < depth - _SURFACE_M)
+    return float(np.mean(~(inside & (on_surface | hidden))))
+
+
+def anchors(skeleton: BodySkeleton, chain: ArmChain, usable: np.ndarray) -> list[np.ndarray]:
+    """The body points a drifting guess may be pulled toward: the same side's hip, and the
+    nearest point of the lower spine (each only where its joints are usable)."""
+    positions, found = skeleton.positions, []
+    hip = _HIPS[chain.side]
+    if usable[hip]:
+        found.append(positions[hip])
+    if usable[Joint.SPINE_BASE] and usable[Joint.SPINE_MID]:
+        base, mid = positions[Joint.SPINE_BASE], positions[Joint.SPINE_MID]
+        axis = mid - base
+        share = float(np.clip((positions[chain.wrist] - base) @ axis
+                              / max(float(axis @ axis), 1e-12), 0.0, 1.0))
+        found.append(base + share * axis)
+    return found
+
+
+def unpull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+           usable: np.ndarray, forearm: ForearmLengthEstimator, hand: np.ndarray,
+           region: BodyRegion, intrinsics: Intrinsics,
+           predicted: Optional[np.ndarray] = None) -> JointEstimate:
+    """The wrist estimate of an arm whose tracker's INFERRED guess moves (is not frozen):
+    the guess taken back from the body where the depth bears it out (module docstring).
+
+    Args:
+        wrist: the arm's wrist estimate so far.
+        skeleton, chain, usable: the body, the arm, the usable joints.
+        forearm: the arm's learned forearm length.
+        hand: (3,) the arm's corrected hand.
+        region, intrinsics: the body's depth and the intrinsics of its grid.
+        predicted: (3,) the last wrist put out carried with the elbow, or None: a wrist does
+            not jump, so each candidate (and the estimate) is handicapped by its distance.
+
+    Returns:
+        The taken-back wrist (``KINEMATICS``, reason ``UNPULLED``), or ``wrist`` unchanged
+        where nothing shows a pull (``_shows_pull``), or no candidate lies as well on the
+        body as the estimate does.
+    """
+    if not _shows_pull(wrist, skeleton, chain, usable, forearm, hand):
+        return wrist
+    length = forearm.length()
+    elbow, guess = skeleton.positions[chain.elbow], skeleton.positions[chain.wrist]
+    best, best_score = None, np.inf
+    for rank, anchor in enumerate(anchors(skeleton, chain, usable)):
+        candidate = beyond_on_sphere(anchor, guess, elbow, length)
+        if candidate is None or (float(np.linalg.norm(candidate - guess))
+                                 > _MAX_TAKE_BACK * float(np.linalg.norm(guess - anchor))):
+            continue
+        score = (segment_off_share(region, intrinsics, elbow, candidate)
+                 + rank * _ORDER_HANDICAP + _jump(candidate, predicted))
+        if score < best_score:
+            best, best_score = candidate, score
+    if best is None:
+        return wrist
+    kept = (segment_off_share(region, intrinsics, elbow, wrist.position)
+            + 2 * _ORDER_HANDICAP + _jump(wrist.position, predicted))
+    if kept < best_score:
+        return wrist
+    return JointEstimate(best, Method.KINEMATICS, UNPULLED)
+
+
+def _jump(wrist: np.ndarray, predicted: Optional[np.ndarray]) -> float:
+    """The handicap of a wrist ``wrist`` away from the predicted one (0 without one)."""
+    if predicted is None:
+        return 0.0
+    return _JUMP_HANDICAP_PER_M * float(np.linalg.norm(wrist - predicted))
+
+
+def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+                usable: np.ndarray, forearm: ForearmLengthEstimator, hand: np.ndarray) -> bool:
+    """Whether the tracker's INFERRED wrist is shown to be pulled toward the body.
+
+    The wrist must be INFERRED from a TRACKED elbow, the forearm length learned, the estimate
+    not the swing table's (proven on TRACKED frames) and finite; the guess at least 1 cm
+    nearer the elbow than the forearm is long; and the tracker's hand guess away from the
+    corrected hand (a hand guess the depth bears out was not pulled): by 2 cm, or by 6 cm
+    where the guess lies on the arm's own points (``tracker_wrist_on_arm``).
+    """
+    states, positions = skeleton.states, skeleton.positions
+    if (states[chain.wrist] == _TRACKED or states[chain.elbow] != _TRACKED
+            or not usable[chain.elbow] or not usable[chain.wrist] or not usable[chain.hand]
+            or forearm.count < _MIN_LENGTH_SAMPLES or forearm.length() is None
+            or (wrist.method == Method.KINEMATICS and wrist.reason in _TABLE_REASONS)
+            or not np.isfinite(wrist.position).all() or not np.isfinite(hand).all()):
+        return False
+    inside = forearm.length() - float(np.linalg.norm(positions[chain.wrist]
+                                                     - positions[chain.elbow]))
+    if inside < _MIN_INSIDE_M:
+        return False
+    gap = float(np.linalg.norm(positions[chain.hand] - hand))
+    return gap > (_ON_ARM_HAND_GAP_M if wrist.reason == _ON_ARM else _HAND_GAP_M)
