@@ -43,16 +43,17 @@ _MIN_LENGTH_SAMPLES = 30
 # 3.5-4 m, where the depth cannot tell the hip's ray from the spine's, the hip's took some
 # wrists 7-11 cm off without it.
 _JUMP_HANDICAP_PER_M = 2.0
-# The take-back is at most this share of the guess's distance from the anchor (a pull of
+# The take-back is at most this many times the guess's distance from the anchor (a pull of
 # at most half the way); longer ones come from rays nearly tangent to the sphere.
 _MAX_TAKE_BACK = 1.0
 # The guess must lie this much nearer the elbow than the forearm is long.
 _MIN_INSIDE_M = 0.01
-# The tracker's INFERRED hand guess must be this far from the corrected hand; farther for
-# a guess already on the arm's points (the simulator's trackers that stay close, at a desk
-# and walking: 2 cm moved good guesses there).
+# The tracker's INFERRED hand guess must be this far from the corrected hand, farther for a
+# guess already on the arm's points: the simulator's trackers that stay close (at a desk,
+# walking) have their hands within 1-2 cm, and a 3 cm gap moved good guesses on the arm in
+# walk/close; on real depth the drifted guesses on the arm have their hands 4-5 cm off.
 _HAND_GAP_M = 0.02
-_ON_ARM_HAND_GAP_M = 0.06
+_ON_ARM_HAND_GAP_M = 0.04
 _ON_ARM = 'tracker_wrist_on_arm'
 # The swing table's own wrists (``swing_wrist.choose_wrist``), proven on TRACKED frames.
 _TABLE_REASONS = frozenset(('', 'other_swing_half'))
@@ -195,7 +196,7 @@ def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     The wrist must be INFERRED from a TRACKED elbow, the forearm length learned, the estimate
     not the swing table's (proven on TRACKED frames) and finite; the guess at least 1 cm
     nearer the elbow than the forearm is long; and the tracker's hand guess away from the
-    corrected hand (a hand guess the depth bears out was not pulled): by 2 cm, or by 6 cm
+    corrected hand (a hand guess the depth bears out was not pulled): by 2 cm, or by 4 cm
     where the guess lies on the arm's own points (``tracker_wrist_on_arm``).
     """
     states, positions = skeleton.states, skeleton.positions

@@ -153,9 +153,9 @@ def test_nothing_else_is_taken_back(case):
         # A guess at the forearm length was not pulled closer to the elbow.
         estimator = forearm_estimator(length=float(np.linalg.norm(guess - ELBOW)) + 0.005)
     if case == 'on_arm':
-        # A guess on the arm's own points needs its hand 6 cm off, not 4.
+        # A guess on the arm's own points needs its hand 4 cm off, not 3.
         estimate = JointEstimate(guess.copy(), Method.TRACKER_FALLBACK, 'tracker_wrist_on_arm')
-        hand = guess + [0.0, 0.08, 0.0] + [0.04, 0.0, 0.0]
+        hand = guess + [0.0, 0.08, 0.0] + [0.03, 0.0, 0.0]
     kept = unpull(estimate, skeleton, ARM, usable(), estimator, hand, arm_region(), INTRINSICS)
     assert kept is estimate, case
 
