@@ -241,7 +241,7 @@ class ArmCorrector:
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
         wrist = final_wrist(result.wrist, work.skeleton, work.chain, work.usable, work.state,
-                            work.upper_frame, result.hand.position, region, intrinsics,
+                            work.upper_frame, result.hand, region, intrinsics,
                             work.stamp_s)
         return result if wrist is result.wrist else replace(result, wrist=wrist)
 

@@ -168,7 +168,7 @@ def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: A
 
 def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
                 usable: np.ndarray, state: 'ArmState', upper_frame: Optional[np.ndarray],
-                hand: np.ndarray, region: BodyRegion, intrinsics: Intrinsics,
+                hand: JointEstimate, region: BodyRegion, intrinsics: Intrinsics,
                 stamp_s: float) -> JointEstimate:
     """The arm's wrist estimate once the tracker's INFERRED guess is accounted for.
 

@@ -55,6 +55,8 @@ _MIN_INSIDE_M = 0.01
 _HAND_GAP_M = 0.02
 _ON_ARM_HAND_GAP_M = 0.04
 _ON_ARM = 'tracker_wrist_on_arm'
+# Corrected hands not found in the depth.
+_NO_DEPTH_HAND = frozenset((Method.TRACKER_FALLBACK, Method.KINEMATICS))
 # The swing table's own wrists (``swing_wrist.choose_wrist``), proven on TRACKED frames.
 _TABLE_REASONS = frozenset(('', 'other_swing_half'))
 _HIPS = {Side.LEFT: Joint.HIP_LEFT, Side.RIGHT: Joint.HIP_RIGHT}
@@ -139,7 +141,7 @@ def anchors(skeleton: BodySkeleton, chain: ArmChain, usable: np.ndarray) -> list
 
 
 def unpull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
-           usable: np.ndarray, forearm: ForearmLengthEstimator, hand: np.ndarray,
+           usable: np.ndarray, forearm: ForearmLengthEstimator, hand: JointEstimate,
            region: BodyRegion, intrinsics: Intrinsics,
            predicted: Optional[np.ndarray] = None) -> JointEstimate:
     """The wrist estimate of an arm whose tracker's INFERRED guess moves (is not frozen):
@@ -149,7 +151,7 @@ def unpull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
         wrist: the arm's wrist estimate so far.
         skeleton, chain, usable: the body, the arm, the usable joints.
         forearm: the arm's learned forearm length.
-        hand: (3,) the arm's corrected hand.
+        hand: the arm's corrected hand.
         region, intrinsics: the body's depth and the intrinsics of its grid.
         predicted: (3,) the last wrist put out carried with the elbow, or None: a wrist does
             not jump, so each candidate (and the estimate) is handicapped by its distance.
@@ -190,25 +192,31 @@ def _jump(wrist: np.ndarray, predicted: Optional[np.ndarray]) -> float:
 
 
 def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
-                usable: np.ndarray, forearm: ForearmLengthEstimator, hand: np.ndarray) -> bool:
+                usable: np.ndarray, forearm: ForearmLengthEstimator,
+                hand: JointEstimate) -> bool:
     """Whether the tracker's INFERRED wrist is shown to be pulled toward the body.
 
     The wrist must be INFERRED from a TRACKED elbow, the forearm length learned, the estimate
     not the swing table's (proven on TRACKED frames) and finite; the guess at least 1 cm
     nearer the elbow than the forearm is long; and the tracker's hand guess away from the
     corrected hand (a hand guess the depth bears out was not pulled): by 2 cm, or by 4 cm
-    where the guess lies on the arm's own points (``tracker_wrist_on_arm``).
+    where the guess lies on the arm's own points (``tracker_wrist_on_arm``). A corrected
+    hand that is the tracker's own guess or the kinematic hand bears nothing out, and is not
+    asked to.
     """
     states, positions = skeleton.states, skeleton.positions
     if (states[chain.wrist] == _TRACKED or states[chain.elbow] != _TRACKED
             or not usable[chain.elbow] or not usable[chain.wrist] or not usable[chain.hand]
             or forearm.count < _MIN_LENGTH_SAMPLES or forearm.length() is None
             or (wrist.method == Method.KINEMATICS and wrist.reason in _TABLE_REASONS)
-            or not np.isfinite(wrist.position).all() or not np.isfinite(hand).all()):
+            or not np.isfinite(wrist.position).all()
+            or not np.isfinite(hand.position).all()):
         return False
     inside = forearm.length() - float(np.linalg.norm(positions[chain.wrist]
                                                      - positions[chain.elbow]))
     if inside < _MIN_INSIDE_M:
         return False
-    gap = float(np.linalg.norm(positions[chain.hand] - hand))
+    if hand.method in _NO_DEPTH_HAND:
+        return True
+    gap = float(np.linalg.norm(positions[chain.hand] - hand.position))
     return gap > (_ON_ARM_HAND_GAP_M if wrist.reason == _ON_ARM else _HAND_GAP_M)

@@ -153,7 +153,8 @@ def test_the_final_wrist_blends_a_frozen_guess_and_remembers_what_it_put_out():
     depth = np.zeros((424, 512), np.float32)
     region = BodyRegion(Roi(0, 0, 424, 512), depth > 0, depth, 'body_index', depth)
     wrist = final_wrist(passed_on(body), body, ARM, USABLE, state, upper_frame(),
-                        ELBOW + [0.0, 0.33, 0.0], region, Intrinsics.kinect_v2(), 2.0)
+                        JointEstimate(ELBOW + [0.0, 0.33, 0.0], Method.DEPTH_CENTROID, ''),
+                        region, Intrinsics.kinect_v2(), 2.0)
     assert wrist.reason == FROZEN
     np.testing.assert_allclose(state.wrist_memory.previous_wrist, wrist.position)
     assert state.wrist_memory.previous_stamp_s == 2.0

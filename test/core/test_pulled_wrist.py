@@ -112,6 +112,11 @@ def test_the_anchors_are_the_hip_and_the_nearest_point_of_the_lower_spine():
     assert len(anchors(skeleton, ARM, no_hip)) == 1
 
 
+def found(hand, method=Method.DEPTH_CENTROID):
+    """A corrected hand found in the depth (or, with ``method``, not)."""
+    return JointEstimate(np.array(hand, dtype=np.float64), method, '')
+
+
 def passed_on(guess):
     return JointEstimate(np.array(guess, dtype=np.float64), Method.TRACKER_FALLBACK,
                          'swing_table_unproven')
@@ -120,7 +125,7 @@ def passed_on(guess):
 def test_a_pulled_guess_whose_hand_disagrees_with_the_depth_is_taken_back():
     guess = pulled(0.4)
     skeleton = body(guess, guess + [0.0, 0.08, 0.0])
-    hand = TRUE_WRIST + [0.0, 0.08, 0.0]         # the corrected hand, at the true one
+    hand = found(TRUE_WRIST + [0.0, 0.08, 0.0])  # the corrected hand, at the true one
     wrist = unpull(passed_on(guess), skeleton, ARM, usable(), forearm_estimator(), hand,
                    arm_region(), INTRINSICS)
     assert wrist.method == Method.KINEMATICS and wrist.reason == UNPULLED
@@ -132,15 +137,24 @@ def test_a_guess_the_depth_hand_bears_out_is_kept():
     hand = guess + [0.0, 0.08, 0.0]
     estimate = passed_on(guess)
     kept = unpull(estimate, body(guess, hand), ARM, usable(), forearm_estimator(),
-                  hand + [0.01, 0.0, 0.0], arm_region(), INTRINSICS)
+                  found(hand + [0.01, 0.0, 0.0]), arm_region(), INTRINSICS)
     assert kept is estimate
+
+
+def test_a_hand_not_found_in_the_depth_bears_nothing_out():
+    guess = pulled(0.4)
+    hand = guess + [0.0, 0.08, 0.0]
+    for method in (Method.TRACKER_FALLBACK, Method.KINEMATICS):
+        wrist = unpull(passed_on(guess), body(guess, hand), ARM, usable(), forearm_estimator(),
+                       found(hand, method), arm_region(), INTRINSICS)
+        assert wrist.reason == UNPULLED, method
 
 
 @pytest.mark.parametrize('case', ['tracked', 'elbow_inferred', 'few_lengths', 'table',
                                   'at_length', 'on_arm'])
 def test_nothing_else_is_taken_back(case):
     guess = pulled(0.4)
-    hand = TRUE_WRIST + [0.0, 0.08, 0.0]
+    hand = found(TRUE_WRIST + [0.0, 0.08, 0.0])
     skeleton = body(guess, guess + [0.0, 0.08, 0.0],
                     TrackingState.TRACKED if case == 'tracked' else TrackingState.INFERRED)
     if case == 'elbow_inferred':
@@ -155,7 +169,7 @@ def test_nothing_else_is_taken_back(case):
     if case == 'on_arm':
         # A guess on the arm's own points needs its hand 4 cm off, not 3.
         estimate = JointEstimate(guess.copy(), Method.TRACKER_FALLBACK, 'tracker_wrist_on_arm')
-        hand = guess + [0.0, 0.08, 0.0] + [0.03, 0.0, 0.0]
+        hand = found(guess + [0.0, 0.08, 0.0] + [0.03, 0.0, 0.0])
     kept = unpull(estimate, skeleton, ARM, usable(), estimator, hand, arm_region(), INTRINSICS)
     assert kept is estimate, case
 
@@ -170,7 +184,7 @@ def test_a_candidate_off_the_body_is_not_taken():
     # Over an empty image every segment is off the body; the estimate, handicapped last,
     # is kept only when it lies better, so here the first candidate still wins ...
     wrist = unpull(estimate, skeleton, ARM, usable(), forearm_estimator(),
-                   TRUE_WRIST + [0.0, 0.08, 0.0], empty, INTRINSICS)
+                   found(TRUE_WRIST + [0.0, 0.08, 0.0]), empty, INTRINSICS)
     assert wrist.reason == UNPULLED
     # ... but where the estimate's segment lies on the arm and the candidates' do not, the
     # estimate stays.
@@ -182,14 +196,14 @@ def test_a_candidate_off_the_body_is_not_taken():
         candidate = beyond_on_sphere(anchor, hanging, ELBOW, LENGTH)
         assert segment_off_share(region, INTRINSICS, ELBOW, candidate) > 0.3
     kept = unpull(on_arm, bent, ARM, usable(), forearm_estimator(),
-                  TRUE_WRIST + [0.0, 0.08, 0.0], region, INTRINSICS)
+                  found(TRUE_WRIST + [0.0, 0.08, 0.0]), region, INTRINSICS)
     assert kept is on_arm
 
 
 def test_the_predicted_wrist_decides_between_anchors_the_depth_cannot_tell_apart():
     guess = pulled(0.4)
     skeleton = body(guess, guess + [0.0, 0.08, 0.0])
-    hand = TRUE_WRIST + [0.0, 0.08, 0.0]
+    hand = found(TRUE_WRIST + [0.0, 0.08, 0.0])
     full = np.full((ROI.bottom, ROI.right), 2.0, np.float32)
     flat = BodyRegion(ROI, full > 0, full.copy(), 'body_index', full)
     spine = anchors(skeleton, ARM, usable())[1]
