@@ -6,8 +6,9 @@ import pytest
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.arm_state import ArmState
 from kinhand_ros.core.body_region import BodyRegion, Roi
-from kinhand_ros.core.inferred_wrist import (AT_FOREARM, FROZEN, WristMemory, at_forearm,
-                                            final_wrist, settle_inferred_wrist, unfreeze)
+from kinhand_ros.core.inferred_wrist import (AT_FOREARM, FROZEN, FROZEN_BEND, FROZEN_CARRIED,
+                                            WristMemory, at_forearm, final_wrist,
+                                            frozen_on_depth, settle_inferred_wrist, unfreeze)
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
 from kinhand_ros.core.swing_table import SwingTable
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
@@ -158,3 +159,54 @@ def test_the_final_wrist_blends_a_frozen_guess_and_remembers_what_it_put_out():
     assert wrist.reason == FROZEN
     np.testing.assert_allclose(state.wrist_memory.previous_wrist, wrist.position)
     assert state.wrist_memory.previous_stamp_s == 2.0
+
+
+def forearm_image(wrist):
+    """A depth image holding only a forearm from ELBOW to ``wrist`` (Kinect v2 grid)."""
+    intrinsics = Intrinsics.kinect_v2()
+    depth = np.zeros((intrinsics.height, intrinsics.width), np.float32)
+    for share in np.linspace(0.0, 1.1, 150):
+        point = ELBOW + share * (wrist - ELBOW)
+        u, v = intrinsics.project(point)
+        row, column = int(round(float(v))), int(round(float(u)))
+        depth[row - 3:row + 4, column - 3:column + 4] = point[2]
+    return BodyRegion(Roi(0, 0, intrinsics.height, intrinsics.width), depth > 0, depth,
+                      'body_index', depth), intrinsics
+
+
+BEND = np.array([0.0, 0.6, -0.8])
+
+
+@pytest.mark.parametrize('seen', ['estimate', 'bend', 'carried'])
+def test_a_frozen_wrist_is_the_candidate_whose_forearm_the_depth_shows(seen):
+    memory = WristMemory(tracked_local=upper_frame() @ BEND)
+    estimate_at = ELBOW + FOREARM_M * np.array([0.0, 1.0, 0.0])
+    bent_at = ELBOW + FOREARM_M * BEND
+    carried_at = ELBOW + FOREARM_M * np.array([0.6, 0.0, -0.8])
+    region, intrinsics = forearm_image({'estimate': estimate_at, 'bend': bent_at,
+                                        'carried': carried_at}[seen])
+    body = skeleton(estimate_at)
+    estimate = JointEstimate(estimate_at, Method.KINEMATICS, FROZEN)
+    wrist = frozen_on_depth(estimate, body, ARM, memory, upper_frame(), FOREARM_M, region,
+                            intrinsics, carried_at)
+    if seen == 'estimate':
+        assert wrist is estimate
+    else:
+        assert wrist.reason == {'bend': FROZEN_BEND, 'carried': FROZEN_CARRIED}[seen]
+        np.testing.assert_allclose(wrist.position, bent_at if seen == 'bend' else carried_at,
+                                   atol=1e-12)
+
+
+def test_a_frozen_wrist_is_kept_on_a_tie_or_without_a_tracked_elbow():
+    memory = WristMemory(tracked_local=upper_frame() @ BEND)
+    bent_at = ELBOW + FOREARM_M * BEND
+    region, intrinsics = forearm_image(bent_at)
+    estimate = JointEstimate(ELBOW + FOREARM_M * np.array([0.0, 1.0, 0.0]), Method.KINEMATICS,
+                             FROZEN)
+    inferred_elbow = skeleton(estimate.position, elbow_state=TrackingState.INFERRED)
+    assert frozen_on_depth(estimate, inferred_elbow, ARM, memory, upper_frame(), FOREARM_M,
+                           region, intrinsics, None) is estimate
+    # The estimate on the same forearm as the bend: a tie, the estimate stays.
+    on_bend = JointEstimate(bent_at.copy(), Method.KINEMATICS, FROZEN)
+    assert frozen_on_depth(on_bend, skeleton(bent_at), ARM, memory, upper_frame(), FOREARM_M,
+                           region, intrinsics, None) is on_bend
