@@ -28,7 +28,7 @@ import numpy as np
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.joints import ArmChain, TrackingState
-from kinhand_ros.core.pulled_wrist import segment_off_share, unpull
+from kinhand_ros.core.pulled_wrist import UNPULLED, segment_off_share, unpull
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
 
 if TYPE_CHECKING:   # arm_state keeps a WristMemory: imported for the type only
@@ -47,6 +47,8 @@ FROZEN_CARRIED = 'frozen_guess_carried'
 _MIN_LENGTH_SAMPLES = 30
 # The last wrist put out predicts this frame's only when at most this old (3 frames at 30 Hz).
 _PREDICTION_AGE_S = 0.1
+# The weight of this frame's INFERRED wrist estimate against the predicted one (``steadied``).
+_STEADY_WEIGHT = 0.7
 # A guess that moved less than this since the last frame is frozen.
 _FROZEN_M = 0.001
 _TRACKED = int(TrackingState.TRACKED)
@@ -205,6 +207,32 @@ def frozen_on_depth(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChai
                                                       reason)
 
 
+def steadied(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+             predicted: Optional[np.ndarray]) -> JointEstimate:
+    """An INFERRED wrist blended with the predicted one: a wrist does not jump.
+
+    The estimate takes ``_STEADY_WEIGHT`` and the last wrist put out, carried with the
+    TRACKED elbow (``predicted``), the rest: a first-order filter over the INFERRED spell,
+    which starts from the last TRACKED wrist. On real depth (UTD-MHAD, subjects 1-4) the
+    estimates made from a frozen or passed-on guess and from the followed arm each jump by
+    several centimetres a frame; the blend lowers the INFERRED wrist mean from 59.5 to
+    57.9 mm. A wrist taken back from a pull (``pulled_wrist.UNPULLED``, 15 mm off there)
+    is left as it is, as is every wrist without a prediction or a TRACKED elbow.
+
+    Returns:
+        The blend (``KINEMATICS`` where it was the tracker's own value, the reason kept),
+        or ``wrist`` unchanged.
+    """
+    if (predicted is None or wrist.reason == UNPULLED
+            or skeleton.states[chain.wrist] == _TRACKED
+            or skeleton.states[chain.elbow] != _TRACKED
+            or not np.isfinite(wrist.position).all()):
+        return wrist
+    method = Method.KINEMATICS if wrist.method == Method.TRACKER_FALLBACK else wrist.method
+    return JointEstimate(_STEADY_WEIGHT * wrist.position + (1.0 - _STEADY_WEIGHT) * predicted,
+                         method, wrist.reason)
+
+
 def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
                 usable: np.ndarray, state: 'ArmState', upper_frame: Optional[np.ndarray],
                 hand: JointEstimate, region: BodyRegion, intrinsics: Intrinsics,
@@ -215,7 +243,8 @@ def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     frozen guess is blended with the last TRACKED elbow bend (``unfreeze``) and checked
     against the depth (``frozen_on_depth``), and a moving
     one taken back from the body where the depth bears it out (``pulled_wrist.unpull``,
-    which also weighs how far each candidate lies from the last wrist put out).
+    which also weighs how far each candidate lies from the last wrist put out). Last, the
+    wrist is blended with the predicted one (``steadied``).
     """
     memory, elbow = state.wrist_memory, skeleton.positions[chain.elbow]
     wrist = settle_inferred_wrist(wrist, skeleton, chain, usable, state.forearm)
@@ -227,6 +256,7 @@ def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     else:
         wrist = unpull(wrist, skeleton, chain, usable, state.forearm, hand, region,
                        intrinsics, memory.predicted(elbow, stamp_s))
+    wrist = steadied(wrist, skeleton, chain, memory.predicted(elbow, stamp_s))
     if np.isfinite(wrist.position).all():
         memory.put_out(wrist.position, elbow, stamp_s)
     return wrist

@@ -8,8 +8,10 @@ from kinhand_ros.core.arm_state import ArmState
 from kinhand_ros.core.body_region import BodyRegion, Roi
 from kinhand_ros.core.inferred_wrist import (AT_FOREARM, FROZEN, FROZEN_BEND, FROZEN_CARRIED,
                                             WristMemory, at_forearm, final_wrist,
-                                            frozen_on_depth, settle_inferred_wrist, unfreeze)
+                                            frozen_on_depth, settle_inferred_wrist, steadied,
+                                            unfreeze)
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
+from kinhand_ros.core.pulled_wrist import UNPULLED
 from kinhand_ros.core.swing_table import SwingTable
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
 
@@ -210,3 +212,26 @@ def test_a_frozen_wrist_is_kept_on_a_tie_or_without_a_tracked_elbow():
     on_bend = JointEstimate(bent_at.copy(), Method.KINEMATICS, FROZEN)
     assert frozen_on_depth(on_bend, skeleton(bent_at), ARM, memory, upper_frame(), FOREARM_M,
                            region, intrinsics, None) is on_bend
+
+
+def test_an_inferred_wrist_is_steadied_toward_the_predicted_one():
+    body = skeleton(ELBOW + [0.0, 0.25, 0.0])
+    estimate = passed_on(body)
+    predicted = ELBOW + [0.1, 0.2, 0.0]
+    blended = steadied(estimate, body, ARM, predicted)
+    np.testing.assert_allclose(blended.position,
+                               0.7 * estimate.position + 0.3 * predicted)
+    assert blended.method == Method.KINEMATICS and blended.reason == estimate.reason
+    depth = JointEstimate(estimate.position, Method.DEPTH_REFINED, 'wrist_on_arm')
+    assert steadied(depth, body, ARM, predicted).method == Method.DEPTH_REFINED
+
+
+@pytest.mark.parametrize('case', ['no_prediction', 'unpulled', 'tracked', 'inferred_elbow'])
+def test_only_an_inferred_wrist_with_a_prediction_is_steadied(case):
+    body = skeleton(ELBOW + [0.0, 0.25, 0.0],
+                    TrackingState.TRACKED if case == 'tracked' else TrackingState.INFERRED,
+                    TrackingState.INFERRED if case == 'inferred_elbow'
+                    else TrackingState.TRACKED)
+    estimate = passed_on(body, UNPULLED if case == 'unpulled' else 'swing_table_unproven')
+    predicted = None if case == 'no_prediction' else ELBOW + [0.1, 0.2, 0.0]
+    assert steadied(estimate, body, ARM, predicted) is estimate
