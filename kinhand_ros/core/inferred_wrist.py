@@ -16,8 +16,10 @@ A guess that has not moved since the last frame is frozen where the arm was last
 (``WristMemory``): a wrist made from it is then averaged with the wrist of the last TRACKED
 elbow bend carried along with the upper arm (forward kinematics in the upper-arm frame).
 Neither is reliable alone on real gestures; on real depth their mean beats the first in
-every subject-arm. A guess that moves was pulled toward the body instead, and is taken back
-(``pulled_wrist``).
+every subject-arm. From the fourth frozen frame on the guess is stale, and the bend alone is
+used. The result is then checked against the depth (``frozen_on_depth``). A guess that
+moves was pulled toward the body instead, and is taken back (``pulled_wrist``). Every
+INFERRED wrist is last steadied toward the one put out on the frame before (``steadied``).
 """
 
 from dataclasses import dataclass
@@ -49,6 +51,10 @@ _MIN_LENGTH_SAMPLES = 30
 _PREDICTION_AGE_S = 0.1
 # The weight of this frame's INFERRED wrist estimate against the predicted one (``steadied``).
 _STEADY_WEIGHT = 0.7
+# A guess frozen this many frames in a row is stale: the wrist is the last TRACKED elbow
+# bend alone (real depth: from the fourth frozen frame on, the bend is 2-20 mm nearer the
+# SDK wrist than its mean with the guess).
+_STALE_FROZEN_FRAMES = 4
 # A guess that moved less than this since the last frame is frozen.
 _FROZEN_M = 0.001
 _TRACKED = int(TrackingState.TRACKED)
@@ -84,6 +90,7 @@ class WristMemory:
         previous_guess: (3,) the tracker's wrist on the previous frame, or None.
         previous_wrist, previous_elbow: (3,) the wrist put out and the elbow on the last
             frame the wrist step ran, or None; ``previous_stamp_s`` its time.
+        frozen_frames: how many frames in a row the guess has been frozen.
     """
 
     tracked_local: Optional[np.ndarray] = None
@@ -91,6 +98,7 @@ class WristMemory:
     previous_wrist: Optional[np.ndarray] = None
     previous_elbow: Optional[np.ndarray] = None
     previous_stamp_s: float = -np.inf
+    frozen_frames: int = 0
 
     def predicted(self, elbow: np.ndarray, stamp_s: float) -> Optional[np.ndarray]:
         """The last wrist put out, carried along with the elbow since (None: that wrist is
@@ -116,16 +124,20 @@ class WristMemory:
             if states[chain.elbow] == _TRACKED and upper_frame is not None:
                 local = kinematics.forearm_local(upper_frame, positions[chain.elbow], guess)
                 self.tracked_local = local if local is not None else self.tracked_local
+            self.frozen_frames = 0
             return False
-        return (previous is not None and bool(np.isfinite(guess).all())
-                and float(np.linalg.norm(guess - previous)) < _FROZEN_M)
+        frozen = (previous is not None and bool(np.isfinite(guess).all())
+                  and float(np.linalg.norm(guess - previous)) < _FROZEN_M)
+        self.frozen_frames = self.frozen_frames + 1 if frozen else 0
+        return frozen
 
 
 def unfreeze(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
              memory: WristMemory, upper_frame: Optional[np.ndarray],
              forearm_length: Optional[float]) -> JointEstimate:
     """The wrist estimate of an arm whose tracker's guess is frozen, blended with the wrist of
-    the last TRACKED elbow bend (see the module docstring).
+    the last TRACKED elbow bend (see the module docstring): their mean, or the bend alone
+    once the guess has been frozen ``_STALE_FROZEN_FRAMES`` frames in a row.
 
     Only an estimate made from the tracker's guess (passed on, or put at the forearm
     length) is blended: a wrist found in the depth or by the swing table is not stale. It is
@@ -140,7 +152,9 @@ def unfreeze(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
                                        memory.tracked_local, forearm_length)
     if bent is None or not np.isfinite(bent).all():
         return wrist
-    return JointEstimate(0.5 * (wrist.position + bent), Method.KINEMATICS, FROZEN)
+    guess_weight = 0.5 if memory.frozen_frames < _STALE_FROZEN_FRAMES else 0.0
+    return JointEstimate(guess_weight * wrist.position + (1.0 - guess_weight) * bent,
+                         Method.KINEMATICS, FROZEN)
 
 
 def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,

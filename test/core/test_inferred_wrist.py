@@ -123,6 +123,27 @@ def test_a_frozen_guess_is_averaged_with_the_last_tracked_bend():
     np.testing.assert_allclose(blended.position, 0.5 * (body.positions[ARM.wrist] + bent))
 
 
+def test_a_guess_frozen_for_four_frames_gives_way_to_the_tracked_bend():
+    bend = np.array([0.0, 0.6, -0.8])
+    memory = WristMemory()
+    memory.observe(skeleton(ELBOW + FOREARM_M * bend, TrackingState.TRACKED), ARM,
+                   upper_frame())
+    body = skeleton(ELBOW + np.array([0.0, 0.25, 0.0]))
+    bent = ELBOW + FOREARM_M * bend
+    for frame in range(1, 7):
+        assert memory.observe(body, ARM, upper_frame()) == (frame > 1)
+        wrist = unfreeze(passed_on(body), body, ARM, memory, upper_frame(), FOREARM_M)
+        if frame < 2:
+            continue
+        share = 0.5 if memory.frozen_frames < 4 else 0.0
+        np.testing.assert_allclose(wrist.position,
+                                   share * body.positions[ARM.wrist] + (1 - share) * bent)
+    assert memory.frozen_frames == 5
+    memory.observe(skeleton(ELBOW + FOREARM_M * bend, TrackingState.TRACKED), ARM,
+                   upper_frame())
+    assert memory.frozen_frames == 0
+
+
 @pytest.mark.parametrize('case', ['depth_wrist', 'no_bend', 'inferred_elbow', 'no_length'])
 def test_only_a_wrist_made_from_a_frozen_guess_is_unfrozen(case):
     memory = WristMemory(None if case == 'no_bend'
