@@ -16,7 +16,8 @@ A guess that has not moved since the last frame is frozen where the arm was last
 (``WristMemory``): a wrist made from it is then averaged with the wrist of the last TRACKED
 elbow bend carried along with the upper arm (forward kinematics in the upper-arm frame).
 Neither is reliable alone on real gestures; on real depth their mean beats the first in
-every subject-arm. From the fourth frozen frame on the guess is stale, and the bend alone is
+every subject-arm. On the first two frozen frames the last TRACKED motion is carried on
+instead (``extrapolated``); from the fourth on the guess is stale, and the bend alone is
 used. The result is then checked against the depth (``frozen_on_depth``). A guess that
 moves was pulled toward the body instead, and is taken back (``pulled_wrist``). Every
 INFERRED wrist is last steadied toward the one put out on the frame before (``steadied``).
@@ -44,6 +45,8 @@ FROZEN = 'frozen_guess'
 # last wrist put out carried with the elbow, where its segment lies better on the body.
 FROZEN_BEND = 'frozen_guess_bend'
 FROZEN_CARRIED = 'frozen_guess_carried'
+# The reason of a wrist extrapolated on a guess's first frozen frames.
+FROZEN_EXTRAPOLATED = 'frozen_guess_extrapolated'
 # The forearm length is trusted to move a guess once learned from this many TRACKED frames
 # (a second at 30 Hz): a length from a few frames moved good guesses of a body seen late.
 _MIN_LENGTH_SAMPLES = 30
@@ -55,6 +58,10 @@ _STEADY_WEIGHT = 0.7
 # bend alone (real depth: from the fourth frozen frame on, the bend is 2-20 mm nearer the
 # SDK wrist than its mean with the guess).
 _STALE_FROZEN_FRAMES = 4
+# On a guess's first frozen frames (fewer than this many) the wrist is extrapolated from the
+# last TRACKED velocity, damped with this time constant (two frames at 30 Hz).
+_EXTRAPOLATED_FRAMES = 3
+_EXTRAPOLATION_S = 2.0 / 30.0
 # A guess that moved less than this since the last frame is frozen.
 _FROZEN_M = 0.001
 _TRACKED = int(TrackingState.TRACKED)
@@ -91,6 +98,8 @@ class WristMemory:
         previous_wrist, previous_elbow: (3,) the wrist put out and the elbow on the last
             frame the wrist step ran, or None; ``previous_stamp_s`` its time.
         frozen_frames: how many frames in a row the guess has been frozen.
+        tracked_offsets: up to two ((3,) wrist minus elbow, stamp) of the last frames whose
+            wrist and elbow were TRACKED, the older first.
     """
 
     tracked_local: Optional[np.ndarray] = None
@@ -99,6 +108,7 @@ class WristMemory:
     previous_elbow: Optional[np.ndarray] = None
     previous_stamp_s: float = -np.inf
     frozen_frames: int = 0
+    tracked_offsets: tuple = ()
 
     def predicted(self, elbow: np.ndarray, stamp_s: float) -> Optional[np.ndarray]:
         """The last wrist put out, carried along with the elbow since (None: that wrist is
@@ -115,8 +125,9 @@ class WristMemory:
         self.previous_stamp_s = stamp_s
 
     def observe(self, skeleton: BodySkeleton, chain: ArmChain,
-                upper_frame: Optional[np.ndarray]) -> bool:
-        """Remember this frame's wrist; True when the tracker's INFERRED guess is frozen."""
+                upper_frame: Optional[np.ndarray], stamp_s: float = 0.0) -> bool:
+        """Remember this frame's wrist (taken at ``stamp_s``); True when the tracker's
+        INFERRED guess is frozen."""
         states, positions = skeleton.states, skeleton.positions
         guess = positions[chain.wrist]
         previous, self.previous_guess = self.previous_guess, guess.copy()
@@ -124,6 +135,9 @@ class WristMemory:
             if states[chain.elbow] == _TRACKED and upper_frame is not None:
                 local = kinematics.forearm_local(upper_frame, positions[chain.elbow], guess)
                 self.tracked_local = local if local is not None else self.tracked_local
+            if states[chain.elbow] == _TRACKED:
+                self.tracked_offsets = (self.tracked_offsets[-1:]
+                                        + ((guess - positions[chain.elbow], stamp_s),))
             self.frozen_frames = 0
             return False
         frozen = (previous is not None and bool(np.isfinite(guess).all())
@@ -247,6 +261,37 @@ def steadied(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
                          method, wrist.reason)
 
 
+def extrapolated(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+                 memory: WristMemory, forearm_length: Optional[float],
+                 stamp_s: float) -> JointEstimate:
+    """The wrist of a guess frozen only a frame or two: the last TRACKED forearm moved on at
+    its last TRACKED velocity (damped), at the forearm length from the TRACKED elbow.
+
+    Right after the tracker loses a wrist, the arm still moves as it did: on real depth
+    (UTD-MHAD, subjects 1-4) on the first two frozen frames this wrist is 49 mm from the
+    SDK wrist against 57 mm for the blend with the last bend; later it overshoots.
+
+    Returns:
+        A ``KINEMATICS`` wrist (reason ``FROZEN_EXTRAPOLATED``), or ``wrist`` unchanged
+        from the third frozen frame on, without two TRACKED frames within 0.1 s of each
+        other and 0.2 s of now, without a forearm length, or where the elbow is not TRACKED.
+    """
+    if (memory.frozen_frames >= _EXTRAPOLATED_FRAMES or len(memory.tracked_offsets) < 2
+            or not forearm_length or skeleton.states[chain.elbow] != _TRACKED):
+        return wrist
+    (first, first_s), (last, last_s) = memory.tracked_offsets
+    if not (0.0 < last_s - first_s <= _PREDICTION_AGE_S
+            and 0.0 < stamp_s - last_s <= 2 * _PREDICTION_AGE_S):
+        return wrist
+    velocity = (last - first) / (last_s - first_s)
+    reach = _EXTRAPOLATION_S * (1.0 - np.exp(-(stamp_s - last_s) / _EXTRAPOLATION_S))
+    direction = kinematics.unit(last + reach * velocity)
+    if direction is None or not np.isfinite(direction).all():
+        return wrist
+    return JointEstimate(skeleton.positions[chain.elbow] + forearm_length * direction,
+                         Method.KINEMATICS, FROZEN_EXTRAPOLATED)
+
+
 def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
                 usable: np.ndarray, state: 'ArmState', upper_frame: Optional[np.ndarray],
                 hand: JointEstimate, region: BodyRegion, intrinsics: Intrinsics,
@@ -254,16 +299,18 @@ def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     """The arm's wrist estimate once the tracker's INFERRED guess is accounted for.
 
     A passed-on guess is put at the forearm length (``settle_inferred_wrist``); then a
-    frozen guess is blended with the last TRACKED elbow bend (``unfreeze``) and checked
-    against the depth (``frozen_on_depth``), and a moving
+    frozen guess is blended with the last TRACKED elbow bend (``unfreeze``), on its first
+    frames extrapolated from the last TRACKED motion (``extrapolated``), and checked against
+    the depth (``frozen_on_depth``), and a moving
     one taken back from the body where the depth bears it out (``pulled_wrist.unpull``,
     which also weighs how far each candidate lies from the last wrist put out). Last, the
     wrist is blended with the predicted one (``steadied``).
     """
     memory, elbow = state.wrist_memory, skeleton.positions[chain.elbow]
     wrist = settle_inferred_wrist(wrist, skeleton, chain, usable, state.forearm)
-    if memory.observe(skeleton, chain, upper_frame):
+    if memory.observe(skeleton, chain, upper_frame, stamp_s):
         wrist = unfreeze(wrist, skeleton, chain, memory, upper_frame, state.forearm.length())
+        wrist = extrapolated(wrist, skeleton, chain, memory, state.forearm.length(), stamp_s)
         wrist = frozen_on_depth(wrist, skeleton, chain, memory, upper_frame,
                                 state.forearm.length(), region, intrinsics,
                                 memory.predicted(elbow, stamp_s))

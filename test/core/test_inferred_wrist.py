@@ -7,7 +7,8 @@ from kinhand_ros.core import kinematics
 from kinhand_ros.core.arm_state import ArmState
 from kinhand_ros.core.body_region import BodyRegion, Roi
 from kinhand_ros.core.inferred_wrist import (AT_FOREARM, FROZEN, FROZEN_BEND, FROZEN_CARRIED,
-                                            WristMemory, at_forearm, final_wrist,
+                                            FROZEN_EXTRAPOLATED, WristMemory, at_forearm,
+                                            extrapolated, final_wrist,
                                             frozen_on_depth, settle_inferred_wrist, steadied,
                                             unfreeze)
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
@@ -256,3 +257,43 @@ def test_only_an_inferred_wrist_with_a_prediction_is_steadied(case):
     estimate = passed_on(body, UNPULLED if case == 'unpulled' else 'swing_table_unproven')
     predicted = None if case == 'no_prediction' else ELBOW + [0.1, 0.2, 0.0]
     assert steadied(estimate, body, ARM, predicted) is estimate
+
+
+def tracked_then_frozen(memory, offsets, stamps):
+    """Let ``memory`` see TRACKED wrists at ELBOW + ``offsets`` at ``stamps``."""
+    for offset, stamp in zip(offsets, stamps):
+        memory.observe(skeleton(ELBOW + offset, TrackingState.TRACKED), ARM, upper_frame(),
+                       stamp)
+
+
+def test_a_wrist_just_frozen_carries_on_the_last_tracked_motion():
+    memory = WristMemory()
+    first, last = np.array([0.0, 0.25, 0.0]), np.array([0.02, 0.25, 0.0])
+    tracked_then_frozen(memory, [first, last], [1.0, 1.0 + 1 / 30])
+    body = skeleton(ELBOW + last)
+    assert memory.observe(body, ARM, upper_frame(), 1.0 + 2 / 30)
+    wrist = extrapolated(passed_on(body), body, ARM, memory, FOREARM_M, 1.0 + 2 / 30)
+    assert wrist.method == Method.KINEMATICS and wrist.reason == FROZEN_EXTRAPOLATED
+    assert abs(np.linalg.norm(wrist.position - ELBOW) - FOREARM_M) < 1e-12
+    # Moved on the way the wrist went (+x), by less than a full frame's step (damped).
+    assert 0.0 < wrist.position[0] - (ELBOW + last)[0] < 0.02
+
+
+@pytest.mark.parametrize('case', ['third_frame', 'one_tracked', 'old', 'inferred_elbow',
+                                  'no_length'])
+def test_a_wrist_is_extrapolated_only_on_the_first_frozen_frames(case):
+    memory = WristMemory()
+    first, last = np.array([0.0, 0.25, 0.0]), np.array([0.02, 0.25, 0.0])
+    stamps = [1.0, 1.0 + 1 / 30]
+    tracked_then_frozen(memory, [last] if case == 'one_tracked' else [first, last],
+                        stamps[1:] if case == 'one_tracked' else stamps)
+    body = skeleton(ELBOW + last, TrackingState.INFERRED,
+                    TrackingState.INFERRED if case == 'inferred_elbow'
+                    else TrackingState.TRACKED)
+    now = 1.5 if case == 'old' else stamps[1]
+    for frame in range(3 if case == 'third_frame' else 1):
+        now += 1 / 30
+        memory.observe(body, ARM, upper_frame(), now)
+    estimate = passed_on(body)
+    length = None if case == 'no_length' else FOREARM_M
+    assert extrapolated(estimate, body, ARM, memory, length, now) is estimate, case
