@@ -19,6 +19,7 @@ A frozen guess (``inferred_wrist.WristMemory``) was not pulled, and is left to
 
 from typing import Optional
 
+import numba
 import numpy as np
 
 from kinhand_ros.core.body_region import BodyRegion
@@ -95,33 +96,68 @@ def segment_off_share(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndar
     A sample is off where no pixel of its 3x3 window is the body's, where it falls outside
     the region, or where the body's surface there is behind it by more than 5 cm (a forearm
     floating in front of the body); it is on where a pixel is within 5 cm of its depth, or
-    where the body is in front of it (hidden).
+    where the body is in front of it (hidden: the window's lower median more than 5 cm
+    nearer).
 
     Returns:
         The share in [0, 1]; 1 where the segment is not in front of the camera.
     """
-    samples = elbow + _SEGMENT_SHARES[:, None] * (np.asarray(wrist, dtype=np.float64) - elbow)
-    depth = samples[:, 2]
-    if not np.isfinite(samples).all() or np.any(depth <= 0.0):
+    elbow = np.asarray(elbow, dtype=np.float64)
+    wrist = np.asarray(wrist, dtype=np.float64)
+    if elbow.shape != (3,) or wrist.shape != (3,):
         return 1.0
-    rows = np.rint(intrinsics.fy * samples[:, 1] / depth + intrinsics.cy).astype(np.int64)
-    columns = np.rint(intrinsics.fx * samples[:, 0] / depth + intrinsics.cx).astype(np.int64)
-    rows -= region.roi.top
-    columns -= region.roi.left
-    height, width = region.raw_depth.shape
-    inside = (rows >= 0) & (rows < height) & (columns >= 0) & (columns < width)
-    steps = np.array([-1, 0, 1])
-    window_rows = np.clip(rows[:, None, None] + steps[None, :, None], 0, height - 1)
-    window_columns = np.clip(columns[:, None, None] + steps[None, None, :], 0, width - 1)
-    window = region.raw_depth[window_rows, window_columns].reshape(len(depth), 9)
-    body = window > 0
-    on_surface = (body & (np.abs(window - depth[:, None]) <= _SURFACE_M)).any(axis=1)
-    counts = body.sum(axis=1)
-    # The (lower) median of each window's body pixels: off-body pixels sort last.
-    ordered = np.sort(np.where(body, window, np.inf), axis=1)
-    median = ordered[np.arange(len(depth)), np.maximum(counts - 1, 0) // 2]
-    hidden = (counts > 0) & (median < depth - _SURFACE_M)
-    return float(np.mean(~(inside & (on_surface | hidden))))
+    return _off_share(region.raw_depth, region.roi.top, region.roi.left, intrinsics.fx,
+                      intrinsics.fy, intrinsics.cx, intrinsics.cy, elbow, wrist,
+                      _SEGMENT_SHARES, _SURFACE_M)
+
+
+@numba.njit(cache=True, nogil=True)
+def _off_share(depth: np.ndarray, top: int, left: int, fx: float, fy: float, cx: float,
+               cy: float, elbow: np.ndarray, wrist: np.ndarray, shares: np.ndarray,
+               surface_m: float) -> float:
+    """``segment_off_share`` on the region's raw depth (metres, 0 off the body)."""
+    height, width = depth.shape
+    window = np.empty(9)
+    off = 0
+    for index in range(shares.size):
+        share = shares[index]
+        x = elbow[0] + share * (wrist[0] - elbow[0])
+        y = elbow[1] + share * (wrist[1] - elbow[1])
+        z = elbow[2] + share * (wrist[2] - elbow[2])
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)) or z <= 0.0:
+            return 1.0
+        row = int(np.rint(fy * y / z + cy)) - top
+        column = int(np.rint(fx * x / z + cx)) - left
+        if not (0 <= row < height and 0 <= column < width):
+            off += 1
+            continue
+        count = 0
+        on_surface = False
+        for dr in range(-1, 2):
+            for dc in range(-1, 2):
+                value = depth[min(max(row + dr, 0), height - 1),
+                              min(max(column + dc, 0), width - 1)]
+                if value > 0.0:
+                    window[count] = value
+                    count += 1
+                    if abs(value - z) <= surface_m:
+                        on_surface = True
+        if on_surface:
+            continue
+        if count == 0:
+            off += 1
+            continue
+        lower_median = np.sort(window[:count])[(count - 1) // 2]
+        if not lower_median < z - surface_m:
+            off += 1
+    return off / shares.size
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernel of this module."""
+    depth = np.zeros((2, 2), np.float32)
+    _off_share(depth, 0, 0, 1.0, 1.0, 0.0, 0.0, np.array([0.0, 0.0, 1.0]),
+               np.array([0.1, 0.0, 1.0]), _SEGMENT_SHARES, _SURFACE_M)
 
 
 def anchors(skeleton: BodySkeleton, chain: ArmChain, usable: np.ndarray) -> list[np.ndarray]:

@@ -215,3 +215,17 @@ def test_the_predicted_wrist_decides_between_anchors_the_depth_cannot_tell_apart
     near_spine = unpull(passed_on(guess), skeleton, ARM, usable(), forearm_estimator(), hand,
                         flat, INTRINSICS, predicted=from_spine)
     np.testing.assert_allclose(near_spine.position, from_spine, atol=1e-6)
+
+
+def test_a_segment_running_past_the_arm_or_the_region_is_partly_off():
+    region = arm_region()
+    past_the_hand = ELBOW + 2.0 * (TRUE_WRIST - ELBOW)
+    assert 0.3 < segment_off_share(region, INTRINSICS, ELBOW, past_the_hand) < 0.8
+    small = BodyRegion(Roi(0, 195, ROI.bottom, ROI.right), region.mask[:, 195:].copy(),
+                       region.depth[:, 195:].copy(), 'body_index',
+                       region.raw_depth[:, 195:].copy())
+    # The forearm (image columns 174-220) leaves this crop at column 195: the samples beyond
+    # it are off.
+    cut = segment_off_share(small, INTRINSICS, ELBOW, TRUE_WRIST)
+    assert 0.3 < cut < 1.0
+    assert segment_off_share(region, INTRINSICS, ELBOW, np.array([0.0, 0.0, -1.0])) == 1.0
