@@ -16,25 +16,52 @@ A guess that has not moved since the last frame is frozen where the arm was last
 (``WristMemory``): a wrist made from it is then averaged with the wrist of the last TRACKED
 elbow bend carried along with the upper arm (forward kinematics in the upper-arm frame).
 Neither is reliable alone on real gestures; on real depth their mean beats the first in
-every subject-arm.
+every subject-arm. On the first two frozen frames the last TRACKED motion is carried on
+instead (``extrapolated``); from the fourth on the guess is stale, and the bend alone is
+used. The result is then checked against the depth (``frozen_on_depth``). A guess that
+moves was pulled toward the body instead, and is taken back (``pulled_wrist``). Every
+INFERRED wrist is last steadied toward the one put out on the frame before (``steadied``).
 """
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
 from kinhand_ros.core import kinematics
+from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.joints import ArmChain, TrackingState
-from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.pulled_wrist import UNPULLED, segment_off_share, unpull
+from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
+
+if TYPE_CHECKING:   # arm_state keeps a WristMemory: imported for the type only
+    from kinhand_ros.core.arm_state import ArmState
 
 # The reason of a tracker's wrist moved to the forearm length.
 AT_FOREARM = 'tracker_wrist_at_forearm'
 # The reason of a wrist whose tracker's guess is frozen: blended with the last elbow bend.
 FROZEN = 'frozen_guess'
+# The reasons of a frozen guess's wrist taken from the last TRACKED elbow bend, or from the
+# last wrist put out carried with the elbow, where its segment lies better on the body.
+FROZEN_BEND = 'frozen_guess_bend'
+FROZEN_CARRIED = 'frozen_guess_carried'
+# The reason of a wrist extrapolated on a guess's first frozen frames.
+FROZEN_EXTRAPOLATED = 'frozen_guess_extrapolated'
 # The forearm length is trusted to move a guess once learned from this many TRACKED frames
 # (a second at 30 Hz): a length from a few frames moved good guesses of a body seen late.
 _MIN_LENGTH_SAMPLES = 30
+# The last wrist put out predicts this frame's only when at most this old (3 frames at 30 Hz).
+_PREDICTION_AGE_S = 0.1
+# The weight of this frame's INFERRED wrist estimate against the predicted one (``steadied``).
+_STEADY_WEIGHT = 0.7
+# A guess frozen this many frames in a row is stale: the wrist is the last TRACKED elbow
+# bend alone (real depth: from the fourth frozen frame on, the bend is 2-20 mm nearer the
+# SDK wrist than its mean with the guess).
+_STALE_FROZEN_FRAMES = 4
+# On a guess's first frozen frames (fewer than this many) the wrist is extrapolated from the
+# last TRACKED velocity, damped with this time constant (two frames at 30 Hz).
+_EXTRAPOLATED_FRAMES = 3
+_EXTRAPOLATION_S = 2.0 / 30.0
 # A guess that moved less than this since the last frame is frozen.
 _FROZEN_M = 0.001
 _TRACKED = int(TrackingState.TRACKED)
@@ -68,14 +95,39 @@ class WristMemory:
         tracked_local: (3,) the forearm's direction in the upper-arm frame on the last frame
             whose elbow and wrist were TRACKED, or None.
         previous_guess: (3,) the tracker's wrist on the previous frame, or None.
+        previous_wrist, previous_elbow: (3,) the wrist put out and the elbow on the last
+            frame the wrist step ran, or None; ``previous_stamp_s`` its time.
+        frozen_frames: how many frames in a row the guess has been frozen.
+        tracked_offsets: up to two ((3,) wrist minus elbow, stamp) of the last frames whose
+            wrist and elbow were TRACKED, the older first.
     """
 
     tracked_local: Optional[np.ndarray] = None
     previous_guess: Optional[np.ndarray] = None
+    previous_wrist: Optional[np.ndarray] = None
+    previous_elbow: Optional[np.ndarray] = None
+    previous_stamp_s: float = -np.inf
+    frozen_frames: int = 0
+    tracked_offsets: tuple = ()
+
+    def predicted(self, elbow: np.ndarray, stamp_s: float) -> Optional[np.ndarray]:
+        """The last wrist put out, carried along with the elbow since (None: that wrist is
+        older than ``_PREDICTION_AGE_S``, or unknown)."""
+        if (self.previous_wrist is None or not 0.0 < stamp_s - self.previous_stamp_s
+                <= _PREDICTION_AGE_S):
+            return None
+        predicted = self.previous_wrist + (elbow - self.previous_elbow)
+        return predicted if np.isfinite(predicted).all() else None
+
+    def put_out(self, wrist: np.ndarray, elbow: np.ndarray, stamp_s: float) -> None:
+        """Remember the wrist put out on this frame, with its elbow."""
+        self.previous_wrist, self.previous_elbow = wrist.copy(), elbow.copy()
+        self.previous_stamp_s = stamp_s
 
     def observe(self, skeleton: BodySkeleton, chain: ArmChain,
-                upper_frame: Optional[np.ndarray]) -> bool:
-        """Remember this frame's wrist; True when the tracker's INFERRED guess is frozen."""
+                upper_frame: Optional[np.ndarray], stamp_s: float = 0.0) -> bool:
+        """Remember this frame's wrist (taken at ``stamp_s``); True when the tracker's
+        INFERRED guess is frozen."""
         states, positions = skeleton.states, skeleton.positions
         guess = positions[chain.wrist]
         previous, self.previous_guess = self.previous_guess, guess.copy()
@@ -83,16 +135,23 @@ class WristMemory:
             if states[chain.elbow] == _TRACKED and upper_frame is not None:
                 local = kinematics.forearm_local(upper_frame, positions[chain.elbow], guess)
                 self.tracked_local = local if local is not None else self.tracked_local
+            if states[chain.elbow] == _TRACKED:
+                self.tracked_offsets = (self.tracked_offsets[-1:]
+                                        + ((guess - positions[chain.elbow], stamp_s),))
+            self.frozen_frames = 0
             return False
-        return (previous is not None and bool(np.isfinite(guess).all())
-                and float(np.linalg.norm(guess - previous)) < _FROZEN_M)
+        frozen = (previous is not None and bool(np.isfinite(guess).all())
+                  and float(np.linalg.norm(guess - previous)) < _FROZEN_M)
+        self.frozen_frames = self.frozen_frames + 1 if frozen else 0
+        return frozen
 
 
 def unfreeze(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
              memory: WristMemory, upper_frame: Optional[np.ndarray],
              forearm_length: Optional[float]) -> JointEstimate:
     """The wrist estimate of an arm whose tracker's guess is frozen, blended with the wrist of
-    the last TRACKED elbow bend (see the module docstring).
+    the last TRACKED elbow bend (see the module docstring): their mean, or the bend alone
+    once the guess has been frozen ``_STALE_FROZEN_FRAMES`` frames in a row.
 
     Only an estimate made from the tracker's guess (passed on, or put at the forearm
     length) is blended: a wrist found in the depth or by the swing table is not stale. It is
@@ -107,7 +166,9 @@ def unfreeze(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
                                        memory.tracked_local, forearm_length)
     if bent is None or not np.isfinite(bent).all():
         return wrist
-    return JointEstimate(0.5 * (wrist.position + bent), Method.KINEMATICS, FROZEN)
+    guess_weight = 0.5 if memory.frozen_frames < _STALE_FROZEN_FRAMES else 0.0
+    return JointEstimate(guess_weight * wrist.position + (1.0 - guess_weight) * bent,
+                         Method.KINEMATICS, FROZEN)
 
 
 def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
@@ -137,3 +198,126 @@ def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: A
     if moved is None or not np.isfinite(moved).all():
         return wrist
     return JointEstimate(moved, Method.KINEMATICS, AT_FOREARM)
+
+
+def frozen_on_depth(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+                    memory: WristMemory, upper_frame: Optional[np.ndarray],
+                    forearm_length: Optional[float], region: BodyRegion,
+                    intrinsics: Intrinsics, predicted: Optional[np.ndarray]) -> JointEstimate:
+    """The wrist of a frozen guess whose segment from the elbow lies best on the body.
+
+    A frozen guess says nothing of where the arm went; the depth does. Of the estimate, the
+    wrist of the last TRACKED elbow bend carried with the upper arm, and the last wrist put
+    out carried with the elbow (``predicted``), the one whose elbow-to-wrist segment lies
+    least off the body (``pulled_wrist.segment_off_share``) is kept, the earlier on a tie.
+    On real depth (UTD-MHAD, subjects 1-4) this lowers the INFERRED wrist mean from 63.6 to
+    59.5 mm, and no matrix cell changes for the worse.
+
+    Returns:
+        The estimate, or a ``KINEMATICS`` wrist with reason ``FROZEN_BEND`` or
+        ``FROZEN_CARRIED``; the estimate where the elbow is not TRACKED.
+    """
+    elbow = skeleton.positions[chain.elbow]
+    if skeleton.states[chain.elbow] != _TRACKED or not np.isfinite(wrist.position).all():
+        return wrist
+    candidates = [(wrist.position, None)]
+    if memory.tracked_local is not None and upper_frame is not None and forearm_length:
+        bent = kinematics.wrist_from_local(elbow, upper_frame, memory.tracked_local,
+                                           forearm_length)
+        if bent is not None and np.isfinite(bent).all():
+            candidates.append((bent, FROZEN_BEND))
+    if predicted is not None:
+        candidates.append((predicted, FROZEN_CARRIED))
+    shares = [segment_off_share(region, intrinsics, elbow, position)
+              for position, _ in candidates]
+    position, reason = candidates[int(np.argmin(shares))]
+    return wrist if reason is None else JointEstimate(position.copy(), Method.KINEMATICS,
+                                                      reason)
+
+
+def steadied(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+             predicted: Optional[np.ndarray]) -> JointEstimate:
+    """An INFERRED wrist blended with the predicted one: a wrist does not jump.
+
+    The estimate takes ``_STEADY_WEIGHT`` and the last wrist put out, carried with the
+    TRACKED elbow (``predicted``), the rest: a first-order filter over the INFERRED spell,
+    which starts from the last TRACKED wrist. On real depth (UTD-MHAD, subjects 1-4) the
+    estimates made from a frozen or passed-on guess and from the followed arm each jump by
+    several centimetres a frame; the blend lowers the INFERRED wrist mean from 59.5 to
+    57.9 mm. A wrist taken back from a pull (``pulled_wrist.UNPULLED``, 15 mm off there)
+    is left as it is, as is every wrist without a prediction or a TRACKED elbow.
+
+    Returns:
+        The blend (``KINEMATICS`` where it was the tracker's own value, the reason kept),
+        or ``wrist`` unchanged.
+    """
+    if (predicted is None or wrist.reason == UNPULLED
+            or skeleton.states[chain.wrist] == _TRACKED
+            or skeleton.states[chain.elbow] != _TRACKED
+            or not np.isfinite(wrist.position).all()):
+        return wrist
+    method = Method.KINEMATICS if wrist.method == Method.TRACKER_FALLBACK else wrist.method
+    return JointEstimate(_STEADY_WEIGHT * wrist.position + (1.0 - _STEADY_WEIGHT) * predicted,
+                         method, wrist.reason)
+
+
+def extrapolated(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+                 memory: WristMemory, forearm_length: Optional[float],
+                 stamp_s: float) -> JointEstimate:
+    """The wrist of a guess frozen only a frame or two: the last TRACKED forearm moved on at
+    its last TRACKED velocity (damped), at the forearm length from the TRACKED elbow.
+
+    Right after the tracker loses a wrist, the arm still moves as it did: on real depth
+    (UTD-MHAD, subjects 1-4) on the first two frozen frames this wrist is 49 mm from the
+    SDK wrist against 57 mm for the blend with the last bend; later it overshoots.
+
+    Returns:
+        A ``KINEMATICS`` wrist (reason ``FROZEN_EXTRAPOLATED``), or ``wrist`` unchanged
+        from the third frozen frame on, without two TRACKED frames within 0.1 s of each
+        other and 0.2 s of now, without a forearm length, or where the elbow is not TRACKED.
+    """
+    if (memory.frozen_frames >= _EXTRAPOLATED_FRAMES or len(memory.tracked_offsets) < 2
+            or not forearm_length or skeleton.states[chain.elbow] != _TRACKED):
+        return wrist
+    (first, first_s), (last, last_s) = memory.tracked_offsets
+    if not (0.0 < last_s - first_s <= _PREDICTION_AGE_S
+            and 0.0 < stamp_s - last_s <= 2 * _PREDICTION_AGE_S):
+        return wrist
+    velocity = (last - first) / (last_s - first_s)
+    reach = _EXTRAPOLATION_S * (1.0 - np.exp(-(stamp_s - last_s) / _EXTRAPOLATION_S))
+    direction = kinematics.unit(last + reach * velocity)
+    if direction is None or not np.isfinite(direction).all():
+        return wrist
+    return JointEstimate(skeleton.positions[chain.elbow] + forearm_length * direction,
+                         Method.KINEMATICS, FROZEN_EXTRAPOLATED)
+
+
+def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
+                usable: np.ndarray, state: 'ArmState', upper_frame: Optional[np.ndarray],
+                hand: JointEstimate, region: BodyRegion, intrinsics: Intrinsics,
+                stamp_s: float) -> JointEstimate:
+    """The arm's wrist estimate once the tracker's INFERRED guess is accounted for.
+
+    A passed-on guess is put at the forearm length (``settle_inferred_wrist``); then a
+    frozen guess is blended with the last TRACKED elbow bend (``unfreeze``), on its first
+    frames extrapolated from the last TRACKED motion (``extrapolated``), and checked against
+    the depth (``frozen_on_depth``), and a moving
+    one taken back from the body where the depth bears it out (``pulled_wrist.unpull``,
+    which also weighs how far each candidate lies from the last wrist put out). Last, the
+    wrist is blended with the predicted one (``steadied``).
+    """
+    memory, elbow = state.wrist_memory, skeleton.positions[chain.elbow]
+    wrist = settle_inferred_wrist(wrist, skeleton, chain, usable, state.forearm)
+    if memory.observe(skeleton, chain, upper_frame, stamp_s):
+        wrist = unfreeze(wrist, skeleton, chain, memory, upper_frame, state.forearm.length())
+        wrist = extrapolated(wrist, skeleton, chain, memory, state.forearm.length(), stamp_s)
+        wrist = frozen_on_depth(wrist, skeleton, chain, memory, upper_frame,
+                                state.forearm.length(), region, intrinsics,
+                                memory.predicted(elbow, stamp_s))
+    else:
+        wrist = unpull(wrist, skeleton, chain, usable, state.forearm, hand, region,
+                       intrinsics, memory.predicted(elbow, stamp_s))
+    wrist = steadied(wrist, skeleton, chain, memory.predicted(elbow, stamp_s))
+    if np.isfinite(wrist.position).all():
+        memory.put_out(wrist.position, elbow, stamp_s)
+    return wrist
