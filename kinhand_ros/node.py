@@ -28,9 +28,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-from std_msgs.msg import Header
 
-from kinhand_ros import conversions, node_io, node_state
+from kinhand_ros import conversions, garbage, node_io, node_state
 from kinhand_ros.conversions import ConversionError, MarkerStyle
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.corrector import HandCorrector
@@ -148,14 +147,8 @@ class CorrectorNode(Node):
     # Inputs.
 
     # Waits and rates run on the monotonic clock, whatever the ROS clock (sim time) does.
-
-    @staticmethod
-    def _now_ns() -> int:
-        return time.monotonic_ns()
-
-    @staticmethod
-    def _now_s() -> float:
-        return time.monotonic()
+    _now_ns = staticmethod(time.monotonic_ns)
+    _now_s = staticmethod(time.monotonic)
 
     def _on_depth(self, raw: bytes) -> None:
         now = self._now_ns()
@@ -250,38 +243,44 @@ class CorrectorNode(Node):
             detail = f' ({source})' if error.code == 'camera_info_size_mismatch' else ''
             self._drop(error.code, f'frame {synced.stamp_ns} skipped: {error}{detail}')
             return
+        received_s = self._now_s()
+        try:
+            result = self._corrector.process(decoded.frame)
+        except Exception as error:  # noqa: BLE001 - a core bug must not stop the node
+            self._report_frame(synced, decoded, received_s)
+            self._drop('core_error', f'frame {synced.stamp_ns}: the core failed: {error!r}')
+            return
+        self._publish(synced, decoded, result)
+        # The bookkeeping waits until the points are out: none of it changes them.
+        self._report_frame(synced, decoded, received_s)
+        self._diagnostics.count_frame(self._now_s(), result.core_time_s)
+        self._frame_id = decoded.frame_id
+        self._last_frame_s = self._now_s()
+        if self._diagnostics_due:
+            self._publish_diagnostics()
+        garbage.collect_between_frames()
+
+    def _report_frame(self, synced: SyncedFrame, decoded: conversions.FrameInput,
+                      received_s: float) -> None:
         for code in decoded.problems:
             self._problem(code, f'frame {synced.stamp_ns}: {code} (repaired, frame processed)')
         if synced.out_of_order:
             self._problem('out_of_order', f'frame {synced.stamp_ns}: out_of_order (older than '
                           'a frame already processed; processed anyway)')
-        churned = self._churn.observe(synced.body_ids, self._now_s())
-        for _ in range(churned):
+        for _ in range(self._churn.observe(synced.body_ids, received_s)):
             self._problem('body_id_churn', f'frame {synced.stamp_ns}: body_id_churn (more '
                           f'than {self._churn.max_new_ids} new body ids within '
                           f'{self._churn.window_s} s; each new id starts empty swing tables)')
-        try:
-            result = self._corrector.process(decoded.frame)
-        except Exception as error:  # noqa: BLE001 - a core bug must not stop the node
-            self._drop('core_error', f'frame {synced.stamp_ns}: the core failed: {error!r}')
-            return
-        self._diagnostics.count_frame(self._now_s(), result.core_time_s)
-        self._frame_id = decoded.frame_id
-        header = conversions.make_header(synced.stamp_ns,
-                                         self._settings.output_frame_id or decoded.frame_id)
-        self._publish(header, synced, decoded, result)
-        self._last_frame_s = self._now_s()
-        if self._diagnostics_due:
-            self._publish_diagnostics()
 
-    def _publish(self, header: Header, synced: SyncedFrame, decoded: conversions.FrameInput,
+    def _publish(self, synced: SyncedFrame, decoded: conversions.FrameInput,
                  result: FrameResult) -> None:
         if not self.context.ok():
             return  # shutting down (SIGINT/SIGTERM)
         settings = self._settings
         raws = decoded.raws
+        frame_id = settings.output_frame_id or decoded.frame_id
         # The points and skeletons go out serialized by conversions (no message objects).
-        prefix = conversions.cdr_header(header)
+        prefix = conversions.cdr_header_of(synced.stamp_ns, frame_id)
         if settings.publish_points and synced.stamp_ns not in self._points_stamps:
             points = node_io.point_payloads(prefix, result, raws, settings.primary_body)
             if points is not None:
@@ -291,6 +290,7 @@ class CorrectorNode(Node):
                     self._outputs.points[topic].publish(payload)
                 for topic, _ in points:
                     self._diagnostics.count_output(topic)
+        header = conversions.make_header(synced.stamp_ns, frame_id)  # for the markers
         node_io.publish_extras(self._outputs, settings, self._diagnostics.count_output, header,
                                prefix, result, raws, self._marker_style)
 

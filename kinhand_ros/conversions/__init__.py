@@ -16,6 +16,7 @@ from kinhand_ros.conversions.camera_info import (camera_info_to_intrinsics,
                                                  intrinsics_to_camera_info)
 from kinhand_ros.conversions.cdr import (CdrCameraInfo, CdrHeader, CdrImage, CdrSkeleton,
                                          CdrStamp, camera_info_from_cdr, cdr_header,
+                                         cdr_header_of,
                                          cdr_without_stamp, image_from_cdr, point_payload,
                                          skeleton_from_cdr, skeleton_payload, status_payload)
 from kinhand_ros.conversions.common import (NANOSECONDS, ConversionError, make_header,
@@ -46,7 +47,8 @@ __all__ = [
     'DEPTH_ENCODINGS', 'DecodedImage', 'FrameInput', 'MARKER_SIDE_OFFSET', 'MAX_IMAGE_SIDE',
     'MAX_JOINT_COORDINATE_M', 'MarkerStyle', 'NANOSECONDS', 'RAW_HAND', 'RAW_WRIST',
     'STATE_FORMAT', 'array_to_image', 'body_index_to_array', 'body_to_skeleton_message',
-    'camera_info_from_cdr', 'camera_info_to_intrinsics', 'cdr_header', 'cdr_without_stamp',
+    'camera_info_from_cdr', 'camera_info_to_intrinsics', 'cdr_header', 'cdr_header_of',
+    'cdr_without_stamp',
     'check_image_size', 'decode_body_index', 'decode_depth', 'depth_to_array',
     'depth_with_problems', 'estimate_is_publishable',
     'finite_positions', 'frame_from_messages', 'image_from_cdr', 'image_to_array',

@@ -11,6 +11,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
 from kinhand_msgs.msg import Skeleton
+from kinhand_ros.conversions.common import NANOSECONDS
 from kinhand_ros.conversions.outputs import finite_positions
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT
 from kinhand_ros.core.types import BodyResult, BodySkeleton
@@ -215,10 +216,19 @@ def _cdr_padding(length: int, size: int) -> bytes:
 
 def cdr_header(header: Header) -> bytes:
     """Return the start of every serialized output of a frame: encapsulation and Header."""
-    frame_id = header.frame_id.encode('utf-8') + b'\0'
-    return b''.join((_CDR_LE_HEADER, struct.pack('<iII', header.stamp.sec,
-                                                  header.stamp.nanosec, len(frame_id)),
-                     frame_id))
+    return _cdr_prefix(header.stamp.sec, header.stamp.nanosec, header.frame_id)
+
+
+def cdr_header_of(stamp_ns: int, frame_id: str) -> bytes:
+    """``cdr_header(make_header(stamp_ns, frame_id))`` without building the Header message
+    (the node's points go out first; their Header object would only delay them)."""
+    sec, nanosec = divmod(int(stamp_ns), NANOSECONDS)
+    return _cdr_prefix(sec, nanosec, frame_id)
+
+
+def _cdr_prefix(sec: int, nanosec: int, frame_id: str) -> bytes:
+    encoded = frame_id.encode('utf-8') + b'\0'
+    return b''.join((_CDR_LE_HEADER, struct.pack('<iII', sec, nanosec, len(encoded)), encoded))
 
 
 def point_payload(prefix: bytes, position: np.ndarray) -> bytes:

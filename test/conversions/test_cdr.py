@@ -132,6 +132,17 @@ def test_serialized_outputs_are_the_rclpy_messages(frame_id):
                                    Skeleton) == conversions.skeleton_message(header, result, raw)
 
 
+@pytest.mark.parametrize('stamp_ns, frame_id', [(0, ''), (1_700_000_000_123_456_789, 'kinect2_ir'),
+                                                (2**31 * 10**9 - 1, 'a' * 7), (5, 'kamera_\u00fc')])
+def test_the_header_prefix_from_a_stamp_is_the_headers(stamp_ns, frame_id):
+    header = conversions.make_header(stamp_ns, frame_id)
+    prefix = conversions.cdr_header_of(stamp_ns, frame_id)
+    assert prefix == conversions.cdr_header(header)
+    point = deserialize_message(conversions.point_payload(prefix, np.array([1.0, 2.0, 3.0])),
+                                PointStamped)
+    assert point.header == header and (point.point.x, point.point.z) == (1.0, 3.0)
+
+
 def _edge_cases(body):
     """Variants of one body's result that exercise every branch of the output messages."""
     nan_rows = body.positions.copy()
