@@ -150,17 +150,34 @@ def create_inputs(node: Node, handlers: dict[str, Callable[[bytes], None]],
     for name, (topic, kind) in INPUTS.items():
         depth = (settings.skeleton_queue_depth if name == 'skeleton'
                  else settings.input_queue_depth)
-        resolved = node.resolve_topic_name(topic)
-        # Only this event: every event handler is one more waitable that rclpy's executor
-        # rebuilds into each wait set, in Python, between a frame's inputs and its outputs.
-        events = SubscriptionEventCallbacks(incompatible_qos=lambda info, topic=resolved: (
-            node.get_logger().warning(incompatible_publisher_warning(
-                topic, qos_policy_name_from_kind(info.last_policy_kind)))),
-            use_default_callbacks=False)
-        subscriptions[name] = _overridable(node.create_subscription, topic, kind, topic,
-                                           handlers[name], sensor_qos(depth), raw=True,
-                                           event_callbacks=events)
+        subscription = _overridable(
+            node.create_subscription, topic, kind, topic, handlers[name], sensor_qos(depth),
+            raw=True, event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        _watch_incompatible_publishers(node, subscription)
+        subscriptions[name] = subscription
     return subscriptions
+
+
+def _watch_incompatible_publishers(node: Node, subscription: Subscription) -> None:
+    """Warn (``incompatible_publisher_warning``) when a publisher's QoS cannot feed it.
+
+    Only a reliable subscription (a reliability override) can refuse a publisher: best
+    effort, volatile, with no deadline or liveliness lease, takes any offer. Every event
+    handler is one more waitable that rclpy's executor rebuilds into each wait set, in
+    Python, between a frame's inputs and its outputs, so the others get none.
+    """
+    if subscription.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+        return
+    topic = subscription.topic_name
+    events = SubscriptionEventCallbacks(incompatible_qos=lambda info: (
+        node.get_logger().warning(incompatible_publisher_warning(
+            topic, qos_policy_name_from_kind(info.last_policy_kind)))),
+        use_default_callbacks=False)
+    # As rclpy's create_subscription does with the handlers it is given.
+    subscription.event_handlers = events.create_event_handlers(
+        subscription.callback_group, subscription.handle, topic)
+    for handler in subscription.event_handlers:
+        node.add_waitable(handler)
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,9 @@
 
 import pathlib
 
+import rclpy
+from rclpy.event_handler import EventHandler
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
@@ -122,3 +125,28 @@ def test_a_bad_qos_override_value_is_a_value_error_naming_the_topic_and_the_rule
             assert words in str(raised.value) and 'depth: an integer > 0' in str(raised.value)
     finally:
         rclpy.try_shutdown()
+
+
+def test_only_a_reliable_input_waits_for_incompatible_publishers():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    overrides = [Parameter('qos_overrides./skeleton.subscription.reliability',
+                           value='reliable')]
+    node = Node('io_events', context=context, parameter_overrides=overrides,
+                start_parameter_services=False)
+    try:
+        inputs = node_io.create_inputs(node, {name: lambda raw: None
+                                              for name in node_io.INPUTS}, NodeConfig())
+        handlers = {name: sub.event_handlers for name, sub in inputs.items()}
+        assert {name: len(found) for name, found in handlers.items()} == {
+            'depth': 0, 'camera_info': 0, 'skeleton': 1, 'body_index': 0}
+        (skeleton_handler,) = handlers['skeleton']
+        assert isinstance(skeleton_handler, EventHandler)
+        assert skeleton_handler in list(node.waitables)
+        # A best-effort input takes any publisher's offer: it gets no waitable for it.
+        assert inputs['depth'].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        assert node.destroy_subscription(inputs['skeleton'])
+        assert skeleton_handler not in list(node.waitables)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
