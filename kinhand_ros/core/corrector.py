@@ -15,7 +15,7 @@ import numpy as np
 
 from kinhand_ros.core import (arm_following, arm_segmentation, body_region, capsules,
                               density, hand_centroid, hand_contact, hand_cut, kinematics,
-                              medians, swing_table)
+                              medians, pulled_wrist, swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
@@ -62,6 +62,7 @@ def warm_up() -> None:
     swing_table.warm_up()
     kinematics.warm_up()
     medians.warm_up()
+    pulled_wrist.warm_up()
     capsules.warm_up()
     density.warm_up()
 

@@ -257,7 +257,3 @@ def warm_up() -> None:
     upper_arm_frame(positions[0], positions[1] + 0.1, axes)
     upper_arm_angle(positions[0], positions[1] + 0.1, axes)
     unit(positions[1])
-    # The wrist step's free-space kernel, until ``corrector.warm_up`` lists it itself
-    # (imported here, not at the top: pulled_wrist imports this module).
-    from kinhand_ros.core import pulled_wrist
-    pulled_wrist.warm_up()
