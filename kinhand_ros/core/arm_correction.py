@@ -27,8 +27,7 @@ from kinhand_ros.core.hand_centroid import (ArmHand, HandSegment, find_arm_hand,
                                             search_settings, segment_problem)
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, cut_hand, points_around_arm
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
-from kinhand_ros.core.inferred_hand import (borne_out_guess, hand_at_tracked_wrist,
-                                            hand_lost_at_tracked_wrist)
+from kinhand_ros.core.inferred_hand import borne_out_guess, cut_wrist, hand_at_tracked_wrist
 from kinhand_ros.core.inferred_wrist import final_wrist
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
@@ -234,31 +233,34 @@ class ArmCorrector:
         return None if cut is None else _DepthHand(cut, end, points, end.in_front, hidden)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
-        """Step 4's outcome for one arm, the hand's track, and the INFERRED wrist's last say."""
+        """Step 4's outcome for one arm, the INFERRED wrist's last say, and the hand's track."""
         result = (self._end_depth_arm(work) if work.depth_hand is not None
                   else self._end_segment_arm(work))
-        result = self._hand_at_tracked_wrist(work, result)
-        if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
-            work.state.track.update(result.hand.position, work.stamp_s)
         region, intrinsics, _ = work.view
         wrist = final_wrist(result.wrist, work.skeleton, work.chain, work.usable, work.state,
                             work.upper_frame, result.hand, region, intrinsics,
                             work.stamp_s)
-        return result if wrist is result.wrist else replace(result, wrist=wrist)
+        result = self._hand_at_wrist(
+            work, result if wrist is result.wrist else replace(result, wrist=wrist))
+        if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
+            work.state.track.update(result.hand.position, work.stamp_s)
+        return result
 
-    def _hand_at_tracked_wrist(self, work: '_ArmWork', result: ArmResult) -> ArmResult:
-        """A lost hand beside a TRACKED wrist: the paper's hand cut at that wrist."""
+    def _hand_at_wrist(self, work: '_ArmWork', result: ArmResult) -> ArmResult:
+        """A lost hand beside a TRACKED or trusted corrected wrist: the paper's hand cut there."""
         chain, positions, config = work.chain, work.skeleton.positions, self._config
-        if not hand_lost_at_tracked_wrist(work.skeleton.states, work.usable, chain):
+        at = cut_wrist(work.skeleton.states, work.usable, chain, positions, result.wrist,
+                       result.hand.position, work.wrist)
+        if at is None:
             return result
         region, intrinsics, exclude = work.view
-        elbow, wrist = positions[chain.elbow], positions[chain.wrist]
+        elbow, wrist = positions[chain.elbow], at[0]
         cut = hand_at_tracked_wrist(
             points_around_arm(region, intrinsics, elbow, norm(wrist - elbow)), elbow, wrist,
             (_CUT_LENGTH_M, TRACKED_CUT_RADIUS_M, _CUT_DEPTH_BAND_M, config.wrist_cut_m,
              exclude, config.min_hand_pixels))
         return result if cut is None else replace(
-            result, hand=estimate(cut.position, _DEPTH_CENTROID, 'hand_at_tracked_wrist'),
+            result, hand=estimate(cut.position, _DEPTH_CENTROID, at[1]),
             hand_pixel_count=cut.count)
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:

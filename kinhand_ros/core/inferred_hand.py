@@ -35,6 +35,7 @@ from kinhand_ros.core.hand_cut import ArmPoints, HandCut, cut_hand
 from kinhand_ros.core.hand_fusion import touches
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.occlusion import depth_around
+from kinhand_ros.core.pulled_wrist import UNPULLED
 from kinhand_ros.core.types import Intrinsics, JointEstimate, Method
 
 # The visible surface lies this far in front of the hand joint at most (a hand is 3-5 cm
@@ -74,6 +75,19 @@ _OFF_TRACK_M = 0.045
 _TRACKED = int(TrackingState.TRACKED)
 # The cut's depth is seeded this far beyond the wrist along the forearm (mid-palm).
 _SEED_BEYOND_WRIST_M = 0.07
+# The reasons of corrected INFERRED wrists a lost hand may be cut at: a wrist taken back from
+# the body's pull (real depth, subjects 1-4: 12-18 mm off the SDK wrist).
+_CUT_AT_REASONS = frozenset((UNPULLED,))
+# A hand found less than _BEYOND_M beyond such a wrist along the forearm and more than
+# _BESIDE_M off the forearm's line lies beside it, not beyond: the cut at the wrist is then
+# right more often. Real depth, subjects 1-4: 84 such hands, 33 more right; the simulator's
+# hands lie 8-12 cm beyond (there the search is right and the cut wrong: 6 cm moves one
+# out_of_plane hand and one in each desk_reach cell the wrong way). A wrist taken back by
+# more than _MAX_TAKEN_BACK_M (the matrix's desk_chest: 28 cm, 26 cm off the true wrist) is
+# not trusted.
+_BEYOND_M = 0.05
+_BESIDE_M = 0.05
+_MAX_TAKEN_BACK_M = 0.2
 
 
 def hand_lost_at_tracked_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain) -> bool:
@@ -86,6 +100,66 @@ def hand_lost_at_tracked_wrist(states: np.ndarray, usable: np.ndarray, chain: Ar
     """
     return bool(states[chain.hand] != _TRACKED and states[chain.wrist] == _TRACKED
                 and usable[chain.wrist] and usable[chain.elbow])
+
+
+def cut_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain, positions: np.ndarray,
+              wrist: JointEstimate, hand: np.ndarray, search_wrist: np.ndarray
+              ) -> Optional[tuple[np.ndarray, str]]:
+    """The wrist a lost hand is cut at (``hand_at_tracked_wrist``), and the hand's reason.
+
+    Args:
+        states: (25,) the tracker's joint states.
+        usable: (25,) which joints are usable (finite, in front of the camera).
+        chain: the arm's joints.
+        positions: (25, 3) the tracker's joints.
+        wrist: the arm's corrected wrist estimate.
+        hand: (3,) the arm's corrected hand so far.
+        search_wrist: (3,) the wrist the paper's hand search used.
+
+    Returns:
+        The TRACKED wrist (reason ``hand_at_tracked_wrist``); for a hand and wrist both not
+        TRACKED, the corrected wrist where ``hand_beside_wrist`` (reason
+        ``hand_at_corrected_wrist``); else None.
+    """
+    if hand_lost_at_tracked_wrist(states, usable, chain):
+        return positions[chain.wrist], 'hand_at_tracked_wrist'
+    if (states[chain.hand] == _TRACKED or states[chain.wrist] == _TRACKED
+            or not usable[chain.elbow] or not hand_beside_wrist(
+                wrist, hand, positions[chain.elbow], search_wrist)):
+        return None
+    return wrist.position, 'hand_at_corrected_wrist'
+
+
+def hand_beside_wrist(wrist: JointEstimate, hand: np.ndarray, elbow: np.ndarray,
+                      search_wrist: np.ndarray) -> bool:
+    """Whether a hand found around an INFERRED wrist contradicts the corrected wrist.
+
+    It does where the corrected wrist was taken back from the body's pull (its reason in
+    _CUT_AT_REASONS) by less than _MAX_TAKEN_BACK_M from the wrist the search used, and the
+    hand lies beside it rather than beyond it: less than _BEYOND_M beyond it along the
+    forearm (elbow to corrected wrist) and more than _BESIDE_M off the forearm's line.
+
+    Args:
+        wrist: the corrected wrist estimate.
+        hand: (3,) the hand found so far.
+        elbow: (3,) the elbow.
+        search_wrist: (3,) the wrist the hand search used.
+    """
+    position = wrist.position
+    if wrist.reason not in _CUT_AT_REASONS or not (
+            np.all(np.isfinite(position)) and np.all(np.isfinite(hand))
+            and np.all(np.isfinite(elbow)) and np.all(np.isfinite(search_wrist))):
+        return False
+    if float(np.linalg.norm(position - search_wrist)) >= _MAX_TAKEN_BACK_M:
+        return False
+    forearm = position - elbow
+    length = float(np.linalg.norm(forearm))
+    if length < 1e-6:
+        return False
+    offset = hand - position
+    along = float(offset @ forearm) / length
+    across = float(np.linalg.norm(offset - along * forearm / length))
+    return along < _BEYOND_M and across > _BESIDE_M
 
 
 def hand_at_tracked_wrist(points: ArmPoints, elbow: np.ndarray, wrist: np.ndarray,

@@ -10,12 +10,14 @@ from kinhand_ros.core.body_region import BodyRegion, Roi
 from kinhand_ros.core.hand_centroid import HandSegment
 from kinhand_ros.core.hand_cut import arm_points
 from kinhand_ros.core.hand_track import HandTrack
-from kinhand_ros.core.inferred_hand import (agreed_hand, borne_out_guess, guess_on_hand,
-                                            hand_at_tracked_wrist, hand_lost_at_tracked_wrist,
+from kinhand_ros.core.inferred_hand import (agreed_hand, borne_out_guess, cut_wrist,
+                                            guess_on_hand, hand_at_tracked_wrist,
+                                            hand_beside_wrist, hand_lost_at_tracked_wrist,
                                             on_track, tracker_centre_like)
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.medians import RecentValues
-from kinhand_ros.core.types import Intrinsics
+from kinhand_ros.core.pulled_wrist import UNPULLED
+from kinhand_ros.core.types import Intrinsics, JointEstimate, Method
 
 INTRINSICS = Intrinsics(365.0, 365.0, 256.0, 212.0, 512, 424)
 ROI = Roi(150, 200, 270, 320)
@@ -206,3 +208,53 @@ def test_a_hand_is_lost_at_a_tracked_wrist_only_when_the_wrist_is_tracked():
     usable[chain.elbow] = True
     states[chain.wrist] = int(TrackingState.INFERRED)
     assert not hand_lost_at_tracked_wrist(states, usable, chain)
+
+
+# A forearm along x: elbow at the origin's left, the corrected wrist 25 cm on.
+FOREARM_ELBOW = np.array([-0.15, 0.05, 1.8])
+TAKEN_BACK = np.array([0.10, 0.05, 1.8])
+
+
+def taken_back(reason: str = UNPULLED) -> JointEstimate:
+    return JointEstimate(TAKEN_BACK.copy(), Method.KINEMATICS, reason)
+
+
+def test_a_hand_beside_a_taken_back_wrist_contradicts_it():
+    search = TAKEN_BACK + [-0.06, 0.0, 0.0]
+    beside = TAKEN_BACK + [0.02, 0.07, 0.0]
+    assert hand_beside_wrist(taken_back(), beside, FOREARM_ELBOW, search)
+    # Beyond the wrist along the forearm (a bent wrist's hand too) it does not.
+    assert not hand_beside_wrist(taken_back(), TAKEN_BACK + [0.09, 0.0, 0.0],
+                                 FOREARM_ELBOW, search)
+    assert not hand_beside_wrist(taken_back(), TAKEN_BACK + [0.07, 0.07, 0.0],
+                                 FOREARM_ELBOW, search)
+    # Near the forearm's line (on the forearm), it does not either.
+    assert not hand_beside_wrist(taken_back(), TAKEN_BACK + [0.02, 0.03, 0.0],
+                                 FOREARM_ELBOW, search)
+    # A wrist not taken back from a pull, or taken back too far, is not trusted.
+    assert not hand_beside_wrist(taken_back('frozen_guess'), beside, FOREARM_ELBOW, search)
+    assert not hand_beside_wrist(taken_back(), beside, FOREARM_ELBOW,
+                                 TAKEN_BACK + [-0.25, 0.0, 0.0])
+    assert not hand_beside_wrist(taken_back(), np.full(3, np.nan), FOREARM_ELBOW, search)
+
+
+def test_a_lost_hand_is_cut_at_a_tracked_or_a_trusted_corrected_wrist():
+    chain = ARMS[Side.LEFT]
+    positions = np.zeros((25, 3))
+    positions[chain.elbow], positions[chain.wrist] = FOREARM_ELBOW, TAKEN_BACK + [-0.06, 0, 0]
+    states = np.full(25, int(TrackingState.TRACKED))
+    usable = np.ones(25, bool)
+    beside = TAKEN_BACK + [0.02, 0.07, 0.0]
+    args = (positions, taken_back(), beside, positions[chain.wrist])
+    states[chain.hand] = int(TrackingState.INFERRED)
+    wrist, reason = cut_wrist(states, usable, chain, *args)
+    assert reason == 'hand_at_tracked_wrist'
+    np.testing.assert_allclose(wrist, positions[chain.wrist])
+    states[chain.wrist] = int(TrackingState.INFERRED)
+    wrist, reason = cut_wrist(states, usable, chain, *args)
+    assert reason == 'hand_at_corrected_wrist'
+    np.testing.assert_allclose(wrist, TAKEN_BACK)
+    assert cut_wrist(states, usable, chain, positions, taken_back(),
+                     TAKEN_BACK + [0.09, 0.0, 0.0], positions[chain.wrist]) is None
+    states[chain.hand] = int(TrackingState.TRACKED)
+    assert cut_wrist(states, usable, chain, *args) is None
