@@ -88,6 +88,11 @@ _CUT_AT_REASONS = frozenset((UNPULLED,))
 _BEYOND_M = 0.05
 _BESIDE_M = 0.05
 _MAX_TAKEN_BACK_M = 0.2
+# A search wrist more than this nearer the elbow than the corrected wrist was the pulled
+# guess itself: the search then looked around the pulled wrist. Real depth, subjects 1-4:
+# 225 such hands, 83 more right cut at the corrected wrist; the simulator's searches around
+# such arms use the swing table's or a kinematic wrist at the forearm length (no such hand).
+_SHORT_M = 0.01
 
 
 def hand_lost_at_tracked_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain) -> bool:
@@ -132,11 +137,13 @@ def cut_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain, positions
 
 def hand_beside_wrist(wrist: JointEstimate, hand: np.ndarray, elbow: np.ndarray,
                       search_wrist: np.ndarray) -> bool:
-    """Whether a hand found around an INFERRED wrist contradicts the corrected wrist.
+    """Whether a hand found around an INFERRED wrist is to be cut at the corrected wrist.
 
-    It does where the corrected wrist was taken back from the body's pull (its reason in
-    _CUT_AT_REASONS) by less than _MAX_TAKEN_BACK_M from the wrist the search used, and the
-    hand lies beside it rather than beyond it: less than _BEYOND_M beyond it along the
+    It is where the corrected wrist was taken back from the body's pull (its reason in
+    _CUT_AT_REASONS) by less than _MAX_TAKEN_BACK_M from the wrist the search used, and
+    either that search wrist lay more than _SHORT_M nearer the elbow than the corrected one
+    (the search was seeded by the pulled guess, inside the forearm), or the hand lies beside
+    the corrected wrist rather than beyond it: less than _BEYOND_M beyond it along the
     forearm (elbow to corrected wrist) and more than _BESIDE_M off the forearm's line.
 
     Args:
@@ -156,6 +163,8 @@ def hand_beside_wrist(wrist: JointEstimate, hand: np.ndarray, elbow: np.ndarray,
     length = float(np.linalg.norm(forearm))
     if length < 1e-6:
         return False
+    if length - float(np.linalg.norm(search_wrist - elbow)) > _SHORT_M:
+        return True
     offset = hand - position
     along = float(offset @ forearm) / length
     across = float(np.linalg.norm(offset - along * forearm / length))

@@ -213,6 +213,8 @@ def test_a_hand_is_lost_at_a_tracked_wrist_only_when_the_wrist_is_tracked():
 # A forearm along x: elbow at the origin's left, the corrected wrist 25 cm on.
 FOREARM_ELBOW = np.array([-0.15, 0.05, 1.8])
 TAKEN_BACK = np.array([0.10, 0.05, 1.8])
+# A search wrist at the forearm length from the elbow (the swing table's), 7 cm away.
+AT_LENGTH = FOREARM_ELBOW + 0.25 * np.array([0.96, 0.28, 0.0])
 
 
 def taken_back(reason: str = UNPULLED) -> JointEstimate:
@@ -220,7 +222,7 @@ def taken_back(reason: str = UNPULLED) -> JointEstimate:
 
 
 def test_a_hand_beside_a_taken_back_wrist_contradicts_it():
-    search = TAKEN_BACK + [-0.06, 0.0, 0.0]
+    search = AT_LENGTH
     beside = TAKEN_BACK + [0.02, 0.07, 0.0]
     assert hand_beside_wrist(taken_back(), beside, FOREARM_ELBOW, search)
     # Beyond the wrist along the forearm (a bent wrist's hand too) it does not.
@@ -238,10 +240,22 @@ def test_a_hand_beside_a_taken_back_wrist_contradicts_it():
     assert not hand_beside_wrist(taken_back(), np.full(3, np.nan), FOREARM_ELBOW, search)
 
 
+def test_a_search_seeded_by_the_pulled_guess_inside_the_forearm_is_cut_at_the_wrist():
+    beyond = TAKEN_BACK + [0.09, 0.0, 0.0]
+    # The search wrist 3 cm nearer the elbow (the pulled guess): even a hand beyond the
+    # corrected wrist is cut there.
+    inside = FOREARM_ELBOW + 0.22 * np.array([0.9, 0.436, 0.0])
+    assert hand_beside_wrist(taken_back(), beyond, FOREARM_ELBOW, inside)
+    # A search wrist at the forearm length is not.
+    assert not hand_beside_wrist(taken_back(), beyond, FOREARM_ELBOW, AT_LENGTH)
+    assert not hand_beside_wrist(taken_back('tracker_wrist_on_arm'), beyond, FOREARM_ELBOW,
+                                 inside)
+
+
 def test_a_lost_hand_is_cut_at_a_tracked_or_a_trusted_corrected_wrist():
     chain = ARMS[Side.LEFT]
     positions = np.zeros((25, 3))
-    positions[chain.elbow], positions[chain.wrist] = FOREARM_ELBOW, TAKEN_BACK + [-0.06, 0, 0]
+    positions[chain.elbow], positions[chain.wrist] = FOREARM_ELBOW, AT_LENGTH
     states = np.full(25, int(TrackingState.TRACKED))
     usable = np.ones(25, bool)
     beside = TAKEN_BACK + [0.02, 0.07, 0.0]
