@@ -117,7 +117,9 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
     count = 0
     radius_sq = radius * radius
     for row in range(low_row, high_row):
-        for col in range(low_col, high_col):
+        first, last = _silhouette_columns(centre, radius, (row + (top - cy)) / fy, fx, cx - left,
+                                          low_col, high_col)
+        for col in range(first, last):
             if not mask[row, col] or not depth[row, col] > 0:
                 continue
             z = np.float64(depth[row, col])
@@ -131,6 +133,32 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
             cols[count] = col + np.int64(left)
             count += 1
     return points[:count], rows[:count], cols[:count]
+
+
+@numba.njit(cache=True, nogil=True)
+def _silhouette_columns(centre: np.ndarray, radius: float, ray_v: float, fx: float,
+                        column_offset: float, low_col: int, high_col: int):
+    """The columns [first, last) of one image row whose rays can meet the ball, within
+    [low_col, high_col); a superset (the ball grown by a millimetre, a column of margin),
+    so that the exact test of every point keeps the same points."""
+    # The ray (u, ray_v, 1) meets the ball when (C.d)^2 >= |d|^2 (|C|^2 - r^2): a quadratic
+    # in u, an interval when the camera lies outside the ball's cylinder along x.
+    grown = radius + 1e-3
+    slack = centre[0] * centre[0] + centre[1] * centre[1] + centre[2] * centre[2] - grown * grown
+    quadratic = slack - centre[0] * centre[0]
+    if not quadratic > 1e-6:
+        return low_col, high_col
+    offset = centre[1] * ray_v + centre[2]
+    linear = centre[0] * offset
+    discriminant = linear * linear - quadratic * (slack * (ray_v * ray_v + 1.0) - offset * offset)
+    if not discriminant >= 0.0:
+        return low_col, low_col
+    root = math.sqrt(discriminant)
+    first = fx * ((linear - root) / quadratic) + column_offset - 1.0
+    last = fx * ((linear + root) / quadratic) + column_offset + 2.0
+    first = min(max(first, float(low_col)), float(high_col))
+    last = min(max(last, float(low_col)), float(high_col))
+    return int(math.floor(first)), int(math.ceil(last))
 
 
 @numba.njit(cache=True, nogil=True)
