@@ -25,7 +25,8 @@ from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_contact import contact_share
 from kinhand_ros.core.hand_centroid import (ArmHand, HandSegment, find_arm_hand,
                                             search_settings, segment_problem)
-from kinhand_ros.core.hand_cut import ArmPoints, HandCut, cut_hand, points_around_arm
+from kinhand_ros.core.hand_cut import (ArmPoints, HandCut, cut_hand, cut_reach,
+                                       points_around_arm)
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
 from kinhand_ros.core.inferred_hand import (borne_out_guess, hand_at_tracked_wrist,
                                             hand_lost_at_tracked_wrist)
@@ -187,7 +188,8 @@ class ArmCorrector:
         if norm(hand - wrist) > _MIN_HAND_DIRECTION_M:
             bent = kinematics.unit(hand - wrist)
             direction = bent if bent is not None else axis
-        points = points_around_arm(region, intrinsics, elbow, forearm_length)
+        points = points_around_arm(region, intrinsics, elbow, forearm_length, near=(
+            wrist, cut_reach(_CUT_LENGTH_M, TRACKED_CUT_RADIUS_M, self._config.wrist_cut_m)))
         return cut_hand(points, wrist, direction, hand, _CUT_LENGTH_M, TRACKED_CUT_RADIUS_M,
                         _CUT_DEPTH_BAND_M, self._config.wrist_cut_m, exclude,
                         self._config.min_hand_pixels)

@@ -66,7 +66,8 @@ class HandCut:
 
 
 def arm_points(raw_depth: np.ndarray, mask: np.ndarray, origin: tuple[int, int],
-               intrinsics: Intrinsics, centre: np.ndarray, radius_m: float) -> ArmPoints:
+               intrinsics: Intrinsics, centre: np.ndarray, radius_m: float,
+               near: Optional[tuple[np.ndarray, float]] = None) -> ArmPoints:
     """The body pixels of a crop whose 3D point lies within ``radius_m`` of ``centre``.
 
     Args:
@@ -76,6 +77,8 @@ def arm_points(raw_depth: np.ndarray, mask: np.ndarray, origin: tuple[int, int],
         intrinsics: the depth image's intrinsics.
         centre: (3,) centre of the ball (the elbow).
         radius_m: radius of the ball (the reach of forearm and hand).
+        near: optionally (point, radius): only the points also within that radius of that
+            point (the same points in the same order, less those outside it).
 
     Returns:
         The points (possibly none).
@@ -83,42 +86,48 @@ def arm_points(raw_depth: np.ndarray, mask: np.ndarray, origin: tuple[int, int],
     centre = np.asarray(centre, dtype=np.float64)
     camera = np.array([intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy,
                        float(origin[0]), float(origin[1])])
-    points, rows, cols = _ball_points(raw_depth, mask, camera, centre, float(radius_m))
+    near_centre, near_radius = centre, np.inf
+    if near is not None and np.isfinite(near[0]).all():
+        near_centre, near_radius = np.asarray(near[0], dtype=np.float64), float(near[1])
+    points, rows, cols = _ball_points(raw_depth, mask, camera, centre, float(radius_m),
+                                      near_centre, near_radius)
     return ArmPoints(points, rows, cols, float(max(centre[2], 0.1) / intrinsics.fx))
 
 
 def points_around_arm(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
-                      forearm_length: float, beyond_m: float = 0.25) -> ArmPoints:
+                      forearm_length: float, beyond_m: float = 0.25,
+                      near: Optional[tuple[np.ndarray, float]] = None) -> ArmPoints:
     """The body's points within reach of the elbow: the forearm, and ``beyond_m`` more (a
-    hand and a margin); ``arm_points`` on the body's region."""
+    hand and a margin); ``arm_points`` on the body's region (``near`` as there)."""
     return arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
-                      intrinsics, elbow, forearm_length + beyond_m)
+                      intrinsics, elbow, forearm_length + beyond_m, near)
 
 
 @numba.njit(cache=True, nogil=True)
 def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre: np.ndarray,
-                 radius: float):
-    """The body pixels within ``radius`` of ``centre``: (points, rows, cols)."""
+                 radius: float, near: np.ndarray, near_radius: float):
+    """The body pixels within ``radius`` of ``centre`` (and, for a finite ``near_radius``,
+    within it of ``near``): (points, rows, cols)."""
     fx, fy, cx, cy, top, left = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5]
-    height, width = depth.shape
-    # Only the rows and columns the ball's bounding box can project onto: the extremes of
-    # x / z and y / z over its corners (z clipped in front of the camera).
-    z_low, z_high = max(centre[2] - radius, 0.1), max(centre[2] + radius, 0.1)
-    low_u, high_u = _projected_span(centre[0], radius, z_low, z_high)
-    low_v, high_v = _projected_span(centre[1], radius, z_low, z_high)
-    low_row = max(int(math.floor(fy * low_v + cy - top)), 0)
-    high_row = min(int(math.ceil(fy * high_v + cy - top)) + 1, height)
-    low_col = max(int(math.floor(fx * low_u + cx - left)), 0)
-    high_col = min(int(math.ceil(fx * high_u + cx - left)) + 1, width)
+    limited = near_radius < np.inf
+    low_row, high_row, low_col, high_col = _ball_box(camera, centre, radius, depth.shape)
+    if limited:
+        box = _ball_box(camera, near, near_radius, depth.shape)
+        low_row, high_row = max(low_row, box[0]), min(high_row, box[1])
+        low_col, high_col = max(low_col, box[2]), min(high_col, box[3])
     capacity = max(high_row - low_row, 0) * max(high_col - low_col, 0)
     points = np.empty((capacity, 3))
     rows = np.empty(capacity, np.int64)
     cols = np.empty(capacity, np.int64)
     count = 0
-    radius_sq = radius * radius
+    radius_sq, near_sq = radius * radius, near_radius * near_radius
     for row in range(low_row, high_row):
-        first, last = _silhouette_columns(centre, radius, (row + (top - cy)) / fy, fx, cx - left,
-                                          low_col, high_col)
+        ray_v = (row + (top - cy)) / fy
+        first, last = _silhouette_columns(centre, radius, ray_v, fx, cx - left, low_col,
+                                          high_col)
+        if limited:
+            first, last = _silhouette_columns(near, near_radius, ray_v, fx, cx - left,
+                                              first, max(last, first))
         for col in range(first, last):
             if not mask[row, col] or not depth[row, col] > 0:
                 continue
@@ -128,11 +137,32 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
             dx, dy, dz = x - centre[0], y - centre[1], z - centre[2]
             if dx * dx + dy * dy + dz * dz > radius_sq:
                 continue
+            if limited:
+                nx, ny, nz = x - near[0], y - near[1], z - near[2]
+                if nx * nx + ny * ny + nz * nz > near_sq:
+                    continue
             points[count, 0], points[count, 1], points[count, 2] = x, y, z
             rows[count] = row + np.int64(top)
             cols[count] = col + np.int64(left)
             count += 1
     return points[:count], rows[:count], cols[:count]
+
+
+@numba.njit(cache=True, nogil=True)
+def _ball_box(camera: np.ndarray, centre: np.ndarray, radius: float, shape):
+    """The rows and columns [low_row, high_row) x [low_col, high_col) of the crop the ball's
+    bounding box can project onto: the extremes of x / z and y / z over its corners (z
+    clipped in front of the camera)."""
+    fx, fy, cx, cy, top, left = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5]
+    height, width = shape
+    z_low, z_high = max(centre[2] - radius, 0.1), max(centre[2] + radius, 0.1)
+    low_u, high_u = _projected_span(centre[0], radius, z_low, z_high)
+    low_v, high_v = _projected_span(centre[1], radius, z_low, z_high)
+    low_row = max(int(math.floor(fy * low_v + cy - top)), 0)
+    high_row = min(int(math.ceil(fy * high_v + cy - top)) + 1, height)
+    low_col = max(int(math.floor(fx * low_u + cx - left)), 0)
+    high_col = min(int(math.ceil(fx * high_u + cx - left)) + 1, width)
+    return low_row, high_row, low_col, high_col
 
 
 @numba.njit(cache=True, nogil=True)
@@ -170,6 +200,12 @@ def _projected_span(centre: float, radius: float, z_low: float, z_high: float):
             ratio = lateral / depth
             low, high = min(low, ratio), max(high, ratio)
     return low, high
+
+
+def cut_reach(length_m: float, radius_m: float, cut_m: float) -> float:
+    """How far from the wrist a point ``cut_hand`` keeps can lie (and a millimetre more):
+    gathering only the arm's points within it (``arm_points``' ``near``) gives the same cut."""
+    return float(math.hypot(max(length_m, abs(cut_m)), radius_m)) + 1e-3
 
 
 def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.ndarray,
