@@ -184,6 +184,12 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
     if front_count > 0:
         guess_re[guesses - 1] = front_re / front_count
         guess_im[guesses - 1] = front_im / front_count
+    # The kept pixels' coordinates across the forearm, contiguous for the passes below.
+    kept_re = np.empty(kept_count, np.float64)
+    kept_im = np.empty(kept_count, np.float64)
+    for index in range(kept_count):
+        kept_re[index] = pixel_re[kept[index]]
+        kept_im[index] = pixel_im[kept[index]]
     # The mean shift of every guess; the first to end on the most pixels wins.
     inside = np.zeros(kept_count, np.bool_)
     step_inside = np.empty(kept_count, np.bool_)
@@ -200,14 +206,12 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
             sum_re = 0.0
             sum_im = 0.0
             for index in range(kept_count):
-                pixel = kept[index]
-                near = _within(pixel_re[pixel] - centre_re, pixel_im[pixel] - centre_im,
-                               reach)
+                near = _within(kept_re[index] - centre_re, kept_im[index] - centre_im, reach)
                 step_inside[index] = near
                 if near:
                     step_count += 1
-                    sum_re += pixel_re[pixel]
-                    sum_im += pixel_im[pixel]
+                    sum_re += kept_re[index]
+                    sum_im += kept_im[index]
             if step_count == 0:
                 break
             # This step's pixels are the guess's until a later step finds some.
@@ -232,11 +236,10 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
                 filled += 1
         core_depth = np.median(core_depths)
         for index in range(kept_count):
-            pixel = kept[index]
             if (not hand[index]
-                    and _within(pixel_re[pixel] - best_re, pixel_im[pixel] - best_im,
+                    and _within(kept_re[index] - best_re, kept_im[index] - best_im,
                                 grow_radius)
-                    and abs(pixel_z[pixel] - core_depth) <= grow_depth):
+                    and abs(pixel_z[kept[index]] - core_depth) <= grow_depth):
                 hand[index] = True
     hand_count = 0
     for index in range(kept_count):
@@ -310,16 +313,22 @@ def flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y, pixel_
     is_hand = np.zeros((height, width), np.bool_)
     lowest = np.inf
     highest = -np.inf
+    # Beside the hand: a hand pixel among the 8 neighbours (a pixel without is never one).
+    beside = np.zeros((height, width), np.bool_)
     for pixel in hand_pixels:
         is_hand[pixel_row[pixel], pixel_col[pixel]] = True
         lowest = min(lowest, pixel_along[pixel])
         highest = max(highest, pixel_along[pixel])
+        for around_row in range(max(pixel_row[pixel] - 1, 0), min(pixel_row[pixel] + 2, height)):
+            for around_col in range(max(pixel_col[pixel] - 1, 0),
+                                    min(pixel_col[pixel] + 2, width)):
+                beside[around_row, around_col] = True
     found = np.empty(count, np.int64)
     found_count = 0
     for pixel in range(count):
         own = pixel_z[pixel]
         row, col = pixel_row[pixel], pixel_col[pixel]
-        if is_hand[row, col] or not own > hand_depth + margin:
+        if not beside[row, col] or is_hand[row, col] or not own > hand_depth + margin:
             continue
         near = False
         nearest = np.float32(depth[row, col])
