@@ -32,8 +32,12 @@ FOREARM_PLAUSIBLE_M = (0.12, 0.45)
 
 def unit(vector: np.ndarray) -> Optional[np.ndarray]:
     """Return ``vector`` scaled to length 1, or None when it is degenerate or not finite."""
-    found, direction = vector3.unit(np.ascontiguousarray(vector, dtype=np.float64))
-    return direction if found else None
+    vector = np.ascontiguousarray(vector, dtype=np.float64)
+    if vector.shape != (3,):
+        found, direction = vector3.unit(vector)
+        return direction if found else None
+    direction = np.empty(3)
+    return direction if vector3.unit_into(vector, direction) else None
 
 
 def paper_wrist(elbow: np.ndarray, alpha: float, beta: float,

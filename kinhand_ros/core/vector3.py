@@ -48,6 +48,19 @@ def unit(vector: np.ndarray) -> tuple[bool, np.ndarray]:
 
 
 @numba.njit(cache=True, nogil=True)
+def unit_into(vector: np.ndarray, direction: np.ndarray) -> bool:
+    """``unit`` of a 3-vector written into ``direction``; False (``direction`` untouched)
+    when it is degenerate or not finite. Returns no array: numba's boxing of a returned
+    array costs about a microsecond, twice the call."""
+    norm = math.sqrt(dot(vector, vector))
+    if not math.isfinite(norm) or norm < _EPS:
+        return False
+    for index in range(3):
+        direction[index] = vector[index] / norm
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
 def cross(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     """The cross product of two 3-vectors (products then differences, no fused rounding)."""
     result = np.empty(3)
