@@ -6,7 +6,11 @@ where a young collection costs about 0.1 ms and a middle one about 1 ms of that 
 latency. ``collect_between_frames`` runs the collection that is about due once a frame's
 outputs are out, so the allocator's own trigger is seldom reached. It collects the same
 generations CPython would (the middle one every ``threshold1`` young collections, the old
-one every ``threshold2`` middle ones); it never collects more often than they fill up.
+one every ``threshold2`` middle ones); it never collects more often than they fill up. The
+old one is collected without CPython's long-lived-ratio check (Python cannot read it): that
+stays cheap because the node freezes everything built at start-up (``gc.freeze`` in
+``node.main``), so a full pass scans only what the frames left, well under a millisecond
+where it scanned some 128,000 start-up objects in about 60 ms before the freeze.
 """
 
 import gc
