@@ -47,9 +47,6 @@ FROZEN_BEND = 'frozen_guess_bend'
 FROZEN_CARRIED = 'frozen_guess_carried'
 # The reason of a wrist extrapolated on a guess's first frozen frames.
 FROZEN_EXTRAPOLATED = 'frozen_guess_extrapolated'
-# The forearm length is trusted to move a guess once learned from this many TRACKED frames
-# (a second at 30 Hz): a length from a few frames moved good guesses of a body seen late.
-_MIN_LENGTH_SAMPLES = 30
 # The last wrist put out predicts this frame's only when at most this old (3 frames at 30 Hz).
 _PREDICTION_AGE_S = 0.1
 # The weight of this frame's INFERRED wrist estimate against the predicted one (``steadied``).
@@ -188,8 +185,8 @@ def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: A
             or states[chain.elbow] != _TRACKED or not usable[chain.elbow]
             or not usable[chain.wrist]):
         return wrist
-    length, spread = forearm.length(), forearm.spread()
-    if length is None or spread is None or forearm.count < _MIN_LENGTH_SAMPLES:
+    length, spread = forearm.trusted_length(), forearm.spread()
+    if length is None or spread is None:
         return wrist
     elbow, guess = skeleton.positions[chain.elbow], skeleton.positions[chain.wrist]
     if abs(float(np.linalg.norm(guess - elbow)) - length) <= max(spread, _MIN_SPREAD_M):
@@ -307,17 +304,19 @@ def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     wrist is blended with the predicted one (``steadied``).
     """
     memory, elbow = state.wrist_memory, skeleton.positions[chain.elbow]
+    # The wrist put out on the last frame, carried with the elbow: put_out below replaces it.
+    predicted = memory.predicted(elbow, stamp_s)
     wrist = settle_inferred_wrist(wrist, skeleton, chain, usable, state.forearm)
     if memory.observe(skeleton, chain, upper_frame, stamp_s):
-        wrist = unfreeze(wrist, skeleton, chain, memory, upper_frame, state.forearm.length())
-        wrist = extrapolated(wrist, skeleton, chain, memory, state.forearm.length(), stamp_s)
-        wrist = frozen_on_depth(wrist, skeleton, chain, memory, upper_frame,
-                                state.forearm.length(), region, intrinsics,
-                                memory.predicted(elbow, stamp_s))
+        length = state.forearm.length()
+        wrist = unfreeze(wrist, skeleton, chain, memory, upper_frame, length)
+        wrist = extrapolated(wrist, skeleton, chain, memory, length, stamp_s)
+        wrist = frozen_on_depth(wrist, skeleton, chain, memory, upper_frame, length, region,
+                                intrinsics, predicted)
     else:
         wrist = unpull(wrist, skeleton, chain, usable, state.forearm, hand, region,
-                       intrinsics, memory.predicted(elbow, stamp_s))
-    wrist = steadied(wrist, skeleton, chain, memory.predicted(elbow, stamp_s))
+                       intrinsics, predicted)
+    wrist = steadied(wrist, skeleton, chain, predicted)
     if np.isfinite(wrist.position).all():
         memory.put_out(wrist.position, elbow, stamp_s)
     return wrist

@@ -28,6 +28,10 @@ _SHOULDER_LEFT, _SHOULDER_RIGHT = int(Joint.SHOULDER_LEFT), int(Joint.SHOULDER_R
 _SPINE_BASE, _SPINE_SHOULDER = int(Joint.SPINE_BASE), int(Joint.SPINE_SHOULDER)
 # A forearm length sample outside this range (metres) is a tracking error, not an arm.
 FOREARM_PLAUSIBLE_M = (0.12, 0.45)
+# The forearm length is trusted to move an INFERRED wrist once learned from this many TRACKED
+# frames (a second at 30 Hz): a length from a few frames moved good guesses of a body seen
+# late.
+TRUSTED_LENGTH_SAMPLES = 30
 
 
 def unit(vector: np.ndarray) -> Optional[np.ndarray]:
@@ -226,6 +230,12 @@ class ForearmLengthEstimator:
         if len(self._samples) < self.min_samples:
             return None
         return self._samples.median()
+
+    def trusted_length(self) -> Optional[float]:
+        """The median length once ``TRUSTED_LENGTH_SAMPLES`` samples are held, else None."""
+        if len(self._samples) < TRUSTED_LENGTH_SAMPLES:
+            return None
+        return self.length()
 
     def spread(self, share: float = 0.9) -> Optional[float]:
         """How far the samples lie from their median: the ``share`` quantile of the absolute

@@ -37,8 +37,6 @@ _SURFACE_M = 0.05
 _ORDER_HANDICAP = 0.05
 # A point on the ray this share of the guess's distance from the anchor is still beyond it.
 _BEFORE_GUESS = 0.95
-# The forearm length is trusted once learned from this many TRACKED frames.
-_MIN_LENGTH_SAMPLES = 30
 # Handicap per metre from the predicted wrist (the last one put out, moved with the elbow):
 # 5 cm weigh as much as a tenth of the segment off the body. On the simulator's walk at
 # 3.5-4 m, where the depth cannot tell the hip's ray from the spine's, the hip's took some
@@ -243,7 +241,7 @@ def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     states, positions = skeleton.states, skeleton.positions
     if (states[chain.wrist] == _TRACKED or states[chain.elbow] != _TRACKED
             or not usable[chain.elbow] or not usable[chain.wrist] or not usable[chain.hand]
-            or forearm.count < _MIN_LENGTH_SAMPLES or forearm.length() is None
+            or forearm.trusted_length() is None
             or (wrist.method == Method.KINEMATICS and wrist.reason in _TABLE_REASONS)
             or not np.isfinite(wrist.position).all()
             or not np.isfinite(hand.position).all()):

@@ -123,6 +123,17 @@ def test_forearm_length_is_robust_to_outliers():
     assert restored.length() == pytest.approx(0.25)
 
 
+def test_forearm_length_is_trusted_only_after_a_second_of_tracked_frames():
+    estimator = kinematics.ForearmLengthEstimator(min_samples=5)
+    elbow = np.zeros(3)
+    for _ in range(kinematics.TRUSTED_LENGTH_SAMPLES - 1):
+        estimator.add(elbow, np.array([0.0, 0.25, 0.0]))
+    assert estimator.length() == pytest.approx(0.25)
+    assert estimator.trusted_length() is None
+    estimator.add(elbow, np.array([0.0, 0.25, 0.0]))
+    assert estimator.trusted_length() == pytest.approx(0.25)
+
+
 def numpy_unit(vector):
     """``unit`` as written in numpy before it was compiled."""
     norm = float(np.sqrt(vector.dot(vector)))
