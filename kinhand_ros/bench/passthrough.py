@@ -97,8 +97,7 @@ class PassThroughNode(Node):
             if not synced.skeletons or not self.context.ok():
                 continue
             first_raw, first = synced.skeletons[0]
-            prefix = conversions.cdr_header(conversions.make_header(
-                synced.stamp_ns, first.header.frame_id))
+            prefix = conversions.cdr_header_of(synced.stamp_ns, first.header.frame_id)
             for topic, joint in POINT_JOINTS.items():
                 self._point_pubs[topic].publish(
                     conversions.point_payload(prefix, first.positions[joint]))

@@ -168,8 +168,8 @@ class OfflineCorrector:
         if self.serialize_outputs:
             # Serialized directly (conversions' payloads): building the rclpy messages and
             # serializing them cost 0.3 ms per frame, a fifth of everything but the core.
-            header = conversions.cdr_header(conversions.make_header(
-                synced.stamp_ns, self.node_config.output_frame_id or decoded.frame_id))
+            header = conversions.cdr_header_of(
+                synced.stamp_ns, self.node_config.output_frame_id or decoded.frame_id)
         bodies = list(decoded.frame.skeletons)
         primary = conversions.select_primary_body(bodies, self.node_config.primary_body)
         skeletons = self.result.skeletons[synced.stamp_ns]
