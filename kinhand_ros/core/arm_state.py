@@ -12,6 +12,7 @@ from kinhand_ros.core.inferred_wrist import WristMemory
 from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.vector3 import all_finite
 
 HAND_OFFSET_RANGE_M = (0.0, 0.25)
 # A learned tracker offset larger than this (any axis, metres) is not believed.
@@ -91,10 +92,7 @@ def estimate(position: Optional[np.ndarray], method: Method, reason: str = '') -
     """A joint estimate; a missing or non-finite position gives a FAILED one."""
     if position is not None and method != Method.FAILED:
         position = np.array(position, dtype=np.float64)
-        # A 3-vector's three elements, without a ufunc and a reduction on it.
-        if (math.isfinite(position[0]) and math.isfinite(position[1])
-                and math.isfinite(position[2]) if position.shape == (3,)
-                else np.isfinite(position).all()):
+        if all_finite(position):
             return JointEstimate(position, method, reason)
     return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'not_finite')
 

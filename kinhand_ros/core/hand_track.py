@@ -6,11 +6,12 @@ tracker's own last hand guess: a guess that has not moved at all since the last 
 frozen one (a tracker holding the last position it saw), whatever the hand did.
 """
 
-import math
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+
+from kinhand_ros.core.vector3 import all_finite
 
 # The fastest a hand moves (a punch, a throw), metres per second.
 MAX_HAND_SPEED_MPS = 4.0
@@ -68,10 +69,7 @@ class HandTrack:
     def update(self, position: np.ndarray, stamp_s: float) -> None:
         """Take ``position`` as the hand at ``stamp_s``."""
         position = np.asarray(position, dtype=np.float64)
-        # A 3-vector's three elements, without a ufunc and a reduction on it.
-        if not (math.isfinite(position[0]) and math.isfinite(position[1])
-                and math.isfinite(position[2]) if position.shape == (3,)
-                else np.isfinite(position).all()):
+        if not all_finite(position):
             return
         elapsed = stamp_s - self.stamp_s
         if self.position is not None and 0.0 < elapsed <= MAX_TRACK_AGE_S:

@@ -18,6 +18,14 @@ from numba.core.extending import intrinsic
 _EPS = 1e-9
 
 
+def all_finite(values: np.ndarray) -> bool:
+    """``np.isfinite(values).all()``; for a 3-vector, its three elements without a ufunc and
+    a reduction (which cost more than the per-arm arithmetic around them)."""
+    if values.shape == (3,):
+        return math.isfinite(values[0]) and math.isfinite(values[1]) and math.isfinite(values[2])
+    return bool(np.isfinite(values).all())
+
+
 @intrinsic
 def fma(typing_context, first, second, third):
     """first * second + third rounded once (LLVM's fma: the hardware's, or libm's)."""

@@ -42,3 +42,10 @@ def test_unit_and_cross_agree_with_the_numpy_versions():
     for degenerate in (np.zeros(3), np.array([np.nan, 0.0, 0.0]), np.array([np.inf, 1, 0])):
         assert not vector3.unit(degenerate)[0]
         assert kinematics.unit(degenerate) is None
+
+
+def test_all_finite_is_numpys_isfinite_all():
+    for values in (np.array([1.0, 2.0, 3.0]), np.array([1.0, np.nan, 3.0]),
+                   np.array([np.inf, 0.0, 0.0]), np.array([0.0, 0.0, -np.inf]),
+                   np.zeros((2, 3)), np.array([[0.0, np.nan, 0.0]]), np.zeros(4)):
+        assert vector3.all_finite(values) == bool(np.isfinite(values).all())
