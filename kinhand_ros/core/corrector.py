@@ -172,12 +172,13 @@ class HandCorrector:
         if frame.body_index_ids:
             index_of = {body_id: index for index, body_id in frame.body_index_ids.items()}
         results = []
+        by_stride = {}      # the frame's decimations, shared by its bodies
         for order, skeleton in enumerate(frame.skeletons):
             if problem or order >= self._config.max_bodies:
                 results.append(self._passed_on(skeleton, problem or 'too_many_bodies'))
                 continue
             results.append(self._process_body(frame, skeleton, stamp_s,
-                                              index_of.get(skeleton.body_id)))
+                                              index_of.get(skeleton.body_id), by_stride))
         if saved is not None:
             self._bodies = saved
         total = time.perf_counter() - start
@@ -248,7 +249,8 @@ class HandCorrector:
                           methods, arms)
 
     def _process_body(self, frame: Frame, skeleton: BodySkeleton, stamp_s: float,
-                      index_value: Optional[int]) -> BodyResult:
+                      index_value: Optional[int],
+                      by_stride: dict[int, Frame]) -> BodyResult:
         config = self._config
         body = self._bodies.pop(skeleton.body_id, None) or self._new_body(stamp_s)
         # Re-inserted, so the dict runs from the least to the most recently seen body.
@@ -260,7 +262,7 @@ class HandCorrector:
         started = time.perf_counter()
         usable = usable_joints(skeleton)
         frame, stride = density.body_frame(frame, skeleton, usable,
-                                           config.pixel_density_px_per_m)
+                                           config.pixel_density_px_per_m, by_stride)
         for arm in body.arms.values():
             arm.pixel_area = density.pixel_area(stride)
         roi = body_roi(skeleton, frame.intrinsics, config.roi_margin_m, config.arm_reach_m,

@@ -133,7 +133,8 @@ def pixel_area(stride: int) -> int:
 
 
 def body_frame(frame: Frame, skeleton: BodySkeleton, usable: np.ndarray,
-               density_px_per_m: float) -> tuple[Frame, int]:
+               density_px_per_m: float,
+               by_stride: Optional[dict[int, Frame]] = None) -> tuple[Frame, int]:
     """The frame one body is worked on, and its stride.
 
     Args:
@@ -141,14 +142,37 @@ def body_frame(frame: Frame, skeleton: BodySkeleton, usable: np.ndarray,
         skeleton: the body.
         usable: ``body_region.usable_joints(skeleton)``.
         density_px_per_m: the ``pixel_density_px_per_m`` setting (0 = full resolution).
+        by_stride: the frame's decimations made so far (stride -> frame), shared by its
+            bodies; a decimation is made once a frame and added to it, as contiguous
+            copies (``shared_decimation``). None: a view of ``frame`` per call.
 
     Returns:
-        (``decimate_frame(frame, stride)``, stride).
+        (``decimate_frame(frame, stride)``, or the same pixels copied, and stride).
     """
     if not density_px_per_m > 0:
         return frame, 1
     stride = choose_stride(frame.intrinsics, body_depth_m(skeleton, usable), density_px_per_m)
-    return decimate_frame(frame, stride), stride
+    if by_stride is None or stride == 1:
+        return decimate_frame(frame, stride), stride
+    decimated = by_stride.get(stride)
+    if decimated is None:
+        decimated = by_stride[stride] = shared_decimation(frame, stride)
+    return decimated, stride
+
+
+def shared_decimation(frame: Frame, stride: int) -> Frame:
+    """``decimate_frame(frame, stride)`` with its images copied into contiguous arrays.
+
+    A decimated view's rows and pixels are strided, and the compiled passes over a body's
+    crop only vectorize on contiguous rows: the copy (once a frame, shared by every body
+    at that stride) costs less than the strided passes of the bodies that read it.
+    """
+    decimated = decimate_frame(frame, stride)
+    body_index = decimated.body_index
+    if body_index is not None:
+        body_index = np.ascontiguousarray(body_index)
+    return dataclasses.replace(decimated, depth=np.ascontiguousarray(decimated.depth),
+                               body_index=body_index)
 
 
 def warm_up() -> None:

@@ -115,6 +115,26 @@ def test_body_frame_chooses_the_stride_from_the_body():
     assert density.pixel_area(3) == 9
 
 
+def test_bodies_of_a_frame_share_one_contiguous_decimation_per_stride():
+    depth = np.arange(424 * 512, dtype=np.uint16).reshape(424, 512)
+    body_index = (np.arange(424 * 512) % 7).astype(np.uint8).reshape(424, 512)
+    frame = frame_of(depth, body_index)
+    by_stride = {}
+    near = skeleton_at(1.0)
+    first, stride = density.body_frame(frame, near, usable_joints(near), 120.0, by_stride)
+    second, _ = density.body_frame(frame, skeleton_at(0.95), usable_joints(near), 120.0,
+                                   by_stride)
+    assert stride == 3 and second is first and by_stride == {3: first}
+    view = density.decimate_frame(frame, 3)
+    for copied, viewed in ((first.depth, view.depth), (first.body_index, view.body_index)):
+        assert copied.flags.c_contiguous and not np.shares_memory(copied, depth)
+        assert np.array_equal(copied, viewed)
+    assert first.intrinsics == view.intrinsics
+    far, stride = density.body_frame(frame, skeleton_at(3.0), usable_joints(near), 120.0,
+                                     by_stride)
+    assert far is frame and stride == 1 and list(by_stride) == [3]
+
+
 def test_the_density_setting_is_validated():
     assert CorrectorConfig(pixel_density_px_per_m=0.0).validate() is None
     assert 'pixel_density_px_per_m' in CorrectorConfig(pixel_density_px_per_m=-1.0).validate()
