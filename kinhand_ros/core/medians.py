@@ -88,8 +88,10 @@ class RecentValues:
     def append(self, value) -> None:
         """Add a value (a number, or ``width`` numbers)."""
         self._rows[self._next] = value
-        self._next = (self._next + 1) % len(self._rows)
-        self._count = min(self._count + 1, len(self._rows))
+        capacity = self._rows.shape[0]
+        self._next = (self._next + 1) % capacity
+        if self._count < capacity:
+            self._count += 1
         self._medians = None
 
     def clear(self) -> None:
@@ -111,14 +113,18 @@ class RecentValues:
 
     def medians(self) -> np.ndarray:
         """(width,) the median of every column of the values held (at least one)."""
-        if self._medians is None:
-            self._medians = column_medians(self._rows[:self._count])
-            self._medians.flags.writeable = False
-        return self._medians
+        medians = self._medians
+        if medians is None:
+            # The first rows of the (C-contiguous, float64) ring: the kernel takes them as
+            # they are.
+            medians = self._medians = _column_medians(self._rows[:self._count])
+            medians.flags.writeable = False
+        return medians
 
     def median(self) -> float:
         """The median of the values held (width 1, at least one)."""
-        return float(self.medians()[0])
+        medians = self._medians
+        return float((self.medians() if medians is None else medians)[0])
 
     def deviation_quantile(self, centre: float, share: float) -> float:
         """``np.quantile(np.abs(values - centre), share)`` of the values held (width 1; NaN
