@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from kinhand_ros.core import body_pixels
-from kinhand_ros.core.body_pixels import index_mask, masked_box, to_metres
+from kinhand_ros.core.body_pixels import RegionBuffers, index_mask, masked_box, to_metres
 from kinhand_ros.core.joints import ARMS, SPINE_JOINTS, Joint, TrackingState
 from kinhand_ros.core.types import BodySkeleton, Intrinsics
 
@@ -271,7 +271,8 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
                         intrinsics: Intrinsics, roi: Roi, median_kernel: int, band_m: float,
                         body_index: Optional[np.ndarray] = None,
                         index_value: Optional[int] = None,
-                        usable: Optional[np.ndarray] = None) -> BodyRegion:
+                        usable: Optional[np.ndarray] = None,
+                        buffers: Optional[RegionBuffers] = None) -> BodyRegion:
     """Step 1: the body's median-filtered depth inside ``roi``.
 
     Args:
@@ -286,6 +287,8 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
         index_value: this body's value in ``body_index``; matched from the skeleton's
             projection when None.
         usable: ``usable_joints(skeleton)`` when already known.
+        buffers: reused arrays to write the region into (valid until the next region is
+            made from them); new arrays when None.
 
     Returns:
         The body region (its mask may be empty when nothing matched).
@@ -300,7 +303,8 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
         if index_value is None:
             index_value = match_body_index(index_crop, skeleton, intrinsics, roi, usable)
         if index_value is not None:
-            mask, *bounds = index_mask(index_crop, int(index_value))
+            mask, *bounds = index_mask(index_crop, int(index_value), None if buffers is None
+                                       else buffers.take('mask', roi.shape, np.bool_))
             source = 'body_index'
     if mask is None:
         mask = _depth_band_mask(raw, skeleton, intrinsics, roi, band_m, depth_unit_m)
@@ -320,8 +324,17 @@ def extract_body_region(depth: np.ndarray, depth_unit_m: float, skeleton: BodySk
     # keep their own reading. The filter may also fill background pixels next to the body:
     # the body's own silhouette is kept.
     metres, raw_metres = to_metres(filtered, masked, mask, box[0], box[1],
-                                   np.float32(depth_unit_m))
+                                   np.float32(depth_unit_m), *_depth_buffers(buffers, mask.shape))
     return BodyRegion(roi, mask, metres, source, raw_metres, Roi(top, left, bottom, right))
+
+
+def _depth_buffers(buffers: Optional[RegionBuffers], shape: tuple[int, int]
+                   ) -> tuple[Optional[np.ndarray], Optional[np.ndarray]]:
+    """The (metres, raw_metres) arrays a region is written into; None: new ones."""
+    if buffers is None:
+        return None, None
+    return (buffers.take('metres', shape, np.float32),
+            buffers.take('raw_metres', shape, np.float32))
 
 
 def warm_up() -> None:

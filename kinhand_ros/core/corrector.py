@@ -13,9 +13,9 @@ from typing import Optional
 
 import numpy as np
 
-from kinhand_ros.core import (arm_following, arm_segmentation, body_region, capsules,
-                              density, hand_centroid, hand_contact, hand_cut, kinematics,
-                              medians, pulled_wrist, swing_table)
+from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body_region,
+                              capsules, density, hand_centroid, hand_contact, hand_cut,
+                              kinematics, medians, pulled_wrist, swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
@@ -86,6 +86,8 @@ class HandCorrector:
         self._last_stamp_s: Optional[float] = None
         self._jumps_back = 0
         self._timings: dict[str, float] = {}
+        # One body's region at a time: its arrays are reused by the next body.
+        self._region_buffers = body_pixels.RegionBuffers()
         warm_up()
 
     # The public API ----------------------------------------------------------------------
@@ -272,7 +274,7 @@ class HandCorrector:
         region = extract_body_region(frame.depth, frame.depth_unit_m, skeleton,
                                      frame.intrinsics, roi, config.median_kernel,
                                      config.body_band_m, frame.body_index, index_value,
-                                     usable)
+                                     usable, self._region_buffers)
         split_started = time.perf_counter()
         box = region.box
         split = split_arm_depth(region.depth, region.mask, config.block_size_px,

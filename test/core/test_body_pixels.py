@@ -65,3 +65,40 @@ def test_to_metres_takes_the_filter_on_the_body_and_the_reading_where_it_found_n
         mask, full_masked.astype(np.float32) * np.float32(0.001), 0))
     assert metres.dtype == raw_metres.dtype == np.float32
     assert not np.signbit(metres).any()
+
+
+def test_passes_into_reused_buffers_write_every_pixel_as_new_arrays_get_them():
+    depth, index = _scene()
+    buffers = body_pixels.RegionBuffers()
+    for value, box in ((1, (6, 10, 32, 35)), (2, (18, 28, 37, 47))):
+        stale = buffers.take('mask', index.shape, np.bool_)
+        stale[:] = True                                        # what the last body left
+        for name in ('metres', 'raw_metres'):
+            buffers.take(name, index.shape, np.float32)[:] = np.float32(7.0)
+        expected_mask, *expected_bounds = body_pixels.index_mask(index, value)
+        mask, *bounds = body_pixels.index_mask(index, value,
+                                               buffers.take('mask', index.shape, np.bool_))
+        np.testing.assert_array_equal(mask, expected_mask)
+        assert bounds == expected_bounds and np.shares_memory(mask, stale)
+        masked = body_pixels.masked_box(depth, 0, 0, mask, *box)
+        body_pixels.masked_box(depth, 0, 0, expected_mask, *box)
+        filtered = cv2.medianBlur(masked, 5)
+        expected = body_pixels.to_metres(filtered, masked, mask, box[0], box[1],
+                                         np.float32(0.001))
+        reused = body_pixels.to_metres(
+            filtered, masked, mask, box[0], box[1], np.float32(0.001),
+            buffers.take('metres', index.shape, np.float32),
+            buffers.take('raw_metres', index.shape, np.float32))
+        for got, want in zip(reused, expected):
+            np.testing.assert_array_equal(got, want)
+
+
+def test_region_buffers_grow_to_the_largest_crop_and_are_reused():
+    buffers = body_pixels.RegionBuffers()
+    first = buffers.take('metres', (20, 30), np.float32)
+    smaller = buffers.take('metres', (10, 12), np.float32)
+    assert smaller.shape == (10, 12) and smaller.flags.c_contiguous
+    assert np.shares_memory(first, smaller)
+    larger = buffers.take('metres', (40, 30), np.float32)
+    assert larger.shape == (40, 30) and not np.shares_memory(first, larger)
+    assert buffers.take('mask', (10, 12), np.bool_).dtype == np.bool_
