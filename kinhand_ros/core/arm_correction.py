@@ -252,7 +252,7 @@ class ArmCorrector:
         """A lost hand beside a TRACKED or trusted corrected wrist: the paper's hand cut there."""
         chain, positions, config = work.chain, work.skeleton.positions, self._config
         at = cut_wrist(work.skeleton.states, work.usable, chain, positions, result.wrist,
-                       result.hand.position, work.wrist)
+                       result.hand.position, work.wrist, result.hand.reason)
         if at is None:
             return result
         region, intrinsics, exclude = work.view

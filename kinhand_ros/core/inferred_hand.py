@@ -78,6 +78,12 @@ _SEED_BEYOND_WRIST_M = 0.07
 # The reasons of corrected INFERRED wrists a lost hand may be cut at: a wrist taken back from
 # the body's pull (real depth, subjects 1-4: 12-18 mm off the SDK wrist).
 _CUT_AT_REASONS = frozenset((UNPULLED,))
+# A hand the paper's search found too few pixels of is cut at the corrected wrist, whatever
+# that wrist's reason: the tracker's guess it falls back to lies 15-50 cm off. Real depth,
+# subjects 1-4: 12 more of about 60 such INFERRED hands right; no matrix cell has one
+# that goes the wrong way (cutting the search's own hands there instead moves 250 of the
+# desk cells' right hands away: the simulator's hand is the visible centre, 8-12 cm beyond).
+_UNFOUND_REASONS = frozenset(('hand_too_few_pixels',))
 # A hand found less than _BEYOND_M beyond such a wrist along the forearm and more than
 # _BESIDE_M off the forearm's line lies beside it, not beyond: the cut at the wrist is then
 # right more often. Real depth, subjects 1-4: 84 such hands, 33 more right; the simulator's
@@ -108,8 +114,8 @@ def hand_lost_at_tracked_wrist(states: np.ndarray, usable: np.ndarray, chain: Ar
 
 
 def cut_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain, positions: np.ndarray,
-              wrist: JointEstimate, hand: np.ndarray, search_wrist: np.ndarray
-              ) -> Optional[tuple[np.ndarray, str]]:
+              wrist: JointEstimate, hand: np.ndarray, search_wrist: np.ndarray,
+              hand_reason: str = '') -> Optional[tuple[np.ndarray, str]]:
     """The wrist a lost hand is cut at (``hand_at_tracked_wrist``), and the hand's reason.
 
     Args:
@@ -120,17 +126,22 @@ def cut_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain, positions
         wrist: the arm's corrected wrist estimate.
         hand: (3,) the arm's corrected hand so far.
         search_wrist: (3,) the wrist the paper's hand search used.
+        hand_reason: the reason of the arm's corrected hand so far.
 
     Returns:
         The TRACKED wrist (reason ``hand_at_tracked_wrist``); for a hand and wrist both not
-        TRACKED, the corrected wrist where ``hand_beside_wrist`` (reason
-        ``hand_at_corrected_wrist``); else None.
+        TRACKED, the corrected wrist where ``hand_beside_wrist``, or where the paper's
+        search found too few hand pixels (_UNFOUND_REASONS) and the corrected wrist is
+        finite (reason ``hand_at_corrected_wrist``); else None.
     """
     if hand_lost_at_tracked_wrist(states, usable, chain):
         return positions[chain.wrist], 'hand_at_tracked_wrist'
     if (states[chain.hand] == _TRACKED or states[chain.wrist] == _TRACKED
-            or not usable[chain.elbow] or not hand_beside_wrist(
-                wrist, hand, positions[chain.elbow], search_wrist)):
+            or not usable[chain.elbow]):
+        return None
+    unfound = hand_reason in _UNFOUND_REASONS and bool(np.all(np.isfinite(wrist.position)))
+    if not unfound and not hand_beside_wrist(wrist, hand, positions[chain.elbow],
+                                             search_wrist):
         return None
     return wrist.position, 'hand_at_corrected_wrist'
 

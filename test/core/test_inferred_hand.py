@@ -272,3 +272,28 @@ def test_a_lost_hand_is_cut_at_a_tracked_or_a_trusted_corrected_wrist():
                      TAKEN_BACK + [0.09, 0.0, 0.0], positions[chain.wrist]) is None
     states[chain.hand] = int(TrackingState.TRACKED)
     assert cut_wrist(states, usable, chain, *args) is None
+
+
+def test_a_hand_the_search_found_too_few_pixels_of_is_cut_at_any_corrected_wrist():
+    chain = ARMS[Side.LEFT]
+    positions = np.zeros((25, 3))
+    positions[chain.elbow], positions[chain.wrist] = FOREARM_ELBOW, AT_LENGTH
+    states = np.full(25, int(TrackingState.INFERRED))
+    states[chain.elbow] = int(TrackingState.TRACKED)
+    usable = np.ones(25, bool)
+    beyond = TAKEN_BACK + [0.09, 0.0, 0.0]
+    frozen = taken_back('frozen_guess')
+    # A hand beyond a frozen guess's wrist is left to the search where it found one...
+    assert cut_wrist(states, usable, chain, positions, frozen, beyond, AT_LENGTH, '') is None
+    # ...and cut at that wrist where it found too few pixels.
+    wrist, reason = cut_wrist(states, usable, chain, positions, frozen, beyond, AT_LENGTH,
+                              'hand_too_few_pixels')
+    assert reason == 'hand_at_corrected_wrist'
+    np.testing.assert_allclose(wrist, TAKEN_BACK)
+    # Not without a finite wrist, nor for a TRACKED hand.
+    lost = JointEstimate(np.full(3, np.nan), Method.KINEMATICS, 'frozen_guess')
+    assert cut_wrist(states, usable, chain, positions, lost, beyond, AT_LENGTH,
+                     'hand_too_few_pixels') is None
+    states[chain.hand] = int(TrackingState.TRACKED)
+    assert cut_wrist(states, usable, chain, positions, frozen, beyond, AT_LENGTH,
+                     'hand_too_few_pixels') is None
