@@ -50,7 +50,10 @@ FROZEN_EXTRAPOLATED = 'frozen_guess_extrapolated'
 # The last wrist put out predicts this frame's only when at most this old (3 frames at 30 Hz).
 _PREDICTION_AGE_S = 0.1
 # The weight of this frame's INFERRED wrist estimate against the predicted one (``steadied``).
-_STEADY_WEIGHT = 0.7
+# Real depth, subjects 1-4, INFERRED wrist mean: 0.6 56.6, 0.7 55.2, 0.75 55.0, 0.8 54.5,
+# 0.85 54.6, 0.9 55.6, 1.0 56.6 mm; the matrix's INFERRED wrists stay below the raw
+# tracker's (desk_reach/close 10.4 -> 10.6 mm against 11.0, walk/close 16.3 -> 16.1).
+_STEADY_WEIGHT = 0.8
 # A guess frozen this many frames in a row is stale: the wrist is the last TRACKED elbow
 # bend alone (real depth: from the fourth frozen frame on, the bend is 2-20 mm nearer the
 # SDK wrist than its mean with the guess).
@@ -240,8 +243,8 @@ def steadied(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     TRACKED elbow (``predicted``), the rest: a first-order filter over the INFERRED spell,
     which starts from the last TRACKED wrist. On real depth (UTD-MHAD, subjects 1-4) the
     estimates made from a frozen or passed-on guess and from the followed arm each jump by
-    several centimetres a frame; the blend lowers the INFERRED wrist mean from 59.5 to
-    57.9 mm. A wrist taken back from a pull (``pulled_wrist.UNPULLED``, 15 mm off there)
+    several centimetres a frame; the blend lowers the INFERRED wrist mean (56.6 mm
+    without it, 54.5 mm with it). A wrist taken back from a pull (``pulled_wrist.UNPULLED``, 15 mm off there)
     is left as it is, as is every wrist without a prediction or a TRACKED elbow.
 
     Returns:

@@ -242,7 +242,7 @@ def test_an_inferred_wrist_is_steadied_toward_the_predicted_one():
     predicted = ELBOW + [0.1, 0.2, 0.0]
     blended = steadied(estimate, body, ARM, predicted)
     np.testing.assert_allclose(blended.position,
-                               0.7 * estimate.position + 0.3 * predicted)
+                               0.8 * estimate.position + 0.2 * predicted)
     assert blended.method == Method.KINEMATICS and blended.reason == estimate.reason
     depth = JointEstimate(estimate.position, Method.DEPTH_REFINED, 'wrist_on_arm')
     assert steadied(depth, body, ARM, predicted).method == Method.DEPTH_REFINED
