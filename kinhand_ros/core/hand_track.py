@@ -15,8 +15,11 @@ from kinhand_ros.core.vector3 import all_finite
 
 # The fastest a hand moves (a punch, a throw), metres per second.
 MAX_HAND_SPEED_MPS = 4.0
-# The gate never shrinks below this (the hand's own size and the depth noise).
-MIN_GATE_M = 0.10
+# The gate never shrinks below this (the hand's own size and the depth noise, and a real
+# hand's speed between two frames: real depth, subjects 1-4, INFERRED hands 50.3 -> 50.5%
+# and wrists 54.5 -> 54.3 mm from 0.10 m; 0.07 m changes nothing; the matrix and the sim
+# scenes are the same either way).
+MIN_GATE_M = 0.15
 # A track older than this predicts nothing.
 MAX_TRACK_AGE_S = 0.5
 # Share of the measured velocity kept per update (the rest is the previous velocity).
