@@ -25,7 +25,7 @@ from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_contact import contact_share
 from kinhand_ros.core.hand_centroid import (ArmHand, HandSegment, find_arm_hand,
                                             search_settings, segment_problem)
-from kinhand_ros.core.hand_cut import (ArmPoints, HandCut, cut_hand, cut_reach,
+from kinhand_ros.core.hand_cut import (ArmPoints, HandCut, cut_hand, cut_reach, near_guess,
                                        points_around_arm)
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
 from kinhand_ros.core.inferred_hand import borne_out_guess, cut_wrist, hand_at_tracked_wrist
@@ -67,14 +67,10 @@ class ArmCorrector:
     def set_config(self, config: CorrectorConfig) -> None:
         """Use ``config`` from now on."""
         self._config = config
-        self._search = self._search_settings(config)
-
-    @staticmethod
-    def _search_settings(config: CorrectorConfig) -> np.ndarray:
-        return search_settings(config.hand_length_m, config.hand_radius_m, config.hand_kernel_m,
-                               config.wrist_cut_m, config.hand_refine_radius_m,
-                               config.hand_depth_m, True,
-                               float(config.hand_kernel_m * _KERNEL_REACH), _SEED_FRACTIONS)
+        self._search = search_settings(
+            config.hand_length_m, config.hand_radius_m, config.hand_kernel_m, config.wrist_cut_m,
+            config.hand_refine_radius_m, config.hand_depth_m, True,
+            float(config.hand_kernel_m * _KERNEL_REACH), _SEED_FRACTIONS)
 
     def process(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                 usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
@@ -127,7 +123,10 @@ class ArmCorrector:
         work = _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
                         kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s,
                         upper_frame=upper_frame, beside_end=depth_hand,
-                        arm_points=None if depth_hand is None else depth_hand.points)
+                        arm_points=None if depth_hand is None else depth_hand.points,
+                        lost_end=None if depth_hand is not None or hand_tracked else partial(
+                            self._depth_hand, state, chain, skeleton, usable, region, split,
+                            intrinsics, stamp_s, exclude, forearm_length, True))
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
     def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
@@ -196,13 +195,14 @@ class ArmCorrector:
     def _depth_hand(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                     usable: np.ndarray, region: BodyRegion, split: ArmSplit,
                     intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray,
-                    forearm_length: float) -> Optional['_DepthHand']:
+                    forearm_length: float, despite_table: bool = False) -> Optional['_DepthHand']:
         """A hand the tracker lost, found at the end of the arm (None: no clear evidence).
 
         Where the hand is not TRACKED but the elbow is, and the swing table has not shown
-        that it predicts this arm's wrist (its error on earlier TRACKED frames), the arm is
-        followed from the elbow to its end through the depth, the wrist put on it at the
-        forearm length, and the hand cut beyond that wrist along the hand's own direction.
+        that it predicts this arm's wrist (its error on earlier TRACKED frames) or
+        ``despite_table`` (no hand beyond the wrist), the arm is followed from the elbow to
+        its end through the depth, the wrist put on it at the forearm length, and the hand
+        cut beyond that wrist along the hand's own direction.
         """
         config = self._config
         positions, states = skeleton.positions, skeleton.states
@@ -211,7 +211,7 @@ class ArmCorrector:
                     exclude, config.min_hand_pixels)
         hand_tracked = bool(states[chain.hand] == _TRACKED and usable[chain.hand])
         if (hand_tracked or states[chain.elbow] != _TRACKED or not usable[chain.shoulder]
-                or table_trusted(state, self._config)):
+                or (not despite_table and table_trusted(state, self._config))):
             return None
         other = ARMS[Side.RIGHT if chain.side == Side.LEFT else Side.LEFT]
         other_upper = None
@@ -328,10 +328,12 @@ class ArmCorrector:
                     state.hand_offsets.append(offset)
         elif replaced is not None:
             hand = replaced
-        elif work.beside_end is not None:
+        elif work.beside_end is not None or (seg_reason == 'hand_too_few_pixels' and (
+                lost := work.lost_end and work.lost_end()) is not None
+                and near_guess(lost.cut.position, positions[chain.hand])):
             # The search found no hand beyond the wrist, or one far from the followed arm's
-            # end: that end still is a hand.
-            hand = estimate(work.beside_end.cut.position, _DEPTH_CENTROID, 'arm_end')
+            # end: that end still is a hand (followed even where the swing table is trusted).
+            hand = estimate((work.beside_end or lost).cut.position, _DEPTH_CENTROID, 'arm_end')
         elif usable[chain.hand]:
             # Without a usable segment (the hand hidden or cut off) the tracker's own guess,
             # which sees the whole image, beats the kinematic hand.
@@ -380,6 +382,7 @@ class _ArmWork:
     arm_points: Optional[ArmPoints] = None
     upper_frame: Optional[np.ndarray] = None
     contact: Optional[Callable[[], float]] = None
+    lost_end: Optional[Callable[[], Optional['_DepthHand']]] = None   # _depth_hand anyway
     agreed_hand: Optional[JointEstimate] = None
     view: Optional[tuple] = None       # the region, its intrinsics, the excluded body parts
 

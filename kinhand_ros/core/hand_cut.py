@@ -26,6 +26,11 @@ from kinhand_ros.core.types import Intrinsics
 _SEED_RADIUS_M = 0.06
 # Fewer seed pixels than this: the hand is not at the seed.
 _MIN_SEED_PIXELS = 3
+# A hand cut at the end of an arm followed because the search beyond the wrist found no hand
+# lies at most this far from the tracker's guess. Farther, the arm ran onto another body part
+# (sim two_bodies: a second person in front of the hidden hand, 45-55 cm off); a hand held
+# at the face lies 12-20 cm from a drifted guess (matrix desk_face).
+LOST_HAND_REACH_M = 0.25
 
 
 @dataclass(frozen=True)
@@ -206,6 +211,13 @@ def cut_reach(length_m: float, radius_m: float, cut_m: float) -> float:
     """How far from the wrist a point ``cut_hand`` keeps can lie (and a millimetre more):
     gathering only the arm's points within it (``arm_points``' ``near``) gives the same cut."""
     return float(math.hypot(max(length_m, abs(cut_m)), radius_m)) + 1e-3
+
+
+def near_guess(position: np.ndarray, guess: np.ndarray) -> bool:
+    """Whether a hand found only at the arm's end lies within ``LOST_HAND_REACH_M`` of the
+    tracker's guess (False where the guess is not finite)."""
+    gap = np.asarray(position, dtype=np.float64) - np.asarray(guess, dtype=np.float64)
+    return bool(np.sqrt(gap @ gap) <= LOST_HAND_REACH_M)
 
 
 def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.ndarray,

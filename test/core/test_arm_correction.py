@@ -59,12 +59,15 @@ def _skeleton() -> BodySkeleton:
     return BodySkeleton(1, positions, states)
 
 
-def _correct(region: BodyRegion, skeleton: BodySkeleton):
-    """The left arm corrected once, its hand's track one frame old at the true hand."""
+def _correct(region: BodyRegion, skeleton: BodySkeleton, table_trusted: bool = False):
+    """The left arm corrected once, its hand's track one frame old at the true hand (and
+    the swing table trusted: it predicted this arm's wrist on earlier TRACKED frames)."""
     config = CorrectorConfig()
     state = ArmState(SwingTable(config.swing_table_bins, config.swing_table_max_age_s,
                                 config.swing_max_gap_deg, config.swing_max_extrapolation_deg),
                      kinematics.ForearmLengthEstimator(config.forearm_min_samples))
+    for _ in range(config.forearm_min_samples if table_trusted else 0):
+        state.table_errors.append(0.01)
     state.track.update(HAND, STAMP_S - 0.033)
     usable = np.ones(JOINT_COUNT, bool)
     split = ArmSplit(1.9, DEPTH_M, BlockDepths(np.zeros((1, 1), np.float32), 8))
@@ -117,3 +120,18 @@ def test_an_inferred_guess_the_depth_bears_out_is_averaged_with_the_search():
     searched = _correct(region, off_body)
     assert searched.hand.reason == '' and searched.hand.method == Method.DEPTH_CENTROID
     np.testing.assert_allclose(agreed, (guess + searched.hand.position) / 2, atol=1e-9)
+
+
+def test_a_trusted_swing_table_still_lets_the_arm_end_be_a_hand_the_search_cannot_find():
+    region, visible = _scene()
+    # Guesses 20 cm in front of the arm: the search beyond that wrist finds no hand; the
+    # arm is followed all the same, and its end is near enough to the guess to be the hand.
+    result = _correct(region, _skeleton_with_guesses(np.array([0.0, 0.0, -0.20])), True)
+    assert result.hand.method == Method.DEPTH_CENTROID
+    assert result.hand.reason == 'arm_end'
+    assert np.all(np.abs(result.hand.position - visible) <= 0.02)
+    # Guesses 40 cm off: an arm's end that far from the tracker's guess is another body
+    # part (a second person in front of the hidden hand); the guess is passed on.
+    result = _correct(region, _skeleton_with_guesses(np.array([0.0, 0.0, -0.40])), True)
+    assert result.hand.method == Method.TRACKER_FALLBACK
+    assert result.hand.reason == 'hand_too_few_pixels'

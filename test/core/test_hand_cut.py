@@ -8,7 +8,8 @@ from flat_scene import KINECT, bar, box, disc, pixel_area_m2, plane, render, sha
 
 from kinhand_ros.core.capsules import Capsule, capsule_table
 from kinhand_ros.core.body_region import BodyRegion, Roi
-from kinhand_ros.core.hand_cut import arm_points, cut_hand, points_around_arm
+from kinhand_ros.core.hand_cut import (LOST_HAND_REACH_M, arm_points, cut_hand, near_guess,
+                                       points_around_arm)
 
 HAND_DEPTH_M = 1.8
 TORSO_DEPTH_M = 2.0
@@ -185,3 +186,11 @@ def test_points_around_arm_reach_a_hand_beyond_the_forearm():
     np.testing.assert_array_equal(around.points, expected.points)
     # Without the reach beyond the forearm the hand's far side is left out.
     assert points_around_arm(region, KINECT, ELBOW, forearm, 0.0).count < around.count
+
+
+def test_a_hand_found_only_at_the_arm_end_must_lie_near_the_trackers_guess():
+    guess = np.array([0.1, -0.2, 1.2])
+    offset = np.array([0.0, 0.6, 0.8])      # a unit direction
+    assert near_guess(guess + (LOST_HAND_REACH_M - 1e-6) * offset, guess)
+    assert not near_guess(guess + (LOST_HAND_REACH_M + 1e-6) * offset, guess)
+    assert not near_guess(guess, np.full(3, np.nan))
