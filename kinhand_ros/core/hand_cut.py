@@ -29,8 +29,9 @@ _MIN_SEED_PIXELS = 3
 # A hand cut at the end of an arm followed because the search beyond the wrist found no hand
 # lies at most this far from the tracker's guess. Farther, the arm ran onto another body part
 # (sim two_bodies: a second person in front of the hidden hand, 45-55 cm off); a hand held
-# at the face lies 12-20 cm from a drifted guess (matrix desk_face).
-LOST_HAND_REACH_M = 0.25
+# at the face lies 12-20 cm from a drifted guess (matrix desk_face). 0.35 against 0.25: real
+# depth s1-4 two more INFERRED hands right, the rest identical.
+LOST_HAND_REACH_M = 0.35
 
 
 @dataclass(frozen=True)
