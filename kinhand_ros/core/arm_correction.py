@@ -25,8 +25,8 @@ from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_contact import contact_share
 from kinhand_ros.core.hand_centroid import (ArmHand, HandSegment, find_arm_hand,
                                             search_settings, segment_problem)
-from kinhand_ros.core.hand_cut import (ArmPoints, HandCut, cut_hand, cut_reach, near_guess,
-                                       points_around_arm)
+from kinhand_ros.core.hand_cut import (DOUBTED_TABLE_WRIST_M, ArmPoints, HandCut, cut_hand,
+                                       cut_reach, near_guess, points_around_arm)
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
 from kinhand_ros.core.inferred_hand import borne_out_guess, cut_wrist, hand_at_tracked_wrist
 from kinhand_ros.core.inferred_wrist import final_wrist
@@ -112,8 +112,10 @@ class ArmCorrector:
                        if len(state.hand_offsets) >= config.forearm_min_samples
                        else config.hand_offset_m)
         kinematic_hand = wrist + hand_offset * axis
-        depth_hand = self._depth_hand(state, chain, skeleton, usable, region, split, intrinsics,
-                                      stamp_s, exclude, forearm_length)
+        follow = partial(self._depth_hand, state, chain, skeleton, usable, region, split,
+                         intrinsics, stamp_s, exclude, forearm_length)
+        depth_hand = follow(usable[chain.wrist] and not near_guess(    # a table of another pose
+            wrist, positions[chain.wrist], DOUBTED_TABLE_WRIST_M))
         if depth_hand is not None and depth_hand.hand_usable:
             return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
                             depth_hand.end.direction, kinematic_hand, False, all_tracked,
@@ -125,8 +127,7 @@ class ArmCorrector:
                         upper_frame=upper_frame, beside_end=depth_hand,
                         arm_points=None if depth_hand is None else depth_hand.points,
                         lost_end=None if depth_hand is not None or hand_tracked else partial(
-                            self._depth_hand, state, chain, skeleton, usable, region, split,
-                            intrinsics, stamp_s, exclude, forearm_length, True))
+                            follow, True))
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
     def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
@@ -199,10 +200,9 @@ class ArmCorrector:
         """A hand the tracker lost, found at the end of the arm (None: no clear evidence).
 
         Where the hand is not TRACKED but the elbow is, and the swing table has not shown
-        that it predicts this arm's wrist (its error on earlier TRACKED frames) or
-        ``despite_table`` (no hand beyond the wrist), the arm is followed from the elbow to
-        its end through the depth, the wrist put on it at the forearm length, and the hand
-        cut beyond that wrist along the hand's own direction.
+        that it predicts this arm's wrist (or ``despite_table``), the arm is followed from
+        the elbow to its end through the depth, the wrist put on it at the forearm length,
+        and the hand cut beyond that wrist along the hand's own direction.
         """
         config = self._config
         positions, states = skeleton.positions, skeleton.states

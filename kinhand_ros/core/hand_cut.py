@@ -32,6 +32,11 @@ _MIN_SEED_PIXELS = 3
 # at the face lies 12-20 cm from a drifted guess (matrix desk_face). 0.35 against 0.25: real
 # depth s1-4 two more INFERRED hands right, the rest identical.
 LOST_HAND_REACH_M = 0.35
+# A trusted swing table's wrist farther than this from the tracker's own INFERRED wrist is of
+# another pose (the table knows the upper arm's angle only: a hand raised to the face from the
+# desk, matrix desk_face, puts it 25-33 cm off): the arm is followed through the depth all the
+# same. 0.25 against 0.15: the desk waves' INFERRED hands stay (0.15: 75.0 -> 56-69%).
+DOUBTED_TABLE_WRIST_M = 0.25
 
 
 @dataclass(frozen=True)
@@ -214,11 +219,12 @@ def cut_reach(length_m: float, radius_m: float, cut_m: float) -> float:
     return float(math.hypot(max(length_m, abs(cut_m)), radius_m)) + 1e-3
 
 
-def near_guess(position: np.ndarray, guess: np.ndarray) -> bool:
-    """Whether a hand found only at the arm's end lies within ``LOST_HAND_REACH_M`` of the
-    tracker's guess (False where the guess is not finite)."""
+def near_guess(position: np.ndarray, guess: np.ndarray,
+               reach_m: float = LOST_HAND_REACH_M) -> bool:
+    """Whether ``position`` (a hand found only at the arm's end) lies within ``reach_m`` of
+    the tracker's guess (False where the guess is not finite)."""
     gap = np.asarray(position, dtype=np.float64) - np.asarray(guess, dtype=np.float64)
-    return bool(np.sqrt(gap @ gap) <= LOST_HAND_REACH_M)
+    return bool(np.sqrt(gap @ gap) <= reach_m)
 
 
 def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.ndarray,

@@ -1,5 +1,7 @@
 """Tests of kinhand_ros.core.arm_correction: an INFERRED hand on a followed arm."""
 
+from typing import Optional
+
 import numpy as np
 from flat_scene import KINECT, bar, box, disc, render
 
@@ -59,15 +61,22 @@ def _skeleton() -> BodySkeleton:
     return BodySkeleton(1, positions, states)
 
 
-def _correct(region: BodyRegion, skeleton: BodySkeleton, table_trusted: bool = False):
+def _correct(region: BodyRegion, skeleton: BodySkeleton, table_trusted: bool = False,
+             table_forearm: Optional[np.ndarray] = None):
     """The left arm corrected once, its hand's track one frame old at the true hand (and
-    the swing table trusted: it predicted this arm's wrist on earlier TRACKED frames)."""
+    the swing table trusted: it predicted this arm's wrist on earlier TRACKED frames; and
+    holding the forearm direction ``table_forearm`` at this upper arm's angle)."""
     config = CorrectorConfig()
     state = ArmState(SwingTable(config.swing_table_bins, config.swing_table_max_age_s,
                                 config.swing_max_gap_deg, config.swing_max_extrapolation_deg),
                      kinematics.ForearmLengthEstimator(config.forearm_min_samples))
     for _ in range(config.forearm_min_samples if table_trusted else 0):
         state.table_errors.append(0.01)
+    if table_forearm is not None:
+        axes = kinematics.body_axes(skeleton.positions)
+        frame = kinematics.upper_arm_frame(SHOULDER, ELBOW, axes)
+        state.table.update(kinematics.upper_arm_angle(SHOULDER, ELBOW, axes), state.half, 0.0,
+                           frame @ table_forearm, STAMP_S - 0.1)
     state.track.update(HAND, STAMP_S - 0.033)
     usable = np.ones(JOINT_COUNT, bool)
     split = ArmSplit(1.9, DEPTH_M, BlockDepths(np.zeros((1, 1), np.float32), 8))
@@ -135,3 +144,14 @@ def test_a_trusted_swing_table_still_lets_the_arm_end_be_a_hand_the_search_canno
     result = _correct(region, _skeleton_with_guesses(np.array([0.0, 0.0, -0.40])), True)
     assert result.hand.method == Method.TRACKER_FALLBACK
     assert result.hand.reason == 'hand_too_few_pixels'
+
+
+def test_a_trusted_swing_table_far_from_the_trackers_wrist_is_of_another_pose():
+    region, visible = _scene()
+    # The table holds a forearm bent across the body: its wrist lies on the torso, 28 cm
+    # from the tracker's own, and the search beyond it takes the torso (37 cm off). The arm
+    # is followed through the depth as where the table is not trusted: its end is the hand.
+    result = _correct(region, _skeleton(), True, np.array([-1.0, 0.0, 0.0]))
+    assert result.hand.method == Method.DEPTH_CENTROID
+    assert result.hand.reason == 'arm_end'
+    assert np.all(np.abs(result.hand.position - visible) <= 0.02)
