@@ -20,6 +20,7 @@ TRACKER_OFFSET_LIMIT_M = 0.03
 # How many recent values the arm's running medians keep.
 _TRACKER_OFFSETS = 60
 _TABLE_ERRORS = 60
+_FAILED = Method.FAILED
 
 
 @dataclass
@@ -90,8 +91,11 @@ def _values(saved: object, size: int) -> list[np.ndarray]:
 
 def estimate(position: Optional[np.ndarray], method: Method, reason: str = '') -> JointEstimate:
     """A joint estimate; a missing or non-finite position gives a FAILED one."""
-    if position is not None and method != Method.FAILED:
-        position = np.array(position, dtype=np.float64)
+    if position is not None and method != _FAILED:
+        if type(position) is np.ndarray and position.dtype == np.float64:
+            position = position.copy()          # what np.array makes of it, cheaper
+        else:
+            position = np.array(position, dtype=np.float64)
         if all_finite(position):
             return JointEstimate(position, method, reason)
     return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'not_finite')

@@ -175,10 +175,31 @@ def wrist_from_local(elbow: np.ndarray, frame: np.ndarray, local: np.ndarray,
                      forearm_length: float) -> Optional[np.ndarray]:
     """Forward kinematics in 3D: the wrist from the elbow, the upper-arm frame and a local
     forearm direction (the generalisation of eq. 8-10 to any swing plane)."""
-    direction = unit(frame.T @ local)
-    if direction is None:
-        return None
-    return elbow + forearm_length * direction
+    wrist = np.empty(3)
+    found = _wrist_from_local(np.asarray(elbow, dtype=np.float64),
+                              np.asarray(frame, dtype=np.float64),
+                              np.asarray(local, dtype=np.float64), float(forearm_length), wrist)
+    return wrist if found else None
+
+
+@numba.njit(cache=True, nogil=True)
+def _wrist_from_local(elbow: np.ndarray, frame: np.ndarray, local: np.ndarray,
+                      forearm_length: float, wrist: np.ndarray) -> bool:
+    """``elbow + forearm_length * unit(frame.T @ local)`` into ``wrist`` (False: degenerate).
+
+    numpy's ``frame.T @ local`` of a (3, 3) frame is the plain sum of products down each
+    column (no fused rounding); the rest is ``unit``'s and numpy's elementwise arithmetic.
+    """
+    rotated = np.empty(3)
+    for column in range(3):
+        rotated[column] = (frame[0, column] * local[0] + frame[1, column] * local[1]
+                           + frame[2, column] * local[2])
+    norm = math.sqrt(vector3.dot(rotated, rotated))
+    if not math.isfinite(norm) or norm < 1e-9:
+        return False
+    for index in range(3):
+        wrist[index] = elbow[index] + forearm_length * (rotated[index] / norm)
+    return True
 
 
 def beta_to_local(shoulder: np.ndarray, elbow: np.ndarray, beta: float,
@@ -271,3 +292,4 @@ def warm_up() -> None:
     upper_arm_frame(positions[0], positions[1] + 0.1, axes)
     upper_arm_angle(positions[0], positions[1] + 0.1, axes)
     unit(positions[1])
+    wrist_from_local(positions[1], axes, positions[2], 0.25)

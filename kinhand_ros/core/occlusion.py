@@ -8,6 +8,7 @@ kept (the simulator's crossing scene: 5 wrists 0.35 m off from the followed arm;
 UTD-MHAD subjects 1-4: the INFERRED wrist mean unchanged, 79 mm).
 """
 
+import math
 from typing import Optional
 
 import numpy as np
@@ -35,11 +36,12 @@ def depth_around(region: BodyRegion, intrinsics: Intrinsics,
         The window (clipped at the region's edges), or None where ``point`` is not finite,
         not in front of the camera or projects outside the region.
     """
-    if not np.all(np.isfinite(point)) or point[2] <= 0:
+    x, y, z = (float(value) for value in point)
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)) or z <= 0:
         return None
-    u, v = intrinsics.project(point)
-    row = int(round(float(v))) - region.roi.top
-    column = int(round(float(u))) - region.roi.left
+    # ``intrinsics.project`` in Python floats (the same operations in the same order).
+    row = int(round(intrinsics.fy * y / z + intrinsics.cy)) - region.roi.top
+    column = int(round(intrinsics.fx * x / z + intrinsics.cx)) - region.roi.left
     height, width = region.raw_depth.shape
     if not (0 <= row < height and 0 <= column < width):
         return None
@@ -70,7 +72,8 @@ def hidden_guess(skeleton: BodySkeleton, chain: ArmChain,
                  forearm_m: float) -> Optional[JointEstimate]:
     """The tracker's hidden wrist, where it lies at the forearm length (None: it does not)."""
     guess = skeleton.positions[chain.wrist]
-    length = float(np.linalg.norm(guess - skeleton.positions[chain.elbow]))
+    offset = guess - skeleton.positions[chain.elbow]
+    length = math.sqrt(float(offset.dot(offset)))    # np.linalg.norm's own arithmetic
     if not abs(length - forearm_m) <= _LENGTH_TOLERANCE_M:
         return None
     return JointEstimate(guess.copy(), Method.TRACKER_FALLBACK, HIDDEN)

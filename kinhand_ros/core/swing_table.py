@@ -89,6 +89,7 @@ class SwingTable:
         self._local = np.zeros(shape + (3,))
         self._stamp = np.full(shape, -np.inf)
         self._restored = False
+        self._size: Optional[int] = 0      # filled entries, None until counted again
         # No entry can be older than max_age_s before this time (a lower bound: updates
         # only make entries younger), so most frames skip the expiry scan.
         self._expiry_s = -np.inf
@@ -125,6 +126,8 @@ class SwingTable:
         mixed = previous + rate * (local - previous)
         self._local[half_index, bin_index] = mixed / max(math.sqrt(float(mixed.dot(mixed))),
                                                          1e-9)
+        if count == 1:
+            self._size = None
         self._count[half_index, bin_index] = count
         self._stamp[half_index, bin_index] = stamp_s
         self._expiry_s = min(self._expiry_s, stamp_s + self.max_age_s - _EXPIRY_MARGIN_S)
@@ -139,6 +142,7 @@ class SwingTable:
         if stamp_s <= self._expiry_s:
             return
         self._expiry_s = _expire(self._count, self._stamp, float(stamp_s), self._max_age_s)
+        self._size = None
 
     def updated_s(self, alpha: float, half: SwingHalf) -> float:
         """When the bin of ``alpha`` in ``half`` was last updated (-inf: never)."""
@@ -146,7 +150,9 @@ class SwingTable:
 
     def size(self) -> int:
         """The number of filled entries (both halves)."""
-        return int(np.count_nonzero(self._count))
+        if self._size is None:      # counted once per change (it is read every frame)
+            self._size = int(np.count_nonzero(self._count))
+        return self._size
 
     def lookup(self, alpha: float, half: SwingHalf, stamp_s: float) -> Optional[SwingEntry]:
         """Beta and the local forearm direction at ``alpha`` in the given half.
@@ -236,6 +242,7 @@ class SwingTable:
             self._local[index] = local / norm
             self._stamp[index] = np.nan
             self._restored = True
+            self._size = None
 
 
 def _finite(vector: np.ndarray) -> bool:

@@ -49,6 +49,13 @@ class Intrinsics:
 
         Points with z <= 0 give NaN.
         """
+        if type(points) is np.ndarray and points.shape == (3,) and points.dtype == np.float64:
+            # One point in Python floats: the same double operations in the same order,
+            # without the ufuncs' and ``errstate``'s cost (about 25 us a call).
+            x, y, z = points.tolist()
+            if z > 0:
+                return np.array((self.fx * x / z + self.cx, self.fy * y / z + self.cy))
+            return np.array((np.nan, np.nan))
         points = np.asarray(points, dtype=np.float64)
         z = points[..., 2]
         with np.errstate(divide='ignore', invalid='ignore'):

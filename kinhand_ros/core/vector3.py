@@ -22,7 +22,8 @@ def all_finite(values: np.ndarray) -> bool:
     """``np.isfinite(values).all()``; for a 3-vector, its three elements without a ufunc and
     a reduction (which cost more than the per-arm arithmetic around them)."""
     if values.shape == (3,):
-        return math.isfinite(values[0]) and math.isfinite(values[1]) and math.isfinite(values[2])
+        x, y, z = values.tolist()
+        return math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
     return bool(np.isfinite(values).all())
 
 

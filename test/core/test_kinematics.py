@@ -199,3 +199,21 @@ def test_forearm_spread_is_the_scatter_of_the_tracked_lengths():
     deviations = np.abs(np.array([0.25, 0.26, 0.24, 0.25, 0.35]) - 0.25)
     assert estimator.spread() == pytest.approx(np.quantile(deviations, 0.9))
     assert estimator.spread(0.5) == pytest.approx(0.01)
+
+
+def test_the_compiled_wrist_from_local_is_numpys_bit_for_bit():
+    rng = np.random.default_rng(8)
+    for trial in range(3000):
+        frame = (rng.normal(size=(3, 3)) if trial % 2 else kinematics.upper_arm_frame(
+            rng.normal(size=3), rng.normal(size=3), np.eye(3)))
+        local = rng.normal(size=3)
+        if trial % 3:
+            local /= np.linalg.norm(local)
+        elbow, length = rng.normal(size=3) * 2.0, float(rng.uniform(0.1, 0.4))
+        direction = kinematics.unit(frame.T @ local)
+        wrist = kinematics.wrist_from_local(elbow, frame, local, length)
+        np.testing.assert_array_equal(wrist, elbow + length * direction)
+        assert np.signbit(wrist).tolist() == np.signbit(elbow + length * direction).tolist()
+    assert kinematics.wrist_from_local(np.zeros(3), np.eye(3), np.zeros(3), 0.3) is None
+    assert kinematics.wrist_from_local(np.zeros(3), np.eye(3), np.array([np.nan, 0, 0]),
+                                       0.3) is None

@@ -4,7 +4,7 @@ import numpy as np
 
 from kinhand_ros.core.body_region import BodyRegion, Roi
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
-from kinhand_ros.core.occlusion import HIDDEN, behind_body, hidden_guess
+from kinhand_ros.core.occlusion import HIDDEN, behind_body, depth_around, hidden_guess
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, Method
 
 INTRINSICS = Intrinsics(365.0, 365.0, 256.0, 212.0, 512, 424)
@@ -16,6 +16,13 @@ GUESS = np.array([0.05, 0.02, 2.40])
 def region(surface_m: float) -> BodyRegion:
     shape = (ROI.bottom - ROI.top, ROI.right - ROI.left)
     raw = np.full(shape, surface_m, dtype=np.float32)
+    return BodyRegion(ROI, raw > 0, raw.copy(), 'body_index', raw)
+
+
+def body_region(rng: np.random.Generator) -> BodyRegion:
+    """A region of random depths, some off the body (0)."""
+    shape = (ROI.bottom - ROI.top, ROI.right - ROI.left)
+    raw = (rng.uniform(1.5, 2.5, shape) * (rng.uniform(size=shape) > 0.2)).astype(np.float32)
     return BodyRegion(ROI, raw > 0, raw.copy(), 'body_index', raw)
 
 
@@ -41,3 +48,23 @@ def test_a_hidden_guess_is_kept_only_at_the_forearm_length():
     np.testing.assert_allclose(kept.position, GUESS)
     assert hidden_guess(skeleton, ARM, 0.15) is None
     assert hidden_guess(skeleton, ARM, 0.40) is None
+
+
+def test_the_window_is_the_one_around_the_projected_pixel():
+    region = body_region(np.random.default_rng(1))
+    intrinsics = Intrinsics(365.0, 352.0, 256.0, 212.0, 512, 424)
+    rng = np.random.default_rng(2)
+    for point in rng.normal(size=(500, 3)) * (0.3, 0.3, 0.5) + (0.0, 0.0, 2.0):
+        u, v = intrinsics.project(point)
+        row = int(round(float(v))) - region.roi.top
+        column = int(round(float(u))) - region.roi.left
+        window = depth_around(region, intrinsics, point)
+        height, width = region.raw_depth.shape
+        if not (0 <= row < height and 0 <= column < width):
+            assert window is None
+            continue
+        want = region.raw_depth[max(0, row - 2):row + 3, max(0, column - 2):column + 3]
+        assert window.shape == want.shape and np.shares_memory(window, want)
+        np.testing.assert_array_equal(window, want)
+    assert depth_around(region, intrinsics, np.array([np.nan, 0.0, 2.0])) is None
+    assert depth_around(region, intrinsics, np.array([0.0, 0.0, -2.0])) is None

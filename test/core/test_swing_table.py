@@ -94,8 +94,22 @@ def test_save_and_load_round_trip():
     entry = restored.lookup(np.radians(10), SwingHalf.BACKWARD, 0.0)  # another clock
     assert entry.beta == pytest.approx(0.7)
     np.testing.assert_allclose(entry.local, local_at(45))
+    assert restored.size() == 1
     restored.load_dict({'entries': [{'half': 0, 'alpha': 'bad'}]})
     assert restored.size() == 0
+
+
+def test_size_counts_the_filled_entries_after_every_change():
+    table = SwingTable(bins=36, max_age_s=1.0)
+    rng = np.random.default_rng(3)
+    for stamp in range(400):
+        alpha = rng.uniform(-np.pi, np.pi)
+        table.update(alpha, SwingHalf(stamp % 2), 0.5, local_at(0), stamp * 0.05)
+        if stamp % 3 == 0:
+            table.lookup(alpha, SwingHalf.FORWARD, stamp * 0.05 + 0.9)
+        assert table.size() == len(table.to_dict()['entries']), stamp
+    table.clear()
+    assert table.size() == 0
 
 
 def test_rejects_non_finite_samples():
