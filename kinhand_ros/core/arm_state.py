@@ -21,6 +21,8 @@ TRACKER_OFFSET_LIMIT_M = 0.03
 _TRACKER_OFFSETS = 60
 _TABLE_ERRORS = 60
 _FAILED = Method.FAILED
+# The native float64 dtype (a singleton: an identity test is cheaper than ``==``).
+_FLOAT64 = np.dtype(np.float64)
 
 
 @dataclass
@@ -92,7 +94,7 @@ def _values(saved: object, size: int) -> list[np.ndarray]:
 def estimate(position: Optional[np.ndarray], method: Method, reason: str = '') -> JointEstimate:
     """A joint estimate; a missing or non-finite position gives a FAILED one."""
     if position is not None and method != _FAILED:
-        if type(position) is np.ndarray and position.dtype == np.float64:
+        if type(position) is np.ndarray and position.dtype is _FLOAT64:
             position = position.copy()          # what np.array makes of it, cheaper
         else:
             position = np.array(position, dtype=np.float64)

@@ -54,9 +54,10 @@ def joint_capsule_table(positions: np.ndarray, usable: np.ndarray, segments: np.
     table = _joint_capsules(np.ascontiguousarray(positions, dtype=np.float64), usable,
                             segments, float(radius_m) ** 2, float(plausible_m))
     for row in table:
-        # numpy's own dot, as capsule_table takes it (BLAS rounds it its own way per CPU).
+        # numpy's own dot, as capsule_table takes it (BLAS rounds it its own way per CPU);
+        # ``dot`` is the same call as ``@`` of two vectors, at half its dispatch cost.
         segment = row[3:6]
-        row[6] = max(float(segment @ segment), 1e-12)
+        row[6] = max(float(segment.dot(segment)), 1e-12)
     return table
 
 

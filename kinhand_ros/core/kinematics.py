@@ -68,14 +68,15 @@ def paper_upper_arm_angle(shoulder: np.ndarray, elbow: np.ndarray) -> float:
 
     Zero when the upper arm hangs straight down, positive when it swings toward the camera.
     """
-    upper = elbow - shoulder
-    return float(np.arctan2(-upper[2], upper[1]))
+    # Python floats: numpy's elementwise differences, without building the array.
+    return float(np.arctan2(-(float(elbow[2]) - float(shoulder[2])),
+                            float(elbow[1]) - float(shoulder[1])))
 
 
 def paper_forearm_angle(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> float:
     """Beta of the paper: the forearm's angle relative to the upper arm in the Y-Z plane."""
-    forearm = wrist - elbow
-    swing = float(np.arctan2(forearm[2], forearm[1]))
+    swing = float(np.arctan2(float(wrist[2]) - float(elbow[2]),
+                             float(wrist[1]) - float(elbow[1])))
     return swing + paper_upper_arm_angle(shoulder, elbow)
 
 
@@ -230,6 +231,10 @@ class ForearmLengthEstimator:
         """
         self.min_samples = min_samples
         self._samples = RecentValues(capacity)
+        # The median and the spread, kept until the samples change (read several times per
+        # arm and frame).
+        self._median: Optional[float] = None
+        self._spread: Optional[tuple[float, float]] = None
 
     def add(self, elbow: np.ndarray, wrist: np.ndarray) -> bool:
         """Add one TRACKED frame; returns False when the sample was rejected."""
@@ -239,6 +244,7 @@ class ForearmLengthEstimator:
         if not math.isfinite(length) or not low <= length <= high:
             return False
         self._samples.append(length)
+        self._median = self._spread = None
         return True
 
     @property
@@ -250,7 +256,9 @@ class ForearmLengthEstimator:
         """The median length, or None before ``min_samples`` samples were seen."""
         if len(self._samples) < self.min_samples:
             return None
-        return self._samples.median()
+        if self._median is None:
+            self._median = self._samples.median()
+        return self._median
 
     def trusted_length(self) -> Optional[float]:
         """The median length once ``TRUSTED_LENGTH_SAMPLES`` samples are held, else None."""
@@ -265,7 +273,9 @@ class ForearmLengthEstimator:
         length = self.length()
         if length is None:
             return None
-        return self._samples.deviation_quantile(length, share)
+        if self._spread is None or self._spread[0] != share:
+            self._spread = (share, self._samples.deviation_quantile(length, share))
+        return self._spread[1]
 
     def to_dict(self) -> dict:
         """The samples as a plain dict."""
@@ -274,6 +284,7 @@ class ForearmLengthEstimator:
     def load_dict(self, state: dict) -> None:
         """Restore samples saved by ``to_dict`` (implausible values are dropped)."""
         self._samples.clear()
+        self._median = self._spread = None
         samples = state.get('samples', []) if isinstance(state, dict) else []
         for value in samples if isinstance(samples, list) else []:
             try:
@@ -282,6 +293,7 @@ class ForearmLengthEstimator:
                 continue
             if np.isfinite(value) and FOREARM_PLAUSIBLE_M[0] <= value <= FOREARM_PLAUSIBLE_M[1]:
                 self._samples.append(value)
+                self._median = self._spread = None
 
 
 def warm_up() -> None:

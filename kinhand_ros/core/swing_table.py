@@ -18,6 +18,8 @@ from typing import Optional
 import numba
 import numpy as np
 
+from kinhand_ros.core.vector3 import all_finite
+
 
 # Expiry is checked again this long before the oldest entry could reach max_age_s, so a
 # rounding difference never keeps an expired entry.
@@ -29,6 +31,9 @@ class SwingHalf(IntEnum):
 
     FORWARD = 0
     BACKWARD = 1
+
+
+_OTHER_HALF = {SwingHalf.FORWARD: SwingHalf.BACKWARD, SwingHalf.BACKWARD: SwingHalf.FORWARD}
 
 
 @dataclass(frozen=True)
@@ -64,8 +69,9 @@ class SwingTable:
         """
         self.bins = int(bins)
         self.max_age_s = float(max_age_s)
-        self.max_gap = np.radians(max_gap_deg)
-        self.max_extrapolation = np.radians(max_extrapolation_deg)
+        # Python floats (np.radians' values): compared with Python floats every lookup.
+        self.max_gap = float(np.radians(max_gap_deg))
+        self.max_extrapolation = float(np.radians(max_extrapolation_deg))
         self.min_rate = float(min_rate)
         self.clear()
 
@@ -88,6 +94,9 @@ class SwingTable:
         self._beta = np.zeros(shape)
         self._local = np.zeros(shape + (3,))
         self._stamp = np.full(shape, -np.inf)
+        # Each half's rows (views, updated in place with the arrays), as lookups read them.
+        self._halves = tuple((self._count[row], self._alpha[row], self._beta[row],
+                              self._local[row]) for row in range(2))
         self._restored = False
         self._size: Optional[int] = 0      # filled entries, None until counted again
         # No entry can be older than max_age_s before this time (a lower bound: updates
@@ -109,7 +118,7 @@ class SwingTable:
             local: (3,) forearm direction in the upper-arm frame.
             stamp_s: frame time, seconds.
         """
-        if not (math.isfinite(alpha) and math.isfinite(beta) and _finite(local)):
+        if not (math.isfinite(alpha) and math.isfinite(beta) and all_finite(local)):
             return
         self.expire(stamp_s)
         half_index, bin_index = int(half), self._bin(alpha)
@@ -167,16 +176,15 @@ class SwingTable:
         if not math.isfinite(alpha):
             return None
         self.expire(stamp_s)
-        for candidate in (half, SwingHalf(1 - int(half))):
+        for candidate in (half, _OTHER_HALF[half]):
             entry = self._lookup_half(alpha, candidate)
             if entry is not None:
                 return entry
         return None
 
     def _lookup_half(self, alpha: float, half: SwingHalf) -> Optional[SwingEntry]:
-        row = int(half)
-        alphas, betas, locals_ = self._alpha[row], self._beta[row], self._local[row]
-        low, high = _bracket(self._count[row], alphas, alpha)
+        counts, alphas, betas, locals_ = self._halves[half]
+        low, high = _bracket(counts, alphas, alpha)
         low = low if low >= 0 else None
         high = high if high >= 0 else None
         if low is None and high is None:
@@ -243,14 +251,6 @@ class SwingTable:
             self._stamp[index] = np.nan
             self._restored = True
             self._size = None
-
-
-def _finite(vector: np.ndarray) -> bool:
-    """Whether every element of ``vector`` is finite (a 3-vector without a ufunc)."""
-    if vector.shape == (3,):
-        return (math.isfinite(vector[0]) and math.isfinite(vector[1])
-                and math.isfinite(vector[2]))
-    return bool(np.isfinite(vector).all())
 
 
 @numba.njit(cache=True, nogil=True)

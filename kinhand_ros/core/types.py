@@ -4,6 +4,7 @@ All positions are metres in the depth camera's optical frame (REP-103: x right, 
 z forward), the frame of the depth image and of ``kinhand_msgs/Skeleton``.
 """
 
+import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Optional
@@ -40,8 +41,9 @@ class Intrinsics:
 
     def is_valid(self) -> bool:
         """Return True when the focal lengths are positive and every value is finite."""
-        values = (self.fx, self.fy, self.cx, self.cy)
-        return (all(np.isfinite(v) for v in values) and self.fx > 0 and self.fy > 0
+        # math.isfinite: np.isfinite's answer for a number, without a ufunc call per value.
+        return (math.isfinite(self.fx) and math.isfinite(self.fy) and math.isfinite(self.cx)
+                and math.isfinite(self.cy) and self.fx > 0 and self.fy > 0
                 and self.width > 0 and self.height > 0)
 
     def project(self, points: np.ndarray) -> np.ndarray:

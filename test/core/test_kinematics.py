@@ -201,6 +201,27 @@ def test_forearm_spread_is_the_scatter_of_the_tracked_lengths():
     assert estimator.spread(0.5) == pytest.approx(0.01)
 
 
+def test_the_kept_length_and_spread_follow_every_new_sample():
+    estimator = kinematics.ForearmLengthEstimator(min_samples=3)
+    elbow = np.zeros(3)
+    for length in (0.25, 0.25, 0.25):
+        estimator.add(elbow, np.array([0.0, length, 0.0]))
+    assert estimator.length() == 0.25 and estimator.spread() == 0.0
+    for length in (0.30, 0.30):
+        estimator.add(elbow, np.array([0.0, length, 0.0]))
+        assert estimator.length() == estimator._samples.median()
+        assert estimator.spread() == estimator._samples.deviation_quantile(
+            estimator.length(), 0.9)
+    assert estimator.length() == 0.25
+    assert estimator.spread() == pytest.approx(0.05)
+    estimator.add(elbow, np.array([0.0, 0.30, 0.0]))
+    assert estimator.length() == pytest.approx(0.275)
+    estimator.min_samples = 10              # the corrector sets it from its config
+    assert estimator.length() is None and estimator.spread() is None
+    estimator.min_samples = 3
+    estimator.load_dict({'samples': [0.2, 0.2, 0.2]})
+    assert estimator.length() == 0.2 and estimator.spread() == 0.0
+
 def test_the_compiled_wrist_from_local_is_numpys_bit_for_bit():
     rng = np.random.default_rng(8)
     for trial in range(3000):
