@@ -15,6 +15,8 @@ MAX_IMAGE_SIDE = 16384
 DEPTH_ENCODINGS = {'16UC1': (np.uint16, 0.001), 'mono16': (np.uint16, 0.001),
                    '32FC1': (np.float32, 1.0)}
 BODY_INDEX_ENCODINGS = {'mono8': (np.uint8, 1.0), '8UC1': (np.uint8, 1.0)}
+# Every this many rows and columns, the pixels first looked at for a reading.
+_ZERO_TEST_STRIDE = 16
 
 
 def image_to_array(msg: Any, encodings: dict[str, tuple[type, float]]) -> tuple[np.ndarray,
@@ -88,9 +90,11 @@ def depth_with_problems(msg: Any) -> tuple[np.ndarray, float, list[str]]:
         if invalid.any():
             problems.append('depth_nonfinite')
             depth[invalid] = 0.0
-    # The largest value (a SIMD max, a quarter of ``any``'s time) is 0 only when every pixel
-    # is: none is negative or NaN any more.
-    if not depth.max():
+    # A reading among a sparse grid of pixels settles it for nearly every image; only when
+    # the grid is all zero does the whole image decide: its largest value (a SIMD max, a
+    # quarter of ``any``'s time) is 0 only when every pixel is, none being negative or NaN
+    # any more.
+    if not depth[::_ZERO_TEST_STRIDE, ::_ZERO_TEST_STRIDE].any() and not depth.max():
         problems.append('depth_all_zero')
     return depth, unit, problems
 

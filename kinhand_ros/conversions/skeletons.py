@@ -34,6 +34,9 @@ def skeleton_to_body(msg: Any) -> tuple[BodySkeleton, list[str]]:
         ConversionError: ``bad_joint_count`` when the message does not hold 25 joints.
     """
     if isinstance(msg, CdrSkeleton):
+        clean = _clean_body(msg)
+        if clean is not None:
+            return clean, []
         positions = msg.positions.copy()
         states = msg.states.astype(np.int64)
     else:
@@ -64,6 +67,18 @@ def skeleton_to_body(msg: Any) -> tuple[BodySkeleton, list[str]]:
     if not tracked.any():
         problems.append('no_tracked_joint')
     return BodySkeleton(int(msg.body_id), positions, states.astype(np.uint8)), problems
+
+
+def _clean_body(msg: CdrSkeleton) -> Optional[BodySkeleton]:
+    """The body of a skeleton that needs no repair (every joint sane, every state known,
+    no tracked joint at or behind the camera, one tracked at least), else None: the same
+    body ``skeleton_to_body`` builds, found with fewer array operations."""
+    positions, states = msg.positions, msg.states
+    # A NaN makes the largest magnitude NaN, which fails the comparison.
+    if (not np.abs(positions).max() <= MAX_JOINT_COORDINATE_M or states.max() > _TRACKED
+            or not states.any() or (positions[:, 2][states != _NOT_TRACKED] <= 0.0).any()):
+        return None
+    return BodySkeleton(int(msg.body_id), positions.copy(), states.copy())
 
 
 def body_to_skeleton_message(body: BodySkeleton, header: Header) -> Skeleton:

@@ -95,6 +95,16 @@ def test_repaired_depth_problems_are_reported():
     assert conversions.depth_with_problems(image(depth_mm(), '16UC1'))[2] == []
 
 
+@pytest.mark.parametrize('encoding, dtype', [('16UC1', np.uint16), ('32FC1', np.float32)])
+def test_one_reading_off_the_first_looked_at_pixels_is_not_all_zero(encoding, dtype):
+    for row, column in ((1, 1), (423, 511), (16, 17), (17, 16)):
+        depth = np.zeros((424, 512), dtype)
+        depth[row, column] = 1
+        assert conversions.depth_with_problems(image(depth, encoding))[2] == []
+    assert conversions.depth_with_problems(image(np.zeros((424, 512), dtype),
+                                                 encoding))[2] == ['depth_all_zero']
+
+
 # Property-based: any header, any data.
 
 @st.composite

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from hypothesis import given
+from rclpy.serialization import serialize_message
 
 from kinhand_ros import conversions
 from kinhand_ros.core.joints import JOINT_COUNT, Joint, TrackingState
@@ -92,3 +93,51 @@ def test_every_joint_not_tracked_is_reported():
         joint.tracking_state = TrackingState.NOT_TRACKED
     _, problems = conversions.skeleton_to_body(msg)
     assert problems == ['no_tracked_joint']
+
+
+@FUZZ
+@given(skeletons())
+def test_a_serialized_skeleton_converts_exactly_as_its_message(msg):
+    # The CDR reader's clean-body shortcut must give the very body and problems the full
+    # sanitising path gives the rclpy message.
+    from_cdr = conversions.skeleton_from_cdr(bytes(serialize_message(msg)))
+    assert isinstance(from_cdr, conversions.CdrSkeleton)
+    body, problems = conversions.skeleton_to_body(from_cdr)
+    expected, expected_problems = conversions.skeleton_to_body(msg)
+    assert problems == expected_problems and body.body_id == expected.body_id
+    np.testing.assert_array_equal(body.positions, expected.positions)
+    np.testing.assert_array_equal(body.states, expected.states)
+    assert body.states.dtype == np.uint8 and body.positions.dtype == np.float64
+    assert body.positions.flags.writeable and body.states.flags.writeable
+
+
+def test_a_clean_serialized_skeleton_gets_arrays_of_its_own():
+    from_cdr = conversions.skeleton_from_cdr(bytes(serialize_message(good_skeleton())))
+    body, problems = conversions.skeleton_to_body(from_cdr)
+    assert problems == []
+    assert not np.shares_memory(body.positions, from_cdr.positions)
+    assert not np.shares_memory(body.states, from_cdr.states)
+
+
+def _untracked(msg):
+    for joint in msg.joints:
+        joint.tracking_state = TrackingState.NOT_TRACKED
+
+
+@pytest.mark.parametrize('spoil', [
+    lambda m: setattr(m.joints[Joint.ELBOW_LEFT].position, 'z', 0.0),
+    lambda m: setattr(m.joints[Joint.ELBOW_LEFT].position, 'z', -0.4),
+    lambda m: setattr(m.joints[Joint.HAND_LEFT].position, 'x', float('nan')),
+    lambda m: setattr(m.joints[Joint.HAND_LEFT].position, 'y', float('-inf')),
+    lambda m: setattr(m.joints[Joint.HAND_LEFT].position, 'y', 1e9),
+    lambda m: setattr(m.joints[Joint.HEAD], 'tracking_state', 7),
+    _untracked])
+def test_each_repair_of_a_serialized_skeleton_is_made_as_for_its_message(spoil):
+    msg = good_skeleton()
+    spoil(msg)
+    from_cdr = conversions.skeleton_from_cdr(bytes(serialize_message(msg)))
+    body, problems = conversions.skeleton_to_body(from_cdr)
+    expected, expected_problems = conversions.skeleton_to_body(msg)
+    assert problems == expected_problems != []
+    np.testing.assert_array_equal(body.positions, expected.positions)
+    np.testing.assert_array_equal(body.states, expected.states)
