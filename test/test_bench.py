@@ -16,6 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from kinhand_ros.bench import frames, messages, stats
 from kinhand_ros.bench.__main__ import main
 from kinhand_ros.bench.passthrough import PassThroughNode
+from kinhand_ros.node_io import POINT_TOPICS
 from kinhand_ros.bench.report import markdown, range_rows, rows
 from kinhand_ros.bench.run import BODY_COUNTS, PIXEL_SIZES, QUICK, TRANSPORTS
 from kinhand_ros.bench.share import OVERRIDDEN_TOPICS, override_params, pooled, round_frames
@@ -241,6 +242,25 @@ def test_the_pass_through_publishes_the_raw_hands_and_wrists_of_a_complete_frame
         assert [point.x, point.y, point.z] == pytest.approx(body.positions[joint])
         assert received[topic].header.stamp.sec * 10**9 + received[
             topic].header.stamp.nanosec == frame.stamp_ns
+
+
+def test_the_pass_through_has_no_event_handlers_as_the_corrector_has_none():
+    # Each handler is a waitable in every executor wait: rclpy's defaults would slow the
+    # pass-through alone and flatter the corrector's share.
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = PassThroughNode(context=context)
+        inputs = [s for s in node.subscriptions if s.topic_name.lstrip('/') in (
+            'depth/image_raw', 'depth/camera_info', 'skeleton', 'body_index/image_raw')]
+        outputs = [p for p in node.publishers if p.topic_name.lstrip('/') in (
+            *POINT_TOPICS, 'skeleton_corrected')]
+        assert len(inputs) == 4 and len(outputs) == len(POINT_TOPICS) + 1
+        assert [s.event_handlers for s in inputs] == [[]] * 4
+        assert [p.event_handlers for p in outputs] == [[]] * len(outputs)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
 
 
 def test_the_sim_cameras_render_their_own_size():

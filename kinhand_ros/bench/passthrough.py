@@ -20,6 +20,7 @@ from typing import Any, Optional
 
 import rclpy
 from geometry_msgs.msg import PointStamped
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
@@ -54,17 +55,27 @@ class PassThroughNode(Node):
                                        settings.sync_buffer_frames)
         self.frames_published = 0
         inputs = sensor_qos(settings.input_queue_depth)
-        self.create_subscription(Image, 'depth/image_raw', self._on_depth, inputs, raw=True)
+        # No event handlers, as the corrector's inputs and outputs (node_io): each is one more
+        # waitable in every wait of the executor, and rclpy's defaults would give this node
+        # 20 against the corrector's 2, a handicap the share would credit to the corrector.
+        quiet_input = SubscriptionEventCallbacks(use_default_callbacks=False)
+        quiet_output = PublisherEventCallbacks(use_default_callbacks=False)
+        self.create_subscription(Image, 'depth/image_raw', self._on_depth, inputs, raw=True,
+                                 event_callbacks=quiet_input)
         self.create_subscription(CameraInfo, 'depth/camera_info', self._on_camera_info,
-                                 inputs, raw=True)
+                                 inputs, raw=True, event_callbacks=quiet_input)
         self.create_subscription(Skeleton, 'skeleton', self._on_skeleton,
-                                 sensor_qos(settings.skeleton_queue_depth), raw=True)
+                                 sensor_qos(settings.skeleton_queue_depth), raw=True,
+                                 event_callbacks=quiet_input)
         self._body_index_sub = self.create_subscription(
-            Image, 'body_index/image_raw', self._on_body_index, inputs, raw=True)
+            Image, 'body_index/image_raw', self._on_body_index, inputs, raw=True,
+            event_callbacks=quiet_input)
         outputs = output_qos(settings.output_queue_depth)
-        self._point_pubs = {topic: self.create_publisher(PointStamped, topic, outputs)
+        self._point_pubs = {topic: self.create_publisher(PointStamped, topic, outputs,
+                                                         event_callbacks=quiet_output)
                             for topic in POINT_TOPICS}
-        self._skeleton_pub = self.create_publisher(Skeleton, 'skeleton_corrected', outputs)
+        self._skeleton_pub = self.create_publisher(Skeleton, 'skeleton_corrected', outputs,
+                                                   event_callbacks=quiet_output)
         self.create_timer(SYNC_POLL_PERIOD_S, self._on_poll)
 
     def _on_depth(self, raw: bytes) -> None:
