@@ -244,8 +244,9 @@ def steadied(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     which starts from the last TRACKED wrist. On real depth (UTD-MHAD, subjects 1-4) the
     estimates made from a frozen or passed-on guess and from the followed arm each jump by
     several centimetres a frame; the blend lowers the INFERRED wrist mean (56.6 mm
-    without it, 54.5 mm with it). A wrist taken back from a pull (``pulled_wrist.UNPULLED``, 15 mm off there)
-    is left as it is, as is every wrist without a prediction or a TRACKED elbow.
+    without it, 54.5 mm with it). A wrist taken back from a pull (``pulled_wrist.UNPULLED``,
+    15 mm off there) is left as it is, as is every wrist without a prediction or a TRACKED
+    elbow.
 
     Returns:
         The blend (``KINEMATICS`` where it was the tracker's own value, the reason kept),

@@ -39,9 +39,9 @@ def depth_around(region: BodyRegion, intrinsics: Intrinsics,
     x, y, z = (float(value) for value in point)
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)) or z <= 0:
         return None
-    # ``intrinsics.project`` in Python floats (the same operations in the same order).
-    row = int(round(intrinsics.fy * y / z + intrinsics.cy)) - region.roi.top
-    column = int(round(intrinsics.fx * x / z + intrinsics.cx)) - region.roi.left
+    u, v = intrinsics.pixel_of(x, y, z)
+    row = int(round(v)) - region.roi.top
+    column = int(round(u)) - region.roi.left
     height, width = region.raw_depth.shape
     if not (0 <= row < height and 0 <= column < width):
         return None

@@ -56,7 +56,7 @@ class Intrinsics:
             # without the ufuncs' and ``errstate``'s cost (about 25 us a call).
             x, y, z = points.tolist()
             if z > 0:
-                return np.array((self.fx * x / z + self.cx, self.fy * y / z + self.cy))
+                return np.array(self.pixel_of(x, y, z))
             return np.array((np.nan, np.nan))
         points = np.asarray(points, dtype=np.float64)
         z = points[..., 2]
@@ -64,6 +64,11 @@ class Intrinsics:
             u = np.where(z > 0, self.fx * points[..., 0] / z + self.cx, np.nan)
             v = np.where(z > 0, self.fy * points[..., 1] / z + self.cy, np.nan)
         return np.stack([u, v], axis=-1)
+
+    def pixel_of(self, x: float, y: float, z: float) -> tuple[float, float]:
+        """(u, v) of one point in front of the camera (``z`` > 0), in Python floats: the
+        same double operations in the same order as ``project``."""
+        return self.fx * x / z + self.cx, self.fy * y / z + self.cy
 
     def back_project(self, u: np.ndarray, v: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Back-project pixel coordinates with their depth (metres) to 3D points (..., 3)."""
