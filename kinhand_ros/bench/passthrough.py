@@ -105,16 +105,18 @@ class PassThroughNode(Node):
 
     def _publish(self, frames: list[SyncedFrame]) -> None:
         for synced in frames:
-            if not synced.skeletons or not self.context.ok():
-                continue
-            first_raw, first = synced.skeletons[0]
-            prefix = conversions.cdr_header_of(synced.stamp_ns, first.header.frame_id)
-            for topic, joint in POINT_JOINTS.items():
-                self._point_pubs[topic].publish(
-                    conversions.point_payload(prefix, first.positions[joint]))
-            for raw, _ in synced.skeletons:
-                self._skeleton_pub.publish(raw)
-            self.frames_published += 1
+            if synced.skeletons and self.context.ok():
+                self._publish_frame(synced)
+
+    def _publish_frame(self, synced: SyncedFrame) -> None:
+        _, first = synced.skeletons[0]
+        prefix = conversions.cdr_header_of(synced.stamp_ns, first.header.frame_id)
+        for topic, joint in POINT_JOINTS.items():
+            self._point_pubs[topic].publish(
+                conversions.point_payload(prefix, first.positions[joint]))
+        for raw, _ in synced.skeletons:
+            self._skeleton_pub.publish(raw)
+        self.frames_published += 1
 
 
 def main(args: Optional[list[str]] = None) -> int:

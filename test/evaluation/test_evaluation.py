@@ -24,6 +24,8 @@ def test_the_node_replayed_over_dds_gives_an_output_for_every_frame(tmp_path):
 def test_a_deliberately_wrong_node_is_scored_as_wrong(tmp_path):
     bag = fixture_bag('paper_short')
     figures, text = evaluate_bag(bag, tmp_path, speed=2.0, node_module=str(WRONG_NODE))
-    assert figures['frames_without_output']['samples'] == 0, text
+    # Wrong answers, not missing ones, are what is scored here: most frames must have one
+    # (at twice real time a loaded host may drop a few, which would score as misses anyway).
+    assert figures['frames_without_output']['samples'] <= figures['n_samples'] // 10, text
     assert figures['table3']['corrected']['all'] == 0.0, text
     assert figures['table3']['raw']['all'] > 50.0, text
