@@ -1,12 +1,11 @@
 """Steps 3 and 4 for one arm of one body: the wrist and the hand, and what the arm learns.
 
-``ArmCorrector`` takes one arm of a body region through the swing table and the wrist
-(step 3) and the hand (step 4): the paper's hand search beyond the wrist, or, where the
-tracker lost the hand and the swing table has not shown that it predicts this arm, the arm
-followed from its TRACKED elbow through the depth (``arm_following``): its end is the hand
-in front of the body; beside the body the followed arm places the hidden wrist, and its end
-is the hand only where the paper's search finds none (or another body part). ``ArmState`` is
-what the arm remembers between frames.
+``ArmCorrector`` takes one arm of a body region through the swing table and the wrist (step
+3) and the hand (step 4): the paper's hand search beyond the wrist, or, where the tracker lost
+the hand and the swing table has not shown that it predicts this arm, the arm followed from
+its TRACKED elbow through the depth (``arm_following``): its end is the hand in front of the
+body; beside the body it places the hidden wrist, and its end is the hand only where the
+paper's search finds none (or another body part). ``ArmState`` is what the arm remembers.
 """
 
 from dataclasses import dataclass, replace
@@ -16,7 +15,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from kinhand_ros.core import kinematics
-from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm, wrist_fits_arm
+from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, wrist_fits_arm
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate, norm,
                                         tracker_estimate)
@@ -28,10 +27,13 @@ from kinhand_ros.core.hand_centroid import (ArmHand, HandSegment, find_arm_hand,
 from kinhand_ros.core.hand_cut import (DOUBTED_TABLE_WRIST_M, ArmPoints, HandCut, cut_hand,
                                        cut_reach, near_guess, points_around_arm)
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
-from kinhand_ros.core.inferred_hand import borne_out_guess, cut_wrist, hand_at_tracked_wrist
+from kinhand_ros.core.hand_bend import hand_at_bend
+from kinhand_ros.core.inferred_hand import borne_out_guess, hand_at_tracked_wrist, hand_at_wrist
 from kinhand_ros.core.inferred_wrist import final_wrist
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
+from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
+from kinhand_ros.core.other_arm import follow_without_other, other_forearm
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
                                           table_trusted)
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -90,15 +92,14 @@ class ArmCorrector:
         config = self._config
         positions = skeleton.positions
         shoulder, elbow = positions[chain.shoulder], positions[chain.elbow]
-        upper_frame = None
+        upper_frame = alpha = None
         if usable[chain.shoulder] and usable[chain.elbow]:
-            upper_frame = kinematics.upper_arm_frame(shoulder, elbow, axes)
+            upper_frame, alpha = kinematics.upper_arm(shoulder, elbow, axes)
         if upper_frame is None:
             reason = 'no_elbow' if not usable[chain.elbow] else 'no_shoulder'
             return _ArmWork(state, chain, skeleton, usable, result=ArmResult(
                 chain.side, tracker_estimate(skeleton, chain.wrist, usable, reason),
                 tracker_estimate(skeleton, chain.hand, usable, reason)))
-        alpha = kinematics.upper_arm_angle(shoulder, elbow, axes)
         all_tracked = learn_swing(state, config, chain, skeleton, usable, upper_frame, alpha,
                                   stamp_s)
         forearm_length = state.forearm.length() or config.default_forearm_m
@@ -221,8 +222,9 @@ class ArmCorrector:
         geometry = ArmGeometry(positions[chain.shoulder], elbow, forearm_length, front,
                                other_upper)
         points = points_around_arm(region, intrinsics, elbow, forearm_length)
-        end = follow_arm(points, geometry, state.track.predict(stamp_s),
-                         state.track.gate(stamp_s), config.min_hand_pixels)
+        end = follow_without_other(points, geometry, other_forearm(skeleton, usable, other),
+                                   state.track.predict(stamp_s), state.track.gate(stamp_s),
+                                   config.min_hand_pixels)
         if end is None:
             return None
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
@@ -240,30 +242,30 @@ class ArmCorrector:
                   else self._end_segment_arm(work))
         region, intrinsics, _ = work.view
         wrist = final_wrist(result.wrist, work.skeleton, work.chain, work.usable, work.state,
-                            work.upper_frame, result.hand, region, intrinsics,
-                            work.stamp_s)
-        result = self._hand_at_wrist(
-            work, result if wrist is result.wrist else replace(result, wrist=wrist))
+                            work.upper_frame, result.hand, region, intrinsics, work.stamp_s)
+        cut_along = partial(self._cut_beyond, work)
+        result = end_over_search_behind(hand_at_wrist(
+            work.skeleton, work.usable, work.chain, work.wrist,
+            result if wrist is result.wrist else replace(result, wrist=wrist), cut_along),
+            work.skeleton, work.chain, work.lost_end)
+        result = guess_over_misplaced_search(
+            result, work.wrist, work.skeleton, work.chain, work.usable, region, intrinsics,
+            partial(self._guess_wrist_fits, work, region, intrinsics,
+                    work.state.forearm.length() or self._config.default_forearm_m))
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
-        return result
+        return hand_at_bend(work.state.track, work.skeleton, work.usable, work.chain, result,
+                            work.stamp_s, cut_along)
 
-    def _hand_at_wrist(self, work: '_ArmWork', result: ArmResult) -> ArmResult:
-        """A lost hand beside a TRACKED or trusted corrected wrist: the paper's hand cut there."""
-        chain, positions, config = work.chain, work.skeleton.positions, self._config
-        at = cut_wrist(work.skeleton.states, work.usable, chain, positions, result.wrist,
-                       result.hand.position, work.wrist, result.hand.reason)
-        if at is None:
-            return result
-        region, intrinsics, exclude = work.view
-        elbow, wrist = positions[chain.elbow], at[0]
-        cut = hand_at_tracked_wrist(
+    def _cut_beyond(self, work: '_ArmWork', wrist: np.ndarray,
+                    direction: Optional[np.ndarray] = None) -> Optional[HandCut]:
+        """The paper's hand cut beyond ``wrist`` along ``direction`` (None: the forearm)."""
+        (region, intrinsics, exclude), config = work.view, self._config
+        elbow = work.skeleton.positions[work.chain.elbow]
+        return hand_at_tracked_wrist(
             points_around_arm(region, intrinsics, elbow, norm(wrist - elbow)), elbow, wrist,
             (_CUT_LENGTH_M, TRACKED_CUT_RADIUS_M, _CUT_DEPTH_BAND_M, config.wrist_cut_m,
-             exclude, config.min_hand_pixels))
-        return result if cut is None else replace(
-            result, hand=estimate(cut.position, _DEPTH_CENTROID, at[1]),
-            hand_pixel_count=cut.count)
+             exclude, config.min_hand_pixels), direction)
 
     def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
         """The hand (and a hidden wrist) at the end of the followed arm."""
@@ -356,10 +358,7 @@ class ArmCorrector:
 
 @dataclass
 class _ArmWork:
-    """One arm after step 3 and its hand search: what ``_end_arm`` needs.
-
-    ``result`` is set instead when the arm was settled without a hand search.
-    """
+    """One arm after step 3 and its hand search (``result``: settled without a search)."""
 
     state: ArmState
     chain: ArmChain
@@ -389,12 +388,11 @@ class _ArmWork:
 
 @dataclass(frozen=True)
 class _DepthHand:
-    """The hand cut beyond the followed arm's wrist, and the arm's end; ``hand_usable`` is
-    False for an end beside the body (its wrist is used, its hand only where the paper's
-    search finds none), ``wrist_hidden`` where the tracker's wrist lies behind the body."""
+    """The hand cut beyond the followed arm's wrist, and its end; ``hand_usable``: False beside
+    the body (its hand used only where the search finds none)."""
 
     cut: HandCut
     end: ArmEnd
     points: ArmPoints
     hand_usable: bool = True
-    wrist_hidden: bool = False
+    wrist_hidden: bool = False      # the tracker's wrist lies behind the body

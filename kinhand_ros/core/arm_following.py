@@ -12,6 +12,7 @@ The wrist lies on the arm between the elbow and the hand, at the learned forearm
 """
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Optional
 
@@ -109,13 +110,43 @@ def follow_arm(arm: ArmPoints, geometry: ArmGeometry, prediction: Optional[np.nd
     other, has_other = _other_upper_arm(geometry)
     tracked = prediction is not None
     predicted = _vector(prediction) if tracked else np.zeros(3)
+    floats, flags = _SCRATCH.arrays(arm.count)
     found, hand, count, in_front = _follow(
         arm.points, _vector(geometry.shoulder), _vector(geometry.elbow),
         float(geometry.forearm_m), other, has_other, float(geometry.front_depth_m),
-        int(min_pixels), predicted, tracked, float(gate_m))
+        int(min_pixels), predicted, tracked, float(gate_m), floats, flags)
     if not found:
         return None
     return _end_of(geometry, hand, int(count), bool(in_front), tracked)
+
+
+class _Scratch(threading.local):
+    """The compiled follow's working memory, kept from call to call (one per thread).
+
+    Its arrays take a few hundred KB for a near arm; allocated afresh each call, their
+    pages were faulted in anew each time, which cost more than the passes over them
+    (320x240 at 1.2 m: 80-100 page faults a call).
+    """
+
+    def __init__(self) -> None:
+        self.floats = np.empty(0)
+        self.flags = np.empty(0, np.bool_)
+
+    def arrays(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """(floats, flags) of at least ``_FLOATS_PER_POINT`` and ``_FLAGS_PER_POINT`` times
+        ``count`` elements."""
+        if self.floats.shape[0] < _FLOATS_PER_POINT * count:
+            size = max(count, 2 * self.floats.shape[0] // _FLOATS_PER_POINT)
+            self.floats = np.empty(_FLOATS_PER_POINT * size)
+            self.flags = np.empty(_FLAGS_PER_POINT * size, np.bool_)
+        return self.floats, self.flags
+
+
+# Per point: its coordinates by column, its distance, a copy of a kept one and its distance;
+# whether it is on an upper arm, whether it is kept.
+_FLOATS_PER_POINT = 8
+_FLAGS_PER_POINT = 2
+_SCRATCH = _Scratch()
 
 
 def _vector(values) -> np.ndarray:
@@ -133,8 +164,8 @@ def _other_upper_arm(geometry: ArmGeometry) -> tuple[np.ndarray, bool]:
 # are the same on every machine.
 
 @numba.njit(cache=True, nogil=True)
-def _near_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray, radius_sq: float,
-                  max_fraction: float, near: np.ndarray) -> None:
+def near_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray, radius_sq: float,
+                 max_fraction: float, near: np.ndarray) -> None:
     """``near[i]`` set where point i lies within the radius of the segment, up to
     ``max_fraction`` of it from ``start`` (others left as they are)."""
     sx, sy, sz = end[0] - start[0], end[1] - start[1], end[2] - start[2]
@@ -145,8 +176,8 @@ def _near_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray, radius
         rz = points[index, 2] - start[2]
         fraction = min(max((rx * sx + ry * sy + rz * sz) / length_sq, 0.0), 1.0)
         ox, oy, oz = rx - fraction * sx, ry - fraction * sy, rz - fraction * sz
-        if ox * ox + oy * oy + oz * oz <= radius_sq and fraction < max_fraction:
-            near[index] = True
+        # Without a branch, so that the loop vectorizes.
+        near[index] |= (ox * ox + oy * oy + oz * oz <= radius_sq) & (fraction < max_fraction)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -155,63 +186,82 @@ def _candidates(points: np.ndarray, shoulder: np.ndarray, elbow: np.ndarray,
     """``arm_candidates`` compiled: (keep, distance from the elbow)."""
     count = points.shape[0]
     distance = np.empty(count)
+    keep = np.empty(count, np.bool_)
+    _candidates_into(points, shoulder, elbow, forearm_m, other, has_other, distance,
+                     np.empty(count, np.bool_), keep)
+    return keep, distance
+
+
+@numba.njit(cache=True, nogil=True)
+def _candidates_into(points: np.ndarray, shoulder: np.ndarray, elbow: np.ndarray,
+                     forearm_m: float, other: np.ndarray, has_other: bool,
+                     distance: np.ndarray, upper: np.ndarray, keep: np.ndarray) -> None:
+    """``_candidates`` into ``distance`` and ``keep`` (``upper``: working memory)."""
+    count = points.shape[0]
     reach = forearm_m + _HAND_REACH_M
     for index in range(count):
         dx = points[index, 0] - elbow[0]
         dy = points[index, 1] - elbow[1]
         dz = points[index, 2] - elbow[2]
         distance[index] = math.sqrt(dx * dx + dy * dy + dz * dz)
-    upper = np.zeros(count, np.bool_)
-    _near_segment(points, shoulder, elbow, _UPPER_ARM_RADIUS_SQ, 0.9, upper)
+    upper[:] = False
+    near_segment(points, shoulder, elbow, _UPPER_ARM_RADIUS_SQ, 0.9, upper)
     if has_other:
-        _near_segment(points, other[0], other[1], _UPPER_ARM_RADIUS_SQ, 1.0, upper)
-    keep = np.empty(count, np.bool_)
+        near_segment(points, other[0], other[1], _UPPER_ARM_RADIUS_SQ, 1.0, upper)
     for index in range(count):
-        keep[index] = (distance[index] >= _ELBOW_CLEARANCE_M and distance[index] <= reach
-                       and not upper[index])
-    return keep, distance
+        keep[index] = ((distance[index] >= _ELBOW_CLEARANCE_M) & (distance[index] <= reach)
+                       & (not upper[index]))
 
 
 @numba.njit(cache=True, nogil=True)
 def _follow(points: np.ndarray, shoulder: np.ndarray, elbow: np.ndarray, forearm_m: float,
             other: np.ndarray, has_other: bool, front_depth_m: float, min_pixels: int,
-            prediction: np.ndarray, tracked: bool, gate_m: float):
-    """``follow_arm`` compiled: (found, hand, count, in_front)."""
-    keep, distance = _candidates(points, shoulder, elbow, forearm_m, other, has_other)
+            prediction: np.ndarray, tracked: bool, gate_m: float, floats: np.ndarray,
+            flags: np.ndarray):
+    """``follow_arm`` compiled: (found, hand, count, in_front); ``floats`` and ``flags``
+    are its working memory (``_Scratch.arrays``)."""
+    size = points.shape[0]
+    by_column = _by_column(points, floats[:3 * size])
+    distance, keep = floats[3 * size:4 * size], flags[size:2 * size]
+    _candidates_into(by_column, shoulder, elbow, forearm_m, other, has_other, distance,
+                     flags[:size], keep)
     in_front = False
     if math.isfinite(front_depth_m):
         limit = front_depth_m - _FRONT_MARGIN_M
         front = 0
         for index in range(keep.shape[0]):
-            if keep[index] and points[index, 2] < limit:
+            if keep[index] and by_column[index, 2] < limit:
                 front += 1
         if front >= min_pixels:
             in_front = True
             for index in range(keep.shape[0]):
-                keep[index] = keep[index] and points[index, 2] < limit
+                keep[index] = keep[index] and by_column[index, 2] < limit
     kept = int(keep.sum())
     nothing = (False, np.zeros(3), 0, in_front)
     if kept < min_pixels or kept == 0:
         return nothing
-    chosen = np.empty((kept, 3))
-    reach = np.empty(kept)
+    chosen = floats[4 * size:4 * size + 3 * kept].reshape((kept, 3))
+    reach = floats[7 * size:7 * size + kept]
     filled = 0
     for index in range(keep.shape[0]):
         if keep[index]:
-            chosen[filled] = points[index]
+            chosen[filled, 0] = by_column[index, 0]
+            chosen[filled, 1] = by_column[index, 1]
+            chosen[filled, 2] = by_column[index, 2]
             reach[filled] = distance[index]
             filled += 1
     # The arm's end: its points near the farthest (np.percentile's 90th, linear).
     threshold = quantile_linear(reach, 0.9) - _END_DEPTH_M
-    start = np.zeros(3)
-    ends = 0
+    start_x, start_y, start_z, ends = 0.0, 0.0, 0.0, 0
     for index in range(kept):
         if reach[index] >= threshold:
-            start += chosen[index]
+            start_x += chosen[index, 0]
+            start_y += chosen[index, 1]
+            start_z += chosen[index, 2]
             ends += 1
-    hand, count = _shift(chosen, start / ends)
+    hand, count = _shift(chosen, start_x / ends, start_y / ends, start_z / ends)
     if tracked and _distance(hand, prediction) > gate_m:
-        hand, count = _shift(chosen, prediction.copy())
+        hand, count = _shift(chosen, prediction[0], prediction[1], prediction[2])
         if count == 0 or _distance(hand, prediction) > gate_m:
             return nothing
     if count < min_pixels:
@@ -220,23 +270,36 @@ def _follow(points: np.ndarray, shoulder: np.ndarray, elbow: np.ndarray, forearm
 
 
 @numba.njit(cache=True, nogil=True)
-def _shift(points: np.ndarray, start: np.ndarray):
-    """A few mean-shift steps of a hand-sized ball over ``points``: (centre, count)."""
-    centre, count = start, 0
+def _by_column(points: np.ndarray, memory: np.ndarray) -> np.ndarray:
+    """``points`` (n, 3) copied into ``memory`` (3 n) in Fortran order: each coordinate
+    contiguous, so that the passes over all points vectorize (several times faster than
+    on (x, y, z) rows)."""
+    columns = memory.reshape((3, points.shape[0]))
+    for index in range(points.shape[0]):
+        columns[0, index] = points[index, 0]
+        columns[1, index] = points[index, 1]
+        columns[2, index] = points[index, 2]
+    return columns.T
+
+
+@numba.njit(cache=True, nogil=True)
+def _shift(points: np.ndarray, x: float, y: float, z: float):
+    """A few mean-shift steps of a hand-sized ball from (x, y, z) over ``points``: (centre,
+    count). The sums are scalars added in the points' order, as numpy's were."""
+    count = 0
     for _ in range(_SHIFT_STEPS):
-        total = np.zeros(3)
-        found = 0
+        total_x, total_y, total_z, found = 0.0, 0.0, 0.0, 0
         for index in range(points.shape[0]):
-            dx = points[index, 0] - centre[0]
-            dy = points[index, 1] - centre[1]
-            dz = points[index, 2] - centre[2]
+            dx, dy, dz = points[index, 0] - x, points[index, 1] - y, points[index, 2] - z
             if dx * dx + dy * dy + dz * dz <= _HAND_RADIUS_SQ:
-                total += points[index]
+                total_x += points[index, 0]
+                total_y += points[index, 1]
+                total_z += points[index, 2]
                 found += 1
         if found == 0:
             break
-        centre, count = total / found, found
-    return centre, count
+        x, y, z, count = total_x / found, total_y / found, total_z / found, found
+    return np.array([x, y, z]), count
 
 
 @numba.njit(cache=True, nogil=True)
@@ -274,21 +337,31 @@ def wrist_fits_arm(arm: ArmPoints, elbow: np.ndarray, forearm_m: float,
 
 
 def on_arm(arm: ArmPoints, position: np.ndarray) -> bool:
-    """Whether ``position`` lies on the body's points around the arm (within 4 cm of one)."""
+    """Whether ``position`` lies on the body's points around the arm (within 5 cm of one)."""
     if arm.count == 0:
         return False
     position = np.asarray(position, dtype=np.float64).reshape(3)
-    return _nearest_sq(arm.points, position[0], position[1], position[2]) <= _WRIST_ON_ARM_M ** 2
+    return _any_within(arm.points, position[0], position[1], position[2],
+                       _WRIST_ON_ARM_M ** 2)
+
+
+# The points are tested this many at a time without a branch; the test stops after the
+# block holding the first near one.
+_BLOCK_POINTS = 64
 
 
 @numba.njit(cache=True, nogil=True)
-def _nearest_sq(points: np.ndarray, x: float, y: float, z: float) -> float:
-    """The squared distance from (x, y, z) to the nearest of ``points`` (n, 3)."""
-    nearest = np.inf
-    for index in range(points.shape[0]):
-        dx, dy, dz = points[index, 0] - x, points[index, 1] - y, points[index, 2] - z
-        nearest = min(nearest, dx * dx + dy * dy + dz * dz)
-    return nearest
+def _any_within(points: np.ndarray, x: float, y: float, z: float, limit_sq: float) -> bool:
+    """Whether any of ``points`` (n, 3) lies within ``sqrt(limit_sq)`` of (x, y, z): the
+    nearest one's squared distance at most ``limit_sq``."""
+    for start in range(0, points.shape[0], _BLOCK_POINTS):
+        near = False
+        for index in range(start, min(start + _BLOCK_POINTS, points.shape[0])):
+            dx, dy, dz = points[index, 0] - x, points[index, 1] - y, points[index, 2] - z
+            near |= dx * dx + dy * dy + dz * dz <= limit_sq
+        if near:
+            return True
+    return False
 
 
 def warm_up() -> None:

@@ -12,7 +12,7 @@ from kinhand_ros.core.inferred_wrist import WristMemory
 from kinhand_ros.core.medians import RecentValues
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, norm  # noqa: F401 (re-exported)
 
 HAND_OFFSET_RANGE_M = (0.0, 0.25)
 # A learned tracker offset larger than this (any axis, metres) is not believed.
@@ -111,11 +111,6 @@ def tracker_estimate(skeleton: BodySkeleton, joint: int, usable: np.ndarray,
     return JointEstimate(np.full(3, np.nan), Method.FAILED, reason or 'joint_not_usable')
 
 
-def norm(vector: np.ndarray) -> float:
-    """``np.linalg.norm`` of a 3-vector (the same arithmetic, without its overhead)."""
-    return math.sqrt(float(vector.dot(vector)))
-
-
 def arm_offset_frame(axis: np.ndarray) -> np.ndarray:
     """(3, 3) rows: the arm's direction, across it in the image, and the third axis.
 
@@ -123,7 +118,7 @@ def arm_offset_frame(axis: np.ndarray) -> np.ndarray:
     third completes a right-handed frame; an arm pointing at the camera takes the image's
     y instead of the viewing direction. ``axis`` is a unit vector.
     """
-    x, y, z = (float(value) for value in np.asarray(axis, dtype=np.float64).reshape(3))
+    x, y, z = np.asarray(axis, dtype=np.float64).reshape(3).tolist()
     across = (-y, x, 0.0)                       # the viewing direction (0, 0, 1) x axis
     if across[0] ** 2 + across[1] ** 2 < 1e-6:
         across = (z, 0.0, -x)                   # the image's y (0, 1, 0) x axis

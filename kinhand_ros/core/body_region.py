@@ -26,6 +26,7 @@ _ELBOWS = np.array([chain.elbow for chain in ARMS.values()], dtype=np.int64)
 _SEED_JOINTS = SPINE_JOINTS + (Joint.SHOULDER_LEFT, Joint.SHOULDER_RIGHT,
                                Joint.HIP_LEFT, Joint.HIP_RIGHT)
 _SEED_JOINT_ARRAY = np.array(_SEED_JOINTS, dtype=np.int64)
+_INFERRED = int(TrackingState.INFERRED)
 
 
 @dataclass(frozen=True)
@@ -78,18 +79,20 @@ class BodyRegion:
 
 def usable_joints(skeleton: BodySkeleton) -> np.ndarray:
     """(25,) bool: joints that are tracked or inferred, finite and in front of the camera."""
-    return _usable(np.ascontiguousarray(skeleton.positions, dtype=np.float64),
-                   np.ascontiguousarray(skeleton.states), int(TrackingState.INFERRED))
+    positions = np.ascontiguousarray(skeleton.positions, dtype=np.float64)
+    usable = np.empty(positions.shape[0], np.bool_)
+    _usable_into(positions, np.ascontiguousarray(skeleton.states), _INFERRED, usable)
+    return usable
 
 
 @numba.njit(cache=True, nogil=True)
-def _usable(positions: np.ndarray, states: np.ndarray, inferred: int) -> np.ndarray:
-    usable = np.zeros(positions.shape[0], np.bool_)
+def _usable_into(positions: np.ndarray, states: np.ndarray, inferred: int,
+                 usable: np.ndarray) -> None:
+    """``usable_joints`` into ``usable`` (a returned array costs its boxing, more than this)."""
     for joint in range(positions.shape[0]):
         x, y, z = positions[joint, 0], positions[joint, 1], positions[joint, 2]
         usable[joint] = (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and z > 0.1
                          and states[joint] >= inferred)
-    return usable
 
 
 def body_roi(skeleton: BodySkeleton, intrinsics: Intrinsics, margin_m: float,

@@ -7,6 +7,7 @@ each body's state (arm-swing tables, forearm lengths, swing direction) between f
 
 import copy
 import functools
+import math
 import time
 from dataclasses import dataclass
 from typing import Optional
@@ -15,7 +16,7 @@ import numpy as np
 
 from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body_region,
                               capsules, density, hand_centroid, hand_contact, hand_cut,
-                              kinematics, medians, pulled_wrist, swing_table)
+                              kinematics, medians, other_arm, pulled_wrist, swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
@@ -36,6 +37,7 @@ MAX_REMEMBERED_BODIES = 64
 # Time going back by more than this is a jump; this many jumps in a row are a restart.
 _TIME_JUMP_S = 1.0
 _RESTART_AFTER_JUMPS = 3
+_FAILED = Method.FAILED
 
 
 @dataclass
@@ -59,6 +61,7 @@ def warm_up() -> None:
     hand_cut.warm_up()
     hand_contact.warm_up()
     arm_following.warm_up()
+    other_arm.warm_up()
     swing_table.warm_up()
     kinematics.warm_up()
     medians.warm_up()
@@ -259,14 +262,15 @@ class HandCorrector:
         self._bodies[skeleton.body_id] = body
         while len(self._bodies) > MAX_REMEMBERED_BODIES:
             del self._bodies[next(iter(self._bodies))]
-        if np.isnan(body.last_seen_s) or stamp_s > body.last_seen_s:
+        if math.isnan(body.last_seen_s) or stamp_s > body.last_seen_s:
             body.last_seen_s = stamp_s
         started = time.perf_counter()
         usable = usable_joints(skeleton)
         frame, stride = density.body_frame(frame, skeleton, usable,
                                            config.pixel_density_px_per_m, by_stride)
+        pixel_area = density.pixel_area(stride)
         for arm in body.arms.values():
-            arm.pixel_area = density.pixel_area(stride)
+            arm.pixel_area = pixel_area
         roi = body_roi(skeleton, frame.intrinsics, config.roi_margin_m, config.arm_reach_m,
                        usable)
         if roi is None:
@@ -294,7 +298,7 @@ class HandCorrector:
             arms[side] = result
             for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
                 methods[joint] = estimate.method
-                if estimate.method != Method.FAILED:
+                if estimate.method != _FAILED:
                     positions[joint] = estimate.position
         done = time.perf_counter()
         self._timings['region'] += split_started - started

@@ -126,12 +126,11 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
         box = _ball_box(camera, near, near_radius, depth.shape)
         low_row, high_row = max(low_row, box[0]), min(high_row, box[1])
         low_col, high_col = max(low_col, box[2]), min(high_col, box[3])
-    capacity = max(high_row - low_row, 0) * max(high_col - low_col, 0)
-    points = np.empty((capacity, 3))
-    rows = np.empty(capacity, np.int64)
-    cols = np.empty(capacity, np.int64)
-    count = 0
-    radius_sq, near_sq = radius * radius, near_radius * near_radius
+    # Each row's columns whose rays can meet the ball(s): the arrays hold as many points as
+    # those columns have pixels. Sized by the whole box they took megabytes, mapped afresh
+    # (and page-faulted) on every call in a process that had not freed so large an array.
+    spans = np.empty((max(high_row - low_row, 0), 2), np.int64)
+    capacity = 0
     for row in range(low_row, high_row):
         ray_v = (row + (top - cy)) / fy
         first, last = _silhouette_columns(centre, radius, ray_v, fx, cx - left, low_col,
@@ -139,7 +138,15 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
         if limited:
             first, last = _silhouette_columns(near, near_radius, ray_v, fx, cx - left,
                                               first, max(last, first))
-        for col in range(first, last):
+        spans[row - low_row, 0], spans[row - low_row, 1] = first, last
+        capacity += max(last - first, 0)
+    points = np.empty((capacity, 3))
+    rows = np.empty(capacity, np.int64)
+    cols = np.empty(capacity, np.int64)
+    count = 0
+    radius_sq, near_sq = radius * radius, near_radius * near_radius
+    for row in range(low_row, high_row):
+        for col in range(spans[row - low_row, 0], spans[row - low_row, 1]):
             if not mask[row, col] or not depth[row, col] > 0:
                 continue
             z = np.float64(depth[row, col])
@@ -268,15 +275,15 @@ def _cut_kernel(points: np.ndarray, wrist: np.ndarray, direction: np.ndarray,
     length, radius, band, cut = settings[0], settings[1], settings[2], settings[3]
     seed_radius, min_seed = settings[4], settings[5]
     n = points.shape[0]
-    beyond = np.zeros(n, np.bool_)
+    # The points beyond the wrist (in their order) and how far along the hand each lies.
+    beyond = np.empty(n, np.int64)
     along = np.empty(n)
     seed_depths = np.empty(n)
-    seeded = 0
+    found, seeded = 0, 0
     for index in range(n):
         x, y, z = points[index, 0], points[index, 1], points[index, 2]
         rx, ry, rz = x - wrist[0], y - wrist[1], z - wrist[2]
         a = rx * direction[0] + ry * direction[1] + rz * direction[2]
-        along[index] = a
         if not (cut < a <= length):
             continue
         qx, qy, qz = rx - a * direction[0], ry - a * direction[1], rz - a * direction[2]
@@ -284,7 +291,8 @@ def _cut_kernel(points: np.ndarray, wrist: np.ndarray, direction: np.ndarray,
             continue
         if in_capsules(x, y, z, exclude):
             continue
-        beyond[index] = True
+        beyond[found], along[found] = index, a
+        found += 1
         sx, sy, sz = x - seed[0], y - seed[1], z - seed[2]
         if sx * sx + sy * sy + sz * sz <= seed_radius * seed_radius:
             seed_depths[seeded] = z
@@ -293,18 +301,21 @@ def _cut_kernel(points: np.ndarray, wrist: np.ndarray, direction: np.ndarray,
     if seeded < min_seed:
         return nothing
     hand_depth = np.median(seed_depths[:seeded])
-    total = np.zeros(3)
-    count = 0
-    kept_along = np.empty(n)
-    for index in range(n):
-        if beyond[index] and abs(points[index, 2] - hand_depth) <= band:
-            total += points[index]
-            kept_along[count] = along[index]
+    # Scalar sums in the points' order, as numpy's adds of rows were.
+    total_x, total_y, total_z, count = 0.0, 0.0, 0.0, 0
+    kept_along = np.empty(found)
+    for position in range(found):
+        index = beyond[position]
+        if abs(points[index, 2] - hand_depth) <= band:
+            total_x += points[index, 0]
+            total_y += points[index, 1]
+            total_z += points[index, 2]
+            kept_along[count] = along[position]
             count += 1
     if count == 0:
         return nothing
     extent = np.percentile(kept_along[:count], 95.0)
-    return count, total / count, extent
+    return count, np.array([total_x / count, total_y / count, total_z / count]), extent
 
 
 def warm_up() -> None:

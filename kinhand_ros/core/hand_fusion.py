@@ -56,6 +56,10 @@ TRACKED_CUT_RADIUS_M = 0.08
 _ALONG_FACTOR = 2.0
 # A segment smaller than this share of the learned hand size shows only part of the hand.
 _PARTIAL_HAND = 0.5
+# Enum members as plain constants (a lookup on the class costs more than the arithmetic).
+_PASSED_THROUGH = Method.PASSED_THROUGH
+_DEPTH_REFINED = Method.DEPTH_REFINED
+_DEPTH_CENTROID = Method.DEPTH_CENTROID
 
 
 def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, found: np.ndarray,
@@ -69,18 +73,16 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
     only then), a tracker not shown to be off the hand centre is passed through.
     """
     difference = found - tracked_hand
-    steady = np.zeros(3)
     offset_learned = len(state.tracker_offsets) >= config.forearm_min_samples
-    if offset_learned:
-        steady = state.tracker_offsets.medians()
-    residual = difference - steady
+    steady = state.tracker_offsets.medians() if offset_learned else None
+    # Without a learned offset the residual is the difference (x - 0.0 is x, bit for bit).
+    residual = difference if steady is None else difference - steady
     # A partly hidden hand moves the centroid along the hand, tracker noise moves it any
     # way: along the forearm, the depth must disagree more before it is believed.
-    along = float(residual @ axis)
-    across = residual - along * axis
+    along = float(residual.dot(axis))
     tolerance = config.agree_tolerance_m
-    agrees = bool(abs(along) <= _ALONG_FACTOR * tolerance
-                  and (np.abs(across) <= tolerance).all())
+    agrees = (abs(along) <= _ALONG_FACTOR * tolerance
+              and _within_across(residual, along, axis, tolerance))
     size = count * float(found[2]) ** 2
     learned = len(state.hand_sizes) >= config.forearm_min_samples
     partial = learned and size < _PARTIAL_HAND * state.hand_sizes.median()
@@ -95,17 +97,32 @@ def fuse(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarray, fou
     moved = not far and (offset_learned or not agrees)
     if moved and not state.hand_off_centre and contact() >= _TOUCHING_SHARE:
         # Its segment may hold part of the surface it touches; nor does it teach the offset.
-        return estimate(tracked_hand, Method.PASSED_THROUGH, 'hand_touching')
-    if (np.abs(difference) <= TRACKER_OFFSET_LIMIT_M).all():
+        return estimate(tracked_hand, _PASSED_THROUGH, 'hand_touching')
+    if _within(difference, TRACKER_OFFSET_LIMIT_M):
         state.tracker_offsets.append(difference)
     if agrees and offset_learned:
         # Moved by the steady offset onto the visible surface the centroid measures.
-        return estimate(tracked_hand + steady, Method.DEPTH_REFINED, 'tracker_offset')
+        return estimate(tracked_hand + steady, _DEPTH_REFINED, 'tracker_offset')
     if agrees:
-        return estimate(tracked_hand, Method.PASSED_THROUGH, 'agrees_with_depth')
+        return estimate(tracked_hand, _PASSED_THROUGH, 'agrees_with_depth')
     if far:
-        return estimate(tracked_hand, Method.PASSED_THROUGH, 'depth_implausible')
-    return estimate(found, Method.DEPTH_CENTROID, 'tracker_disagrees')
+        return estimate(tracked_hand, _PASSED_THROUGH, 'depth_implausible')
+    return estimate(found, _DEPTH_CENTROID, 'tracker_disagrees')
+
+
+def _within(vector: np.ndarray, limit: float) -> bool:
+    """``(np.abs(vector) <= limit).all()`` of a 3-vector, in Python floats."""
+    x, y, z = vector.tolist()
+    return abs(x) <= limit and abs(y) <= limit and abs(z) <= limit
+
+
+def _within_across(residual: np.ndarray, along: float, axis: np.ndarray, limit: float) -> bool:
+    """``_within(residual - along * axis, limit)``, in Python floats (numpy's elementwise
+    products and differences, rounded alike)."""
+    x, y, z = residual.tolist()
+    axis_x, axis_y, axis_z = axis.tolist()
+    return (abs(x - along * axis_x) <= limit and abs(y - along * axis_y) <= limit
+            and abs(z - along * axis_z) <= limit)
 
 
 def touches(segment: HandSegment, region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
@@ -132,7 +149,7 @@ def off_centre(state: ArmState, config: CorrectorConfig, tracked_hand: np.ndarra
     _learn_off_centre(state, config)
     if not state.hand_off_centre or norm(gap) > config.max_correction_m:
         return None
-    return estimate(cut.position, Method.DEPTH_CENTROID, 'tracker_off_hand_centre')
+    return estimate(cut.position, _DEPTH_CENTROID, 'tracker_off_hand_centre')
 
 
 def _steady_gap(state: ArmState) -> tuple[float, float]:

@@ -127,8 +127,7 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
     capacity = 0
     for row in range(height):
         for col in range(width):
-            if candidates[row, col] and depth[row, col] > 0:
-                capacity += 1
+            capacity += candidates[row, col] & (depth[row, col] > 0)
     pixel_row = np.empty(capacity, np.int64)
     pixel_col = np.empty(capacity, np.int64)
     pixel_z = np.empty(capacity, np.float64)
@@ -167,8 +166,8 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
             if cut < beyond <= length and not in_capsules(x, y, z, capsules):
                 kept[kept_count] = count
                 kept_count += 1
-                if has_front and front[row, col] and math.hypot(re - wrist_re,
-                                                                im - wrist_im) <= radius:
+                if has_front and front[row, col] and _within(re - wrist_re, im - wrist_im,
+                                                             radius):
                     front_count += 1
                     front_re += re
                     front_im += im
@@ -190,38 +189,41 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
     for index in range(kept_count):
         kept_re[index] = pixel_re[kept[index]]
         kept_im[index] = pixel_im[kept[index]]
-    # The mean shift of every guess; the first to end on the most pixels wins.
-    inside = np.zeros(kept_count, np.bool_)
-    step_inside = np.empty(kept_count, np.bool_)
-    hand = np.zeros(kept_count, np.bool_)
+    # The mean shift of every guess; the first to end on the most pixels wins. Its pixels
+    # are those of its last step that found some: that step's centre and reach are kept,
+    # and the pixels marked once at the end (the same test, the same pixels).
     best_count = 0
     best_re = 0.0
     best_im = 0.0
+    marked_re, marked_im, marked_reach = 0.0, 0.0, 0.0
     for guess in range(guesses):
         centre_re, centre_im = guess_re[guess], guess_im[guess]
         last_count = 0
+        last_re, last_im, last_reach = 0.0, 0.0, 0.0
         for step in range(kernel_steps.size):
             reach = kernel * kernel_steps[step]
             step_count = 0
             sum_re = 0.0
             sum_im = 0.0
             for index in range(kept_count):
-                near = _within(kept_re[index] - centre_re, kept_im[index] - centre_im, reach)
-                step_inside[index] = near
-                if near:
+                if _within(kept_re[index] - centre_re, kept_im[index] - centre_im, reach):
                     step_count += 1
                     sum_re += kept_re[index]
                     sum_im += kept_im[index]
             if step_count == 0:
                 break
-            # This step's pixels are the guess's until a later step finds some.
-            inside[:] = step_inside
             last_count = step_count
+            last_re, last_im, last_reach = centre_re, centre_im, reach
             centre_re, centre_im = sum_re / step_count, sum_im / step_count
         if last_count > best_count:
             best_count = last_count
             best_re, best_im = centre_re, centre_im
-            hand[:] = inside
+            marked_re, marked_im, marked_reach = last_re, last_im, last_reach
+    hand = np.zeros(kept_count, np.bool_)
+    if best_count > 0:
+        for index in range(kept_count):
+            hand[index] = _within(kept_re[index] - marked_re, kept_im[index] - marked_im,
+                                  marked_reach)
     empty_rows = np.empty(0, np.int64)
     if best_count == 0:
         return empty_rows, empty_rows.copy(), np.empty(0, np.float64), 0, np.nan

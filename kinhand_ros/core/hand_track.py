@@ -7,11 +7,14 @@ frozen one (a tracker holding the last position it saw), whatever the hand did.
 """
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
 from kinhand_ros.core.vector3 import all_finite
+
+if TYPE_CHECKING:
+    from kinhand_ros.core.hand_bend import HandBend
 
 # The fastest a hand moves (a punch, a throw), metres per second.
 MAX_HAND_SPEED_MPS = 4.0
@@ -37,12 +40,17 @@ class HandTrack:
         velocity: (3,) its smoothed velocity, metres per second.
         stamp_s: when ``position`` was measured.
         guess: (3,) the tracker's hand joint at the last ``guess_moved`` call, or None.
+        bend: the hand's bend at the wrist at the last all-TRACKED frame
+            (``hand_bend.HandBend``), or None.
+        last_guess: (3,) the tracker's hand joint at the last ``guess_held`` call, or None.
     """
 
     position: Optional[np.ndarray] = None
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     stamp_s: float = float('nan')
     guess: Optional[np.ndarray] = None
+    bend: Optional['HandBend'] = None
+    last_guess: Optional[np.ndarray] = None
 
     def guess_moved(self, guess: np.ndarray) -> bool:
         """Whether the tracker's hand ``guess`` differs from the one it gave last time.
@@ -54,6 +62,14 @@ class HandTrack:
         moved = self.guess is None or not np.array_equal(guess, self.guess)
         self.guess = guess.copy()
         return moved
+
+    def guess_held(self, guess: np.ndarray) -> bool:
+        """Whether the tracker's hand ``guess`` repeats, to the last bit, the one of the last
+        call (made once a frame): a frozen guess (False for the first)."""
+        guess = np.asarray(guess, dtype=np.float64)
+        held = self.last_guess is not None and np.array_equal(guess, self.last_guess)
+        self.last_guess = guess.copy()
+        return held
 
     def predict(self, stamp_s: float) -> Optional[np.ndarray]:
         """Where the hand is expected at ``stamp_s``, or None without a recent track."""
@@ -89,3 +105,5 @@ class HandTrack:
         self.velocity = np.zeros(3)
         self.stamp_s = float('nan')
         self.guess = None
+        self.bend = None
+        self.last_guess = None

@@ -24,6 +24,7 @@ A borne-out guess is also kept where the depth's hand jumped away from the hand'
 """
 
 import math
+from dataclasses import replace
 from typing import Callable, Optional
 
 import numpy as np
@@ -36,7 +37,7 @@ from kinhand_ros.core.hand_fusion import touches
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.occlusion import depth_around
 from kinhand_ros.core.pulled_wrist import UNPULLED
-from kinhand_ros.core.types import Intrinsics, JointEstimate, Method
+from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 
 # The visible surface lies this far in front of the hand joint at most (a hand is 3-5 cm
 # thick) and not behind it by more than the depth noise.
@@ -146,6 +147,32 @@ def cut_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain, positions
     return wrist.position, 'hand_at_corrected_wrist'
 
 
+def hand_at_wrist(skeleton: BodySkeleton, usable: np.ndarray, chain: ArmChain,
+                  search_wrist: np.ndarray, result: ArmResult,
+                  cut_along: Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
+                  ) -> ArmResult:
+    """The arm's result with a lost hand beside a TRACKED or trusted corrected wrist cut there.
+
+    Args:
+        skeleton: the body's skeleton.
+        usable: (25,) which joints are usable.
+        chain: the arm's joints.
+        search_wrist: (3,) the wrist the paper's hand search used.
+        result: the arm's result so far (its wrist is the corrected one).
+        cut_along: the paper's hand cut beyond a wrist along a unit direction (None: along
+            the forearm).
+
+    Returns:
+        ``result``, its hand the cut (``cut_wrist``'s wrist and reason) where there is one.
+    """
+    at = cut_wrist(skeleton.states, usable, chain, skeleton.positions, result.wrist,
+                   result.hand.position, search_wrist, result.hand.reason)
+    cut = None if at is None else cut_along(at[0], None)
+    return result if cut is None else replace(
+        result, hand=estimate(cut.position, Method.DEPTH_CENTROID, at[1]),
+        hand_pixel_count=cut.count)
+
+
 def hand_beside_wrist(wrist: JointEstimate, hand: np.ndarray, elbow: np.ndarray,
                       search_wrist: np.ndarray) -> bool:
     """Whether a hand found around an INFERRED wrist is to be cut at the corrected wrist.
@@ -183,7 +210,8 @@ def hand_beside_wrist(wrist: JointEstimate, hand: np.ndarray, elbow: np.ndarray,
 
 
 def hand_at_tracked_wrist(points: ArmPoints, elbow: np.ndarray, wrist: np.ndarray,
-                          settings: tuple) -> Optional[HandCut]:
+                          settings: tuple, direction: Optional[np.ndarray] = None
+                          ) -> Optional[HandCut]:
     """The hand cut beyond a TRACKED wrist along the forearm, for a hand the tracker lost.
 
     Args:
@@ -192,15 +220,17 @@ def hand_at_tracked_wrist(points: ArmPoints, elbow: np.ndarray, wrist: np.ndarra
         wrist: (3,) the TRACKED wrist.
         settings: ``cut_hand``'s length, radius, depth band, cut, exclusion and minimum
             pixel count, in that order.
+        direction: (3,) the unit direction to cut along instead of the forearm, or None.
 
     Returns:
         The cut, or None (elbow and wrist on top of each other, or too few points).
     """
-    forearm = np.asarray(wrist, np.float64) - np.asarray(elbow, np.float64)
-    length = float(np.sqrt(forearm @ forearm))
-    if not np.isfinite(length) or length < 1e-6:
-        return None
-    direction = forearm / length
+    if direction is None:
+        forearm = np.asarray(wrist, np.float64) - np.asarray(elbow, np.float64)
+        length = float(np.sqrt(forearm @ forearm))
+        if not np.isfinite(length) or length < 1e-6:
+            return None
+        direction = forearm / length
     return cut_hand(points, wrist, direction, wrist + _SEED_BEYOND_WRIST_M * direction,
                     *settings)
 

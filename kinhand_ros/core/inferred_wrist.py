@@ -23,6 +23,7 @@ moves was pulled toward the body instead, and is taken back (``pulled_wrist``). 
 INFERRED wrist is last steadied toward the one put out on the frame before (``steadied``).
 """
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Optional
 
@@ -33,6 +34,7 @@ from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.pulled_wrist import UNPULLED, segment_off_share, unpull
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
+from kinhand_ros.core.vector3 import all_finite, blend, norm
 
 if TYPE_CHECKING:   # arm_state keeps a WristMemory: imported for the type only
     from kinhand_ros.core.arm_state import ArmState
@@ -69,6 +71,9 @@ _TRACKED = int(TrackingState.TRACKED)
 # the simulator's trackers, whose INFERRED guesses stay close, a smaller margin moves good
 # guesses by the elbow's own noise (walk/close, desk_reach/close got worse at 3 cm).
 _MIN_SPREAD_M = 0.05
+# Enum members as plain constants (a lookup on the class costs more than the arithmetic).
+_TRACKER_FALLBACK = Method.TRACKER_FALLBACK
+_KINEMATICS = Method.KINEMATICS
 
 
 def at_forearm(elbow: np.ndarray, wrist: np.ndarray,
@@ -79,7 +84,7 @@ def at_forearm(elbow: np.ndarray, wrist: np.ndarray,
         (3,) the moved wrist, or None when the wrist is on the elbow (no direction) or a
         value is not finite.
     """
-    if not np.isfinite(forearm_length) or forearm_length <= 0.0:
+    if not math.isfinite(forearm_length) or forearm_length <= 0.0:
         return None
     direction = kinematics.unit(np.asarray(wrist, dtype=np.float64) - elbow)
     if direction is None:
@@ -117,7 +122,7 @@ class WristMemory:
                 <= _PREDICTION_AGE_S):
             return None
         predicted = self.previous_wrist + (elbow - self.previous_elbow)
-        return predicted if np.isfinite(predicted).all() else None
+        return predicted if all_finite(predicted) else None
 
     def put_out(self, wrist: np.ndarray, elbow: np.ndarray, stamp_s: float) -> None:
         """Remember the wrist put out on this frame, with its elbow."""
@@ -140,8 +145,8 @@ class WristMemory:
                                         + ((guess - positions[chain.elbow], stamp_s),))
             self.frozen_frames = 0
             return False
-        frozen = (previous is not None and bool(np.isfinite(guess).all())
-                  and float(np.linalg.norm(guess - previous)) < _FROZEN_M)
+        frozen = (previous is not None and all_finite(guess)
+                  and norm(guess - previous) < _FROZEN_M)
         self.frozen_frames = self.frozen_frames + 1 if frozen else 0
         return frozen
 
@@ -158,17 +163,16 @@ def unfreeze(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     unchanged too when that bend, the upper arm or the forearm length is unknown, or the
     elbow is not TRACKED.
     """
-    from_tracker = wrist.method == Method.TRACKER_FALLBACK or wrist.reason == AT_FOREARM
+    from_tracker = wrist.method == _TRACKER_FALLBACK or wrist.reason == AT_FOREARM
     if (not from_tracker or memory.tracked_local is None or upper_frame is None
             or forearm_length is None or skeleton.states[chain.elbow] != _TRACKED):
         return wrist
     bent = kinematics.wrist_from_local(skeleton.positions[chain.elbow], upper_frame,
                                        memory.tracked_local, forearm_length)
-    if bent is None or not np.isfinite(bent).all():
+    if bent is None or not all_finite(bent):
         return wrist
     guess_weight = 0.5 if memory.frozen_frames < _STALE_FROZEN_FRAMES else 0.0
-    return JointEstimate(guess_weight * wrist.position + (1.0 - guess_weight) * bent,
-                         Method.KINEMATICS, FROZEN)
+    return JointEstimate(blend(wrist.position, bent, guess_weight), _KINEMATICS, FROZEN)
 
 
 def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
@@ -184,7 +188,7 @@ def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: A
     ``AT_FOREARM``); every other estimate is returned as it is.
     """
     states = skeleton.states
-    if (wrist.method != Method.TRACKER_FALLBACK or states[chain.wrist] == _TRACKED
+    if (wrist.method != _TRACKER_FALLBACK or states[chain.wrist] == _TRACKED
             or states[chain.elbow] != _TRACKED or not usable[chain.elbow]
             or not usable[chain.wrist]):
         return wrist
@@ -192,12 +196,12 @@ def settle_inferred_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: A
     if length is None or spread is None:
         return wrist
     elbow, guess = skeleton.positions[chain.elbow], skeleton.positions[chain.wrist]
-    if abs(float(np.linalg.norm(guess - elbow)) - length) <= max(spread, _MIN_SPREAD_M):
+    if abs(norm(guess - elbow) - length) <= max(spread, _MIN_SPREAD_M):
         return wrist
     moved = at_forearm(elbow, guess, length)
-    if moved is None or not np.isfinite(moved).all():
+    if moved is None or not all_finite(moved):
         return wrist
-    return JointEstimate(moved, Method.KINEMATICS, AT_FOREARM)
+    return JointEstimate(moved, _KINEMATICS, AT_FOREARM)
 
 
 def frozen_on_depth(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
@@ -218,20 +222,20 @@ def frozen_on_depth(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChai
         ``FROZEN_CARRIED``; the estimate where the elbow is not TRACKED.
     """
     elbow = skeleton.positions[chain.elbow]
-    if skeleton.states[chain.elbow] != _TRACKED or not np.isfinite(wrist.position).all():
+    if skeleton.states[chain.elbow] != _TRACKED or not all_finite(wrist.position):
         return wrist
     candidates = [(wrist.position, None)]
     if memory.tracked_local is not None and upper_frame is not None and forearm_length:
         bent = kinematics.wrist_from_local(elbow, upper_frame, memory.tracked_local,
                                            forearm_length)
-        if bent is not None and np.isfinite(bent).all():
+        if bent is not None and all_finite(bent):
             candidates.append((bent, FROZEN_BEND))
     if predicted is not None:
         candidates.append((predicted, FROZEN_CARRIED))
     shares = [segment_off_share(region, intrinsics, elbow, position)
               for position, _ in candidates]
     position, reason = candidates[int(np.argmin(shares))]
-    return wrist if reason is None else JointEstimate(position.copy(), Method.KINEMATICS,
+    return wrist if reason is None else JointEstimate(position.copy(), _KINEMATICS,
                                                       reason)
 
 
@@ -255,11 +259,10 @@ def steadied(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     if (predicted is None or wrist.reason == UNPULLED
             or skeleton.states[chain.wrist] == _TRACKED
             or skeleton.states[chain.elbow] != _TRACKED
-            or not np.isfinite(wrist.position).all()):
+            or not all_finite(wrist.position)):
         return wrist
-    method = Method.KINEMATICS if wrist.method == Method.TRACKER_FALLBACK else wrist.method
-    return JointEstimate(_STEADY_WEIGHT * wrist.position + (1.0 - _STEADY_WEIGHT) * predicted,
-                         method, wrist.reason)
+    method = _KINEMATICS if wrist.method == _TRACKER_FALLBACK else wrist.method
+    return JointEstimate(blend(wrist.position, predicted, _STEADY_WEIGHT), method, wrist.reason)
 
 
 def extrapolated(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
@@ -287,10 +290,10 @@ def extrapolated(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     velocity = (last - first) / (last_s - first_s)
     reach = _EXTRAPOLATION_S * (1.0 - np.exp(-(stamp_s - last_s) / _EXTRAPOLATION_S))
     direction = kinematics.unit(last + reach * velocity)
-    if direction is None or not np.isfinite(direction).all():
+    if direction is None or not all_finite(direction):
         return wrist
     return JointEstimate(skeleton.positions[chain.elbow] + forearm_length * direction,
-                         Method.KINEMATICS, FROZEN_EXTRAPOLATED)
+                         _KINEMATICS, FROZEN_EXTRAPOLATED)
 
 
 def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
@@ -321,6 +324,6 @@ def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
         wrist = unpull(wrist, skeleton, chain, usable, state.forearm, hand, region,
                        intrinsics, predicted)
     wrist = steadied(wrist, skeleton, chain, predicted)
-    if np.isfinite(wrist.position).all():
+    if all_finite(wrist.position):
         memory.put_out(wrist.position, elbow, stamp_s)
     return wrist

@@ -69,14 +69,16 @@ def paper_upper_arm_angle(shoulder: np.ndarray, elbow: np.ndarray) -> float:
     Zero when the upper arm hangs straight down, positive when it swings toward the camera.
     """
     # Python floats: numpy's elementwise differences, without building the array.
-    return float(np.arctan2(-(float(elbow[2]) - float(shoulder[2])),
-                            float(elbow[1]) - float(shoulder[1])))
+    _, shoulder_y, shoulder_z = shoulder.tolist()
+    _, elbow_y, elbow_z = elbow.tolist()
+    return float(np.arctan2(-(elbow_z - shoulder_z), elbow_y - shoulder_y))
 
 
 def paper_forearm_angle(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> float:
     """Beta of the paper: the forearm's angle relative to the upper arm in the Y-Z plane."""
-    swing = float(np.arctan2(float(wrist[2]) - float(elbow[2]),
-                             float(wrist[1]) - float(elbow[1])))
+    _, elbow_y, elbow_z = elbow.tolist()
+    _, wrist_y, wrist_z = wrist.tolist()
+    swing = float(np.arctan2(wrist_z - elbow_z, wrist_y - elbow_y))
     return swing + paper_upper_arm_angle(shoulder, elbow)
 
 
@@ -93,11 +95,13 @@ def body_axes(positions: np.ndarray) -> np.ndarray:
     Returns:
         (3, 3) orthonormal rows (lateral, down, forward).
     """
-    return _body_axes(np.ascontiguousarray(positions, dtype=np.float64))
+    axes = np.empty((3, 3))
+    _body_axes_into(np.ascontiguousarray(positions, dtype=np.float64), axes)
+    return axes
 
 
 @numba.njit(cache=True, nogil=True)
-def _body_axes(positions: np.ndarray) -> np.ndarray:
+def _body_axes_into(positions: np.ndarray, axes: np.ndarray) -> None:
     found, lateral = vector3.unit(positions[_SHOULDER_LEFT] - positions[_SHOULDER_RIGHT])
     if not found:
         lateral = np.array([1.0, 0.0, 0.0])
@@ -109,11 +113,9 @@ def _body_axes(positions: np.ndarray) -> np.ndarray:
         found, down = vector3.unit(np.array([0.0, 1.0, 0.0]) - lateral[1] * lateral)
         if not found:
             down = np.array([0.0, 0.0, 1.0])
-    axes = np.empty((3, 3))
     axes[0] = lateral
     axes[1] = down
     axes[2] = vector3.cross(down, lateral)
-    return axes
 
 
 def upper_arm_angle(shoulder: np.ndarray, elbow: np.ndarray, axes: np.ndarray) -> float:
@@ -141,27 +143,39 @@ def upper_arm_frame(shoulder: np.ndarray, elbow: np.ndarray,
     Rows: along the upper arm (shoulder to elbow), the body's lateral axis made orthogonal
     to it, and their cross product. None when the upper arm is degenerate.
     """
-    found, frame = _upper_arm_frame(np.asarray(shoulder, dtype=np.float64),
-                                    np.asarray(elbow, dtype=np.float64), axes)
-    return frame if found else None
+    return upper_arm(shoulder, elbow, axes)[0]
+
+
+def upper_arm(shoulder: np.ndarray, elbow: np.ndarray,
+              axes: np.ndarray) -> tuple[Optional[np.ndarray], float]:
+    """``upper_arm_frame`` and ``upper_arm_angle`` of one upper arm, in one compiled call."""
+    frame = np.empty((3, 3))
+    found, forward, down = _upper_arm_into(np.asarray(shoulder, dtype=np.float64),
+                                           np.asarray(elbow, dtype=np.float64), axes, frame)
+    # numpy's arctan2, not libm's: they differ in the last bit.
+    return (frame if found else None), float(np.arctan2(forward, down))
 
 
 @numba.njit(cache=True, nogil=True)
-def _upper_arm_frame(shoulder: np.ndarray, elbow: np.ndarray,
-                     axes: np.ndarray) -> tuple[bool, np.ndarray]:
-    frame = np.empty((3, 3))
+def _upper_arm_into(shoulder: np.ndarray, elbow: np.ndarray, axes: np.ndarray,
+                    frame: np.ndarray) -> tuple[bool, float, float]:
+    """The upper-arm frame into ``frame`` (False: degenerate), and ``_upper_arm_components``.
+
+    Returns no array: numba's boxing of a returned array costs more than the call.
+    """
+    forward, down = _upper_arm_components(shoulder, elbow, axes)
     found, along = vector3.unit(elbow - shoulder)
     if not found:
-        return False, frame
+        return False, forward, down
     found, side = vector3.unit(axes[0] - vector3.dot(axes[0], along) * along)
     if not found:
         found, side = vector3.unit(axes[2] - vector3.dot(axes[2], along) * along)
         if not found:
-            return False, frame
+            return False, forward, down
     frame[0] = along
     frame[1] = side
     frame[2] = vector3.cross(along, side)
-    return True, frame
+    return True, forward, down
 
 
 def forearm_local(frame: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> Optional[np.ndarray]:
@@ -206,10 +220,9 @@ def _wrist_from_local(elbow: np.ndarray, frame: np.ndarray, local: np.ndarray,
 def beta_to_local(shoulder: np.ndarray, elbow: np.ndarray, beta: float,
                   axes: np.ndarray) -> Optional[np.ndarray]:
     """The local forearm direction of the paper's in-plane beta (for a table seeded in-plane)."""
-    frame = upper_arm_frame(shoulder, elbow, axes)
+    frame, alpha = upper_arm(shoulder, elbow, axes)
     if frame is None:
         return None
-    alpha = upper_arm_angle(shoulder, elbow, axes)
     swing = beta - alpha
     direction = np.cos(swing) * axes[1] - np.sin(swing) * axes[2]
     return frame @ direction
@@ -238,8 +251,7 @@ class ForearmLengthEstimator:
 
     def add(self, elbow: np.ndarray, wrist: np.ndarray) -> bool:
         """Add one TRACKED frame; returns False when the sample was rejected."""
-        offset = wrist - elbow
-        length = math.sqrt(float(offset.dot(offset)))
+        length = vector3.norm(wrist - elbow)
         low, high = FOREARM_PLAUSIBLE_M
         if not math.isfinite(length) or not low <= length <= high:
             return False
@@ -301,7 +313,7 @@ def warm_up() -> None:
     positions = np.zeros((25, 3))
     positions[:, 2] = 2.0
     axes = body_axes(positions)
-    upper_arm_frame(positions[0], positions[1] + 0.1, axes)
+    upper_arm(positions[0], positions[1] + 0.1, axes)
     upper_arm_angle(positions[0], positions[1] + 0.1, axes)
     unit(positions[1])
     wrist_from_local(positions[1], axes, positions[2], 0.25)

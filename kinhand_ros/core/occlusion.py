@@ -16,6 +16,7 @@ import numpy as np
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.joints import ArmChain
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
+from kinhand_ros.core.vector3 import norm
 
 # The body's surface must lie this much in front of the guess (a joint lies a few
 # centimetres inside its own visible surface).
@@ -72,8 +73,7 @@ def hidden_guess(skeleton: BodySkeleton, chain: ArmChain,
                  forearm_m: float) -> Optional[JointEstimate]:
     """The tracker's hidden wrist, where it lies at the forearm length (None: it does not)."""
     guess = skeleton.positions[chain.wrist]
-    offset = guess - skeleton.positions[chain.elbow]
-    length = math.sqrt(float(offset.dot(offset)))    # np.linalg.norm's own arithmetic
+    length = norm(guess - skeleton.positions[chain.elbow])
     if not abs(length - forearm_m) <= _LENGTH_TOLERANCE_M:
         return None
     return JointEstimate(guess.copy(), Method.TRACKER_FALLBACK, HIDDEN)

@@ -17,6 +17,7 @@ A frozen guess (``inferred_wrist.WristMemory``) was not pulled, and is left to
 ``inferred_wrist.unfreeze``.
 """
 
+import math
 from typing import Optional
 
 import numba
@@ -26,6 +27,7 @@ from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.joints import ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.kinematics import ForearmLengthEstimator
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
+from kinhand_ros.core.vector3 import all_finite, norm
 
 UNPULLED = 'tracker_wrist_unpulled'
 # Shares of the elbow-to-wrist segment sampled (the part near the elbow is the upper arm's
@@ -60,6 +62,8 @@ _NO_DEPTH_HAND = frozenset((Method.TRACKER_FALLBACK, Method.KINEMATICS))
 _TABLE_REASONS = frozenset(('', 'other_swing_half'))
 _HIPS = {Side.LEFT: Joint.HIP_LEFT, Side.RIGHT: Joint.HIP_RIGHT}
 _TRACKED = int(TrackingState.TRACKED)
+# Enum members as plain constants (a lookup on the class costs more than the arithmetic).
+_KINEMATICS = Method.KINEMATICS
 
 
 def beyond_on_sphere(anchor: np.ndarray, guess: np.ndarray, centre: np.ndarray,
@@ -73,16 +77,16 @@ def beyond_on_sphere(anchor: np.ndarray, guess: np.ndarray, centre: np.ndarray,
         guess is on the anchor.
     """
     offset = np.asarray(guess, dtype=np.float64) - anchor
-    reach = float(np.linalg.norm(offset))
-    if not np.isfinite(reach) or reach < 1e-6 or not radius > 0.0:
+    reach = norm(offset)
+    if not math.isfinite(reach) or reach < 1e-6 or not radius > 0.0:
         return None
     direction = offset / reach
     from_centre = anchor - centre
-    half_b = float(from_centre @ direction)
-    discriminant = half_b * half_b - (float(from_centre @ from_centre) - radius * radius)
+    half_b = float(from_centre.dot(direction))
+    discriminant = half_b * half_b - (float(from_centre.dot(from_centre)) - radius * radius)
     if discriminant < 0.0:
         return None
-    root = np.sqrt(discriminant)
+    root = math.sqrt(discriminant)
     beyond = [t for t in (-half_b - root, -half_b + root) if t >= _BEFORE_GUESS * reach]
     return anchor + min(beyond) * direction if beyond else None
 
@@ -168,8 +172,9 @@ def anchors(skeleton: BodySkeleton, chain: ArmChain, usable: np.ndarray) -> list
     if usable[Joint.SPINE_BASE] and usable[Joint.SPINE_MID]:
         base, mid = positions[Joint.SPINE_BASE], positions[Joint.SPINE_MID]
         axis = mid - base
-        share = float(np.clip((positions[chain.wrist] - base) @ axis
-                              / max(float(axis @ axis), 1e-12), 0.0, 1.0))
+        # np.clip's answer (NaN and -0.0 included) in Python floats.
+        share = min(max(float((positions[chain.wrist] - base).dot(axis))
+                        / max(float(axis.dot(axis)), 1e-12), 0.0), 1.0)
         found.append(base + share * axis)
     return found
 
@@ -202,8 +207,8 @@ def unpull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     best, best_score = None, np.inf
     for rank, anchor in enumerate(anchors(skeleton, chain, usable)):
         candidate = beyond_on_sphere(anchor, guess, elbow, length)
-        if candidate is None or (float(np.linalg.norm(candidate - guess))
-                                 > _MAX_TAKE_BACK * float(np.linalg.norm(guess - anchor))):
+        if candidate is None or (norm(candidate - guess)
+                                 > _MAX_TAKE_BACK * norm(guess - anchor)):
             continue
         score = (segment_off_share(region, intrinsics, elbow, candidate)
                  + rank * _ORDER_HANDICAP + _jump(candidate, predicted))
@@ -215,14 +220,14 @@ def unpull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
             + 2 * _ORDER_HANDICAP + _jump(wrist.position, predicted))
     if kept < best_score:
         return wrist
-    return JointEstimate(best, Method.KINEMATICS, UNPULLED)
+    return JointEstimate(best, _KINEMATICS, UNPULLED)
 
 
 def _jump(wrist: np.ndarray, predicted: Optional[np.ndarray]) -> float:
     """The handicap of a wrist ``wrist`` away from the predicted one (0 without one)."""
     if predicted is None:
         return 0.0
-    return _JUMP_HANDICAP_PER_M * float(np.linalg.norm(wrist - predicted))
+    return _JUMP_HANDICAP_PER_M * norm(wrist - predicted)
 
 
 def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
@@ -242,15 +247,14 @@ def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     if (states[chain.wrist] == _TRACKED or states[chain.elbow] != _TRACKED
             or not usable[chain.elbow] or not usable[chain.wrist] or not usable[chain.hand]
             or forearm.trusted_length() is None
-            or (wrist.method == Method.KINEMATICS and wrist.reason in _TABLE_REASONS)
-            or not np.isfinite(wrist.position).all()
-            or not np.isfinite(hand.position).all()):
+            or (wrist.method == _KINEMATICS and wrist.reason in _TABLE_REASONS)
+            or not all_finite(wrist.position)
+            or not all_finite(hand.position)):
         return False
-    inside = forearm.length() - float(np.linalg.norm(positions[chain.wrist]
-                                                     - positions[chain.elbow]))
+    inside = forearm.length() - norm(positions[chain.wrist] - positions[chain.elbow])
     if inside < _MIN_INSIDE_M:
         return False
     if hand.method in _NO_DEPTH_HAND:
         return True
-    gap = float(np.linalg.norm(positions[chain.hand] - hand.position))
+    gap = norm(positions[chain.hand] - hand.position)
     return gap > (_ON_ARM_HAND_GAP_M if wrist.reason == _ON_ARM else _HAND_GAP_M)

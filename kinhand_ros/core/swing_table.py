@@ -18,7 +18,7 @@ from typing import Optional
 import numba
 import numpy as np
 
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, blend, norm
 
 
 # Expiry is checked again this long before the oldest entry could reach max_age_s, so a
@@ -131,10 +131,11 @@ class SwingTable:
         self._alpha[half_index, bin_index] = old_alpha + rate * (alpha - old_alpha)
         old_beta = float(self._beta[half_index, bin_index])
         self._beta[half_index, bin_index] = old_beta + rate * (beta - old_beta)
-        previous = self._local[half_index, bin_index]
-        mixed = previous + rate * (local - previous)
-        self._local[half_index, bin_index] = mixed / max(math.sqrt(float(mixed.dot(mixed))),
-                                                         1e-9)
+        old_x, old_y, old_z = self._local[half_index, bin_index].tolist()
+        x, y, z = local.tolist()
+        x, y, z = old_x + rate * (x - old_x), old_y + rate * (y - old_y), old_z + rate * (z - old_z)
+        length = max(norm(np.array((x, y, z))), 1e-9)
+        self._local[half_index, bin_index] = (x / length, y / length, z / length)
         if count == 1:
             self._size = None
         self._count[half_index, bin_index] = count
@@ -196,11 +197,11 @@ class SwingTable:
             if gap <= self.max_gap:
                 weight = (alpha - low_alpha) / max(gap, 1e-12)
                 beta = (1 - weight) * float(betas[low]) + weight * float(betas[high])
-                local = (1 - weight) * locals_[low] + weight * locals_[high]
-                # np.linalg.norm's own arithmetic (the square root of numpy's dot).
-                norm = math.sqrt(float(local.dot(local)))
-                if norm > 1e-6:
-                    return SwingEntry(beta, local / norm, half, True)
+                # (1 - weight) * low + weight * high: a sum of two products, either order.
+                local = blend(locals_[high], locals_[low], weight)
+                length = norm(local)
+                if length > 1e-6:
+                    return SwingEntry(beta, local / length, half, True)
         nearest = None
         distance = math.inf
         for index in (low, high):
@@ -240,14 +241,14 @@ class SwingTable:
                 continue
             if not (np.isfinite(alpha) and np.isfinite(beta) and np.all(np.isfinite(local))):
                 continue
-            norm = np.linalg.norm(local)
-            if norm < 1e-6:
+            length = norm(local)
+            if length < 1e-6:
                 continue
             index = (int(half), self._bin(alpha))
             self._count[index] = count
             self._alpha[index] = alpha
             self._beta[index] = beta
-            self._local[index] = local / norm
+            self._local[index] = local / length
             self._stamp[index] = np.nan
             self._restored = True
             self._size = None

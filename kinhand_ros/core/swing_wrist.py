@@ -28,6 +28,10 @@ _TABLE_TRUST_M = 0.06
 # A swing-table bin is tested only against TRACKED frames at least this long after it learnt.
 _TABLE_TEST_AGE_S = 0.3
 _TRACKED = int(TrackingState.TRACKED)
+# Enum members as plain constants (a lookup on the class costs more than the arithmetic).
+_PASSED_THROUGH = Method.PASSED_THROUGH
+_TRACKER_FALLBACK = Method.TRACKER_FALLBACK
+_KINEMATICS = Method.KINEMATICS
 
 
 def learn_swing(state: ArmState, config: CorrectorConfig, chain: ArmChain,
@@ -74,19 +78,19 @@ def choose_wrist(state: ArmState, config: CorrectorConfig, chain: ArmChain,
             consistent = (abs(norm(tracked - elbow) - forearm_length)
                           <= config.wrist_tolerance_m)
             reason = '' if consistent else 'forearm_length_off'
-            return tracked.copy(), Method.PASSED_THROUGH, reason
+            return tracked.copy(), _PASSED_THROUGH, reason
         if not table_trusted(state, config):
-            return tracked.copy(), Method.TRACKER_FALLBACK, 'swing_table_unproven'
+            return tracked.copy(), _TRACKER_FALLBACK, 'swing_table_unproven'
     entry = state.table.lookup(alpha, state.half, stamp_s)
     if entry is not None:
         wrist = kinematics.wrist_from_local(elbow, upper_frame, entry.local, forearm_length)
         if wrist is not None:
             reason = '' if entry.half == state.half else 'other_swing_half'
-            return wrist, Method.KINEMATICS, reason
+            return wrist, _KINEMATICS, reason
     direction = kinematics.unit(tracked - elbow) if usable[chain.wrist] else None
     if direction is not None:
-        return elbow + forearm_length * direction, Method.KINEMATICS, 'no_swing_entry'
-    return (elbow + forearm_length * upper_frame[0], Method.KINEMATICS,
+        return elbow + forearm_length * direction, _KINEMATICS, 'no_swing_entry'
+    return (elbow + forearm_length * upper_frame[0], _KINEMATICS,
             'no_swing_entry_straight_arm')
 
 

@@ -27,6 +27,22 @@ def all_finite(values: np.ndarray) -> bool:
     return bool(np.isfinite(values).all())
 
 
+def norm(vector: np.ndarray) -> float:
+    """``np.linalg.norm`` of a float64 vector (the same arithmetic, the square root of numpy's
+    dot, without its overhead)."""
+    return math.sqrt(float(vector.dot(vector)))
+
+
+def blend(first: np.ndarray, second: np.ndarray, weight: float) -> np.ndarray:
+    """``weight * first + (1.0 - weight) * second`` of two 3-vectors, in Python floats
+    (numpy's elementwise products and sum, rounded alike, without three ufunc calls)."""
+    rest = 1.0 - weight
+    x, y, z = first.tolist()
+    other_x, other_y, other_z = second.tolist()
+    return np.array((weight * x + rest * other_x, weight * y + rest * other_y,
+                     weight * z + rest * other_z))
+
+
 @intrinsic
 def fma(typing_context, first, second, third):
     """first * second + third rounded once (LLVM's fma: the hardware's, or libm's)."""

@@ -222,3 +222,22 @@ def test_follow_arm_gives_what_the_numpy_code_gave(front_m):
                 if end is not None:
                     np.testing.assert_allclose(end.hand, expected[0], rtol=0, atol=1e-12)
                     assert (end.count, end.in_front) == expected[1:]
+
+
+def test_follow_arm_does_not_depend_on_what_it_followed_before(arm):
+    # The compiled step's working memory is kept from call to call: an arm followed after a
+    # larger one (memory holding its points) or a smaller one ends where it ends alone.
+    first = follow_arm(arm, _geometry(), None, 0.1, MIN_PIXELS)
+    depth = render((plane(TORSO_DEPTH_M), bar(SHOULDER, ELBOW, 0.04), bar(ELBOW, WRIST, 0.03),
+                    disc(HAND, HAND_RADIUS_M)))
+    torso = arm_points(depth, depth > 0, (0, 0), KINECT, ELBOW, BALL_M + 0.2)
+    few = ArmPoints(arm.points[::7], arm.rows[::7], arm.cols[::7], arm.metres_per_pixel)
+    alone = follow_arm(few, _geometry(), None, 0.1, 5)
+    assert torso.count > arm.count > few.count
+    for before in (torso, few, arm):
+        follow_arm(before, _geometry(), None, 0.1, MIN_PIXELS)
+        again = follow_arm(arm, _geometry(), None, 0.1, MIN_PIXELS)
+        np.testing.assert_array_equal(again.hand, first.hand)
+        assert again.count == first.count
+        after = follow_arm(few, _geometry(), None, 0.1, 5)
+        np.testing.assert_array_equal(after.hand, alone.hand)

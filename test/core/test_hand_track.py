@@ -104,3 +104,13 @@ def test_a_guess_repeated_to_the_last_bit_has_not_moved():
     assert track.guess_moved(guess + [1e-6, 0.0, 0.0])
     track.reset()
     assert track.guess_moved(guess + [1e-6, 0.0, 0.0])
+
+
+def test_a_guess_repeated_to_the_last_bit_is_held():
+    track = HandTrack()
+    assert not track.guess_held(START)          # the first guess seen
+    assert track.guess_held(START.copy())
+    assert not track.guess_held(START + 1e-9)   # a live joint's noise
+    assert track.guess_held(START + 1e-9)
+    track.reset()
+    assert not track.guess_held(START + 1e-9)

@@ -186,8 +186,15 @@ def test_the_compiled_axes_frame_and_angle_equal_their_numpy_versions():
         if frame is not None:
             np.testing.assert_allclose(frame, want, rtol=0, atol=1e-14)
         upper = elbow - shoulder
-        assert abs(kinematics.upper_arm_angle(shoulder, elbow, axes) - float(np.arctan2(
+        alpha = kinematics.upper_arm_angle(shoulder, elbow, axes)
+        assert abs(alpha - float(np.arctan2(
             np.dot(upper, axes[2]), np.dot(upper, axes[1])))) <= 1e-14
+        # The one-call frame and angle are the two calls' own, bit for bit.
+        both_frame, both_alpha = kinematics.upper_arm(shoulder, elbow, axes)
+        assert both_alpha == alpha
+        assert (both_frame is None) == (frame is None)
+        if frame is not None:
+            assert both_frame.tobytes() == frame.tobytes()
 
 
 def test_forearm_spread_is_the_scatter_of_the_tracked_lengths():

@@ -112,6 +112,19 @@ def test_the_anchors_are_the_hip_and_the_nearest_point_of_the_lower_spine():
     assert len(anchors(skeleton, ARM, no_hip)) == 1
 
 
+def test_the_spine_anchor_is_clipped_to_the_segment_as_np_clip_clips():
+    skeleton = body(pulled(0.3), pulled(0.3))
+    base, mid = skeleton.positions[Joint.SPINE_BASE], skeleton.positions[Joint.SPINE_MID]
+    axis = mid - base
+    for wrist_y in (-1.0, 0.0, 0.2, 0.3, 5.0):
+        positions = skeleton.positions.copy()
+        positions[ARM.wrist] = (0.1, wrist_y, 2.0)
+        moved = BodySkeleton(skeleton.body_id, positions, skeleton.states)
+        share = float(np.clip((positions[ARM.wrist] - base) @ axis / max(float(axis @ axis),
+                                                                          1e-12), 0.0, 1.0))
+        assert anchors(moved, ARM, usable())[1].tobytes() == (base + share * axis).tobytes()
+
+
 def found(hand, method=Method.DEPTH_CENTROID):
     """A corrected hand found in the depth (or, with ``method``, not)."""
     return JointEstimate(np.array(hand, dtype=np.float64), method, '')

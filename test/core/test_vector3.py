@@ -49,3 +49,16 @@ def test_all_finite_is_numpys_isfinite_all():
                    np.array([np.inf, 0.0, 0.0]), np.array([0.0, 0.0, -np.inf]),
                    np.zeros((2, 3)), np.array([[0.0, np.nan, 0.0]]), np.zeros(4)):
         assert vector3.all_finite(values) == bool(np.isfinite(values).all())
+
+
+def test_norm_and_blend_are_numpys_bit_for_bit():
+    rng = np.random.default_rng(3)
+    for trial in range(2000):
+        first, second = rng.normal(size=3), rng.normal(size=3) * 10.0 ** rng.integers(-3, 3)
+        weight = float(rng.uniform()) if trial % 5 else (0.0, 1.0, 0.5, 0.8, 0.2)[trial // 5 % 5]
+        assert vector3.norm(first) == float(np.linalg.norm(first))
+        blended = vector3.blend(first, second, weight)
+        assert blended.tobytes() == (weight * first + (1.0 - weight) * second).tobytes()
+        # The products may be summed in either order (swing_table's interpolation).
+        assert blended.tobytes() == ((1 - weight) * second + weight * first).tobytes()
+    assert np.isnan(vector3.norm(np.array([np.nan, 0.0, 0.0])))

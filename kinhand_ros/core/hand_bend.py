@@ -1,0 +1,146 @@
+"""The hand's bend at the wrist, carried from the last TRACKED frame to a lost hand.
+
+The paper's hand is cut beyond the wrist along the hand's own direction (wrist toward the
+hand joint), and on real depth that direction lies a median 37 degrees off the forearm.
+Where the tracker loses the hand its hand joint says nothing of that direction (it froze or
+drifted), but a hand does not bend at the wrist as fast as the arm moves: the hand's
+direction at the last frame whose elbow, wrist and hand were all TRACKED, turned with the
+forearm (the smallest rotation taking that frame's forearm onto this one's), is carried for
+a short while (the hand track's ``MAX_TRACK_AGE_S``).
+
+It places the hand where a frozen guess seemed borne out by the depth
+(``tracker_hand_agrees``, ``inferred_hand``): a guess frozen where the hand was last seen
+agrees with the paper's search that started from it, so their agreement proves nothing.
+Real depth, subjects 1-4: 44 such INFERRED hands, 20 right against 41 cut along the carried
+bend (the forearm: 22); the matrix has none that changes. The paper's search's own hands
+(reason '') are left to it: cut along the carried bend, 87 more of 337 real ones are right
+and 35 fewer, but the matrix's desk cells lose up to 93 (their hand is the visible centre,
+8-12 cm beyond the wrist), even where the guess is frozen (desk_reach/freeze -21).
+"""
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable, Optional
+
+import numpy as np
+
+from kinhand_ros.core.hand_cut import HandCut
+from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
+from kinhand_ros.core.joints import ArmChain, TrackingState
+from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.vector3 import norm
+
+# Directions shorter than these (joints on top of each other) are unknown.
+_MIN_HAND_M = 0.01
+_MIN_FOREARM_M = 0.05
+_TRACKED = int(TrackingState.TRACKED)
+# The reason of the hands cut along the carried bend, and of the hands they replace.
+BENT_REASON = 'hand_at_carried_bend'
+_AGREED_REASON = 'tracker_hand_agrees'
+
+
+@dataclass(frozen=True)
+class HandBend:
+    """The hand's and the forearm's unit directions at one TRACKED frame.
+
+    Attributes:
+        hand: (3,) unit direction from the wrist toward the hand joint.
+        forearm: (3,) unit direction from the elbow toward the wrist.
+        stamp_s: when they were seen.
+    """
+
+    hand: np.ndarray
+    forearm: np.ndarray
+    stamp_s: float
+
+
+def bend_of(elbow: np.ndarray, wrist: np.ndarray, hand: np.ndarray,
+            stamp_s: float) -> Optional[HandBend]:
+    """The bend of TRACKED joints (None where the forearm or the hand is too short)."""
+    forearm = _unit(np.asarray(wrist, np.float64) - np.asarray(elbow, np.float64),
+                    _MIN_FOREARM_M)
+    direction = _unit(np.asarray(hand, np.float64) - np.asarray(wrist, np.float64), _MIN_HAND_M)
+    if forearm is None or direction is None:
+        return None
+    return HandBend(direction, forearm, float(stamp_s))
+
+
+def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
+                 chain: ArmChain, result: ArmResult, stamp_s: float,
+                 cut_along: Callable[[np.ndarray, np.ndarray], Optional[HandCut]]
+                 ) -> ArmResult:
+    """Keep an all-TRACKED arm's bend; cut a frozen guess's agreed hand along the carried one.
+
+    Args:
+        track: the hand's track (its bend, and the tracker's last hand guess).
+        skeleton: the body's skeleton.
+        usable: (25,) which joints are usable.
+        chain: the arm's joints.
+        result: the arm's result so far (its wrist is the corrected one).
+        stamp_s: this frame's time.
+        cut_along: the paper's hand cut beyond a wrist along a unit direction.
+
+    Returns:
+        ``result``, its hand replaced (reason ``BENT_REASON``) where it was a frozen guess's
+        agreed hand, a bend at most ``MAX_TRACK_AGE_S`` old is known and the cut finds a hand.
+    """
+    positions = skeleton.positions
+    elbow = positions[chain.elbow]
+    if all(skeleton.states[j] == _TRACKED and usable[j]
+           for j in (chain.elbow, chain.wrist, chain.hand)):
+        track.bend = bend_of(elbow, positions[chain.wrist], positions[chain.hand],
+                             stamp_s) or track.bend
+    bend, wrist = track.bend, result.wrist.position
+    frozen = track.guess_held(positions[chain.hand])
+    if (result.hand.reason != _AGREED_REASON or not frozen or bend is None
+            or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
+            or not np.all(np.isfinite(wrist))):
+        return result
+    direction = carried_direction(bend, elbow, wrist)
+    cut = None if direction is None else cut_along(wrist, direction)
+    if cut is None:
+        return result
+    return replace(result, hand=JointEstimate(cut.position, Method.DEPTH_CENTROID, BENT_REASON),
+                   hand_pixel_count=cut.count)
+
+
+def carried_direction(bend: HandBend, elbow: np.ndarray, wrist: np.ndarray
+                      ) -> Optional[np.ndarray]:
+    """The hand's direction now: ``bend.hand`` turned as the forearm turned since.
+
+    Args:
+        bend: the last TRACKED frame's bend.
+        elbow: (3,) the elbow now.
+        wrist: (3,) the (corrected) wrist now.
+
+    Returns:
+        (3,) unit direction, or None where the forearm now is too short.
+    """
+    forearm = _unit(np.asarray(wrist, np.float64) - np.asarray(elbow, np.float64),
+                    _MIN_FOREARM_M)
+    if forearm is None:
+        return None
+    return _turned(bend.hand, bend.forearm, forearm)
+
+
+def _turned(vector: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """``vector`` under the smallest rotation that takes unit ``start`` onto unit ``end``
+    (Rodrigues' formula)."""
+    axis = np.cross(start, end)
+    sine = norm(axis)
+    cosine = float(start @ end)
+    if sine < 1e-9:
+        return vector.copy() if cosine > 0 else -vector
+    axis = axis / sine
+    angle = math.atan2(sine, cosine)
+    turned = (vector * math.cos(angle) + np.cross(axis, vector) * math.sin(angle)
+              + axis * float(axis @ vector) * (1.0 - math.cos(angle)))
+    return turned / norm(turned)
+
+
+def _unit(vector: np.ndarray, shortest: float) -> Optional[np.ndarray]:
+    length = norm(vector)
+    if not math.isfinite(length) or length < shortest:
+        return None
+    return vector / length
+
