@@ -243,7 +243,7 @@ class ArmCorrector:
         region, intrinsics, _ = work.view
         wrist = final_wrist(result.wrist, work.skeleton, work.chain, work.usable, work.state,
                             work.upper_frame, result.hand, region, intrinsics, work.stamp_s)
-        cut_along = partial(self._cut_beyond, work)
+        cut_along = partial(self.cut_at, work.skeleton, work.chain, *work.view)
         result = end_over_search_behind(hand_at_wrist(
             work.skeleton, work.usable, work.chain, work.wrist,
             result if wrist is result.wrist else replace(result, wrist=wrist), cut_along),
@@ -257,11 +257,12 @@ class ArmCorrector:
         return hand_at_bend(work.state.track, work.skeleton, work.usable, work.chain, result,
                             work.stamp_s, cut_along)
 
-    def _cut_beyond(self, work: '_ArmWork', wrist: np.ndarray,
-                    direction: Optional[np.ndarray] = None) -> Optional[HandCut]:
-        """The paper's hand cut beyond ``wrist`` along ``direction`` (None: the forearm)."""
-        (region, intrinsics, exclude), config = work.view, self._config
-        elbow = work.skeleton.positions[work.chain.elbow]
+    def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
+               intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,
+               direction: Optional[np.ndarray] = None) -> Optional[HandCut]:
+        """The paper's hand cut of an arm beyond ``wrist`` along ``direction`` (None: the
+        forearm), outside the body parts ``exclude``."""
+        config, elbow = self._config, skeleton.positions[chain.elbow]
         return hand_at_tracked_wrist(
             points_around_arm(region, intrinsics, elbow, norm(wrist - elbow)), elbow, wrist,
             (_CUT_LENGTH_M, TRACKED_CUT_RADIUS_M, _CUT_DEPTH_BAND_M, config.wrist_cut_m,

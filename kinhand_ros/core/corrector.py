@@ -15,8 +15,9 @@ from typing import Optional
 import numpy as np
 
 from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body_region,
-                              capsules, density, hand_centroid, hand_contact, hand_cut,
-                              kinematics, medians, other_arm, pulled_wrist, swing_table)
+                              capsules, density, hand_assignment, hand_centroid, hand_contact,
+                              hand_cut, kinematics, medians, other_arm, pulled_wrist,
+                              swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
@@ -293,9 +294,14 @@ class HandCorrector:
         methods = np.zeros(JOINT_COUNT, dtype=np.uint8)      # PASSED_THROUGH
         arms = {}
         for side, chain in ARMS.items():
-            result = self._arm.process(body.arms[side], chain, skeleton, usable, axes, region,
-                                       split, frame.intrinsics, stamp_s, thighs)
-            arms[side] = result
+            arms[side] = self._arm.process(body.arms[side], chain, skeleton, usable, axes,
+                                           region, split, frame.intrinsics, stamp_s, thighs)
+        taken = hand_assignment.taken_hand(arms, skeleton.states)
+        if taken is not None:
+            arms[taken] = hand_assignment.reassigned(arms, taken, functools.partial(
+                self._arm.cut_at, skeleton, ARMS[taken], region, frame.intrinsics), thighs)
+        for side, chain in ARMS.items():
+            result = arms[side]
             for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
                 methods[joint] = estimate.method
                 if estimate.method != _FAILED:

@@ -1,0 +1,93 @@
+"""Tests of kinhand_ros.core.hand_assignment: a lost hand on the other arm's hand is cut again."""
+
+import numpy as np
+
+from kinhand_ros.core.capsules import Capsule, capsule_table, in_capsules
+from kinhand_ros.core.hand_assignment import (OWNER_HAND_RADIUS_M, TAKEN_REASON, reassigned,
+                                              taken_hand, without_hand)
+from kinhand_ros.core.hand_cut import HandCut
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
+from kinhand_ros.core.types import ArmResult, JointEstimate, Method
+
+# Clap: the right hand found at its wrist's end; the left arm's search took that hand too,
+# 20 cm beyond its own wrist.
+RIGHT_WRIST = np.array([0.05, 0.10, 1.5])
+SHARED_HAND = np.array([-0.03, 0.10, 1.45])
+LEFT_WRIST = np.array([-0.23, 0.12, 1.47])
+LEFT_HAND = np.array([-0.15, 0.11, 1.46])
+
+
+def _arm(side: Side, wrist: np.ndarray, hand: np.ndarray,
+         method: Method = Method.DEPTH_CENTROID) -> ArmResult:
+    return ArmResult(side, JointEstimate(wrist, Method.DEPTH_REFINED),
+                     JointEstimate(hand, method), 0, 100)
+
+
+def _states(left: TrackingState = TrackingState.INFERRED,
+            right: TrackingState = TrackingState.TRACKED) -> np.ndarray:
+    states = np.full(JOINT_COUNT, int(TrackingState.TRACKED), np.uint8)
+    states[ARMS[Side.LEFT].hand] = int(left)
+    states[ARMS[Side.RIGHT].hand] = int(right)
+    return states
+
+
+def _clap(left_hand: np.ndarray = SHARED_HAND, right_hand: np.ndarray = SHARED_HAND
+          ) -> dict[Side, ArmResult]:
+    return {Side.LEFT: _arm(Side.LEFT, LEFT_WRIST, left_hand),
+            Side.RIGHT: _arm(Side.RIGHT, RIGHT_WRIST, right_hand)}
+
+
+def test_lost_hand_on_the_other_hand_far_from_its_wrist_is_taken():
+    assert taken_hand(_clap(), _states()) == Side.LEFT
+
+
+def test_hands_apart_or_near_their_own_wrists_are_not_taken():
+    assert taken_hand(_clap(left_hand=LEFT_HAND), _states()) is None
+    # Both hands together, each near its own wrist (hands clasped): nothing taken.
+    near = {Side.LEFT: _arm(Side.LEFT, SHARED_HAND - [0.09, 0, 0], SHARED_HAND),
+            Side.RIGHT: _arm(Side.RIGHT, RIGHT_WRIST, SHARED_HAND)}
+    assert taken_hand(near, _states()) is None
+
+
+def test_a_tracked_or_fallback_hand_is_not_taken():
+    assert taken_hand(_clap(), _states(left=TrackingState.TRACKED)) is None
+    arms = _clap()
+    arms[Side.LEFT] = _arm(Side.LEFT, LEFT_WRIST, SHARED_HAND, Method.TRACKER_FALLBACK)
+    assert taken_hand(arms, _states()) is None
+
+
+def test_the_owner_must_lie_near_its_own_wrist():
+    arms = _clap()
+    arms[Side.RIGHT] = _arm(Side.RIGHT, RIGHT_WRIST + [0.2, 0, 0], SHARED_HAND)
+    assert taken_hand(arms, _states(right=TrackingState.INFERRED)) is None
+
+
+def test_without_hand_adds_a_ball_around_the_other_hand():
+    thigh = capsule_table((Capsule(np.zeros(3), np.ones(3), 0.05),))
+    table = without_hand(thigh, SHARED_HAND)
+    assert table.shape == (2, 8) and np.array_equal(table[0], thigh[0])
+    near = SHARED_HAND + [OWNER_HAND_RADIUS_M * 0.9, 0, 0]
+    far = SHARED_HAND + [OWNER_HAND_RADIUS_M * 1.1, 0, 0]
+    assert in_capsules(*near, table) and not in_capsules(*far, table)
+
+
+def test_reassigned_cuts_beyond_its_own_wrist_without_the_other_hand():
+    calls = []
+
+    def cut_at(exclude, wrist):
+        calls.append((exclude, wrist))
+        return HandCut(LEFT_HAND, 80, 0.1)
+
+    arm = reassigned(_clap(), Side.LEFT, cut_at, np.zeros((0, 8)))
+    assert np.allclose(calls[0][1], LEFT_WRIST) and calls[0][0].shape == (1, 8)
+    assert np.allclose(arm.hand.position, LEFT_HAND)
+    assert arm.hand.reason == TAKEN_REASON and arm.hand_pixel_count == 80
+
+
+def test_reassigned_keeps_the_hand_where_no_other_cut_is_found():
+    arms = _clap()
+    assert reassigned(arms, Side.LEFT, lambda exclude, wrist: None, np.zeros((0, 8))) \
+        is arms[Side.LEFT]
+    on_other = reassigned(arms, Side.LEFT, lambda e, w: HandCut(SHARED_HAND, 80, 0.1),
+                          np.zeros((0, 8)))
+    assert on_other is arms[Side.LEFT]
