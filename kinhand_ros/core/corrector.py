@@ -296,10 +296,9 @@ class HandCorrector:
         for side, chain in ARMS.items():
             arms[side] = self._arm.process(body.arms[side], chain, skeleton, usable, axes,
                                            region, split, frame.intrinsics, stamp_s, thighs)
-        taken = hand_assignment.taken_hand(arms, skeleton.states)
-        if taken is not None:
-            arms[taken] = hand_assignment.reassigned(arms, taken, functools.partial(
-                self._arm.cut_at, skeleton, ARMS[taken], region, frame.intrinsics), thighs)
+        arms = hand_assignment.assign(arms, skeleton, {
+            side: functools.partial(self._arm.cut_at, skeleton, chain, region, frame.intrinsics)
+            for side, chain in ARMS.items()}, thighs)
         for side, chain in ARMS.items():
             result = arms[side]
             for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):

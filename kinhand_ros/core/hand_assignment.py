@@ -9,6 +9,14 @@ arm's corrected hand, none that hits lies more than 13 cm from its own corrected
 the 12 lying 15 cm or more from it, the other hand within 12 cm of its wrist, all miss (7 in
 clap). Such a hand is the other arm's: it is cut again beyond its own corrected wrist, the
 other hand (a ball around it) left out.
+
+Where both hands are lost and lie on top of each other, each near its own wrist, both
+searches took the one blob of two hands lying together (desk_cross: hands 7-11 cm apart
+over the lap, both corrected hands within 1-3 cm of each other and 4-8 cm off, their
+corrected wrists 1-4 cm off): each hand is then cut beyond its own corrected wrist, the
+other hand's line (``PAIR_LINE_M`` beyond the other wrist along its forearm, within
+``PAIR_LINE_RADIUS_M``) left out (matrix: desk_cross INFERRED hands +7 samples, desk_chest
++4; the cut alone, without leaving out the line, +2 in desk_cross).
 """
 
 from dataclasses import replace
@@ -19,7 +27,7 @@ import numpy as np
 from kinhand_ros.core.capsules import Capsule, capsule_table
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
-from kinhand_ros.core.types import ArmResult, JointEstimate, Method
+from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 
 # Two corrected hands nearer each other than this are one hand taken by both arms.
 SHARED_HAND_M = 0.05
@@ -30,6 +38,12 @@ OWNER_FROM_WRIST_M = 0.12
 # The other hand, left out of the new cut: a ball of this radius around it.
 OWNER_HAND_RADIUS_M = 0.06
 TAKEN_REASON = 'hand_of_other_arm'
+# Two lost hands on one blob: the other hand's line, from its wrist this far along its forearm
+# and this wide, is left out of each hand's cut (matrix, desk_cross INFERRED hands of 210:
+# radius 2 cm 183, 3 cm 184, 4 cm 181, 5 cm 178; 3 cm and 10 or 20 cm long 183-184).
+PAIR_LINE_M = 0.15
+PAIR_LINE_RADIUS_M = 0.03
+SPLIT_REASON = 'hands_split'
 
 _TRACKED = int(TrackingState.TRACKED)
 _FOUND = (Method.DEPTH_CENTROID, Method.DEPTH_REFINED)
@@ -98,3 +112,75 @@ def _near(a: np.ndarray, b: np.ndarray, limit_m: float) -> bool:
     """Whether two points lie within ``limit_m`` of each other (False where not finite)."""
     gap = np.asarray(a, np.float64) - np.asarray(b, np.float64)
     return bool(np.isfinite(gap).all() and float(gap @ gap) < limit_m * limit_m)
+
+
+def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
+    """Whether both hands are not TRACKED, were found in the depth and lie within
+    ``SHARED_HAND_M`` of each other.
+
+    Args:
+        arms: both arms' results.
+        states: (25,) the tracker's joint states.
+    """
+    if len(arms) != 2 or any(arm.hand.method not in _FOUND or arm.wrist.method == Method.FAILED
+                             or int(states[ARMS[side].hand]) == _TRACKED
+                             for side, arm in arms.items()):
+        return False
+    return _near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position, SHARED_HAND_M)
+
+
+def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,
+               cut_at: dict[Side, Callable[[np.ndarray, np.ndarray], Optional[HandCut]]],
+               exclude: np.ndarray) -> dict[Side, ArmResult]:
+    """Both arms, each hand cut beyond its own corrected wrist, the other hand's line left out.
+
+    Args:
+        arms: both arms' results (``shared_pair``).
+        positions: (25, 3) the tracker's joints (the elbows).
+        cut_at: per side, the paper's hand cut of that arm beyond a wrist along its forearm,
+            given the exclusion table and the wrist.
+        exclude: the body parts the hands are not (``capsules.capsule_table``).
+
+    Returns:
+        Both arms, a hand replaced by its cut (reason ``SPLIT_REASON``) where there is one.
+    """
+    result = dict(arms)
+    for side in (Side.LEFT, Side.RIGHT):
+        other = Side.RIGHT if side == Side.LEFT else Side.LEFT
+        wrist = arms[other].wrist.position
+        axis = wrist - positions[ARMS[other].elbow]
+        length = float(np.sqrt(axis @ axis))
+        if not np.isfinite(length) or length < 1e-6:
+            continue
+        line = capsule_table((Capsule(wrist, wrist + PAIR_LINE_M * axis / length,
+                                      PAIR_LINE_RADIUS_M),))
+        table = np.ascontiguousarray(np.vstack([exclude.reshape(-1, 8), line]))
+        cut = cut_at[side](table, arms[side].wrist.position)
+        if cut is not None:
+            result[side] = replace(arms[side], hand=JointEstimate(
+                cut.position, Method.DEPTH_CENTROID, SPLIT_REASON), hand_pixel_count=cut.count)
+    return result
+
+
+def assign(arms: dict[Side, ArmResult], skeleton: BodySkeleton,
+           cut_at: dict[Side, Callable[[np.ndarray, np.ndarray], Optional[HandCut]]],
+           exclude: np.ndarray) -> dict[Side, ArmResult]:
+    """Both arms of one body after the two hands were assigned together.
+
+    Args:
+        arms: both arms' results, each found on its own.
+        skeleton: the body's skeleton.
+        cut_at: per side, the paper's hand cut of that arm beyond a wrist along its forearm,
+            given the exclusion table and the wrist.
+        exclude: the body parts the hands are not (``capsules.capsule_table``).
+
+    Returns:
+        ``arms``, a hand on the other arm's hand cut again (``taken_hand``), or two lost
+        hands on one blob split (``shared_pair``); ``arms`` itself where neither holds.
+    """
+    taken = taken_hand(arms, skeleton.states)
+    if taken is not None:
+        return {**arms, taken: reassigned(arms, taken, cut_at[taken], exclude)}
+    if shared_pair(arms, skeleton.states):
+        return split_pair(arms, skeleton.positions, cut_at, exclude)
+    return arms

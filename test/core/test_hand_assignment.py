@@ -3,11 +3,13 @@
 import numpy as np
 
 from kinhand_ros.core.capsules import Capsule, capsule_table, in_capsules
-from kinhand_ros.core.hand_assignment import (OWNER_HAND_RADIUS_M, TAKEN_REASON, reassigned,
-                                              taken_hand, without_hand)
+from kinhand_ros.core.hand_assignment import (OWNER_HAND_RADIUS_M, PAIR_LINE_RADIUS_M,
+                                              SPLIT_REASON, TAKEN_REASON, assign, reassigned,
+                                              shared_pair, split_pair, taken_hand,
+                                              without_hand)
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
-from kinhand_ros.core.types import ArmResult, JointEstimate, Method
+from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 
 # Clap: the right hand found at its wrist's end; the left arm's search took that hand too,
 # 20 cm beyond its own wrist.
@@ -91,3 +93,69 @@ def test_reassigned_keeps_the_hand_where_no_other_cut_is_found():
     on_other = reassigned(arms, Side.LEFT, lambda e, w: HandCut(SHARED_HAND, 80, 0.1),
                           np.zeros((0, 8)))
     assert on_other is arms[Side.LEFT]
+
+
+# Arms crossed over the lap: both hands lost, both searches on the one blob between them, each
+# hand 12 cm beyond its own wrist.
+LAP_HAND = np.array([0.0, 0.30, 1.40])
+CROSS_WRIST = {Side.LEFT: np.array([0.10, 0.30, 1.40]),
+               Side.RIGHT: np.array([-0.10, 0.30, 1.40])}
+CROSS_ELBOW = {Side.LEFT: np.array([0.30, 0.25, 1.45]),
+               Side.RIGHT: np.array([-0.30, 0.25, 1.45])}
+OWN_HAND = {Side.LEFT: np.array([-0.03, 0.30, 1.40]), Side.RIGHT: np.array([0.03, 0.30, 1.40])}
+
+
+def _crossed() -> dict[Side, ArmResult]:
+    return {side: _arm(side, CROSS_WRIST[side], LAP_HAND + [0.01 * (side == Side.LEFT), 0, 0])
+            for side in Side}
+
+
+def _positions() -> np.ndarray:
+    positions = np.zeros((JOINT_COUNT, 3))
+    for side in Side:
+        positions[ARMS[side].elbow] = CROSS_ELBOW[side]
+        positions[ARMS[side].wrist] = CROSS_WRIST[side]
+    return positions
+
+
+def test_shared_pair_needs_two_lost_found_hands_together():
+    both_lost = _states(right=TrackingState.INFERRED)
+    assert shared_pair(_crossed(), both_lost)
+    assert not shared_pair(_crossed(), _states())          # the right hand TRACKED
+    apart = _crossed()
+    apart[Side.LEFT] = _arm(Side.LEFT, CROSS_WRIST[Side.LEFT], OWN_HAND[Side.LEFT] - [0.1, 0, 0])
+    assert not shared_pair(apart, both_lost)
+
+
+def test_split_pair_cuts_each_hand_at_its_own_wrist_without_the_other_line():
+    calls = {}
+
+    def cutter(side):
+        def cut_at(exclude, wrist):
+            calls[side] = (exclude, wrist)
+            return HandCut(OWN_HAND[side], 60, 0.1)
+        return cut_at
+
+    arms = split_pair(_crossed(), _positions(), {side: cutter(side) for side in Side},
+                      np.zeros((0, 8)))
+    for side in Side:
+        other = Side.RIGHT if side == Side.LEFT else Side.LEFT
+        exclude, wrist = calls[side]
+        assert np.allclose(wrist, CROSS_WRIST[side])
+        # The other hand's line runs on from its wrist away from its elbow.
+        forearm = CROSS_WRIST[other] - CROSS_ELBOW[other]
+        beyond = CROSS_WRIST[other] + 0.05 * forearm / np.linalg.norm(forearm)
+        assert in_capsules(*beyond, exclude)
+        assert not in_capsules(*(beyond + [0, PAIR_LINE_RADIUS_M * 1.5, 0]), exclude)
+        assert np.allclose(arms[side].hand.position, OWN_HAND[side])
+        assert arms[side].hand.reason == SPLIT_REASON
+
+
+def test_assign_leaves_apart_hands_alone_and_reassigns_a_taken_one():
+    skeleton = BodySkeleton(1, _positions(), _states())
+    arms = _clap(left_hand=LEFT_HAND)
+    cut = {side: (lambda exclude, wrist: HandCut(LEFT_HAND, 60, 0.1)) for side in Side}
+    assert assign(arms, skeleton, cut, np.zeros((0, 8))) is arms
+    taken = assign(_clap(), skeleton, cut, np.zeros((0, 8)))
+    assert taken[Side.LEFT].hand.reason == TAKEN_REASON
+    assert np.allclose(taken[Side.RIGHT].hand.position, SHARED_HAND)
