@@ -6,9 +6,11 @@ land on the other arm's hand: the two corrected hands then lie on top of each ot
 other arm's hand near its own wrist and this one far beyond its wrist. Measured on real
 depth (subjects 1-4, every action): of the INFERRED hands lying within 5 cm of the other
 arm's corrected hand, none that hits lies more than 13 cm from its own corrected wrist, and
-the 12 lying 15 cm or more from it, the other hand within 12 cm of its wrist, all miss (7 in
+the 11 lying 15 cm or more from it, the other hand within 12 cm of its wrist, all miss (7 in
 clap). Such a hand is the other arm's: it is cut again beyond its own corrected wrist, the
-other hand (a ball around it) left out.
+other hand (a ball around it) left out. On real depth this moves 6 clap hands, misses before
+and after (their corrected wrists lie 10-14 cm from the SDK's; the other 5 find no cut); in
+the matrix desk_cross gains 5 INFERRED hands (all 5 such hands right) and desk_chest 2.
 
 Where both hands are lost and lie on top of each other, each near its own wrist, both
 searches took the one blob of two hands lying together (desk_cross: hands 7-11 cm apart
