@@ -36,6 +36,7 @@ from kinhand_ros.core.occlusion import behind_body, hidden_guess
 from kinhand_ros.core.other_arm import follow_without_other, other_forearm
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
                                           table_trusted)
+from kinhand_ros.core.thigh_search import end_on_track
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 
 # Region B's seeds, between the elbow (0) and the kinematic hand (1).
@@ -252,8 +253,8 @@ class ArmCorrector:
             result, work.wrist, work.skeleton, work.chain, work.usable, region, intrinsics,
             partial(self._guess_wrist_fits, work, region, intrinsics,
                     work.state.forearm.length() or self._config.default_forearm_m))
-        if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
-            work.state.track.update(result.hand.position, work.stamp_s)
+        result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s,
+                              work.view[2])
         return hand_at_bend(work.state.track, work.skeleton, work.usable, work.chain, result,
                             work.stamp_s, cut_along)
 

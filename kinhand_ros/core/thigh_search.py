@@ -1,0 +1,92 @@
+"""A searched hand inside a thigh: the track's prediction where the hand touches the thigh.
+
+A hand that comes down onto the lap lies on the thigh, within the thigh's capsule (the
+body parts a hand is not, ``capsules``): its own pixels are never taken, and the paper's
+search keeps what is left beside the capsule, the thigh's rim beside the knee, whose
+centroid, back-projected at that rim's depth, lies inside the thigh itself. No hand lies
+inside a thigh; where the hand's track (``hand_track``) expects the hand outside every
+such capsule, the searched hand is the thigh's, and the track's prediction is the hand:
+the hand cannot be told apart from what it touches there, and a hand does not jump off its
+track between two frames. The matrix's desk_wave cells (a waving hand returning to the lap):
+the search took the knee's rim 4-12 cm off, while the track's prediction lay within 2.5 cm.
+"""
+
+from dataclasses import replace
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core.arm_state import estimate
+from kinhand_ros.core.capsules import in_capsules
+from kinhand_ros.core.hand_track import HandTrack
+from kinhand_ros.core.types import ArmResult, Method
+
+# The track predicts only from a hand taken this recently (two frames at 30 Hz): one that
+# went on without a hand drifts with its last velocity (the two_bodies scene: 46 cm off
+# after four frames).
+FRESH_S = 0.07
+# The hands the track takes: the depth's, the tracker's where kept, and the prediction's.
+_ON_TRACK = (Method.PASSED_THROUGH, Method.DEPTH_CENTROID, Method.DEPTH_REFINED)
+# The reason of a hand taken so.
+REASON = 'hand_on_track_at_thigh'
+# The searched hand left the track: it lies farther than this from the prediction on some
+# axis (``inferred_hand``'s scale of a hand on its track). The matrix: the searched hands
+# inside a thigh that were right lie within 1.8 cm of the prediction (desk_reach, desk_face),
+# the thigh's rims 2.9-11 cm off (desk_wave, desk_face).
+OFF_TRACK_M = 0.03
+
+
+def inside_any(point: np.ndarray, capsules: np.ndarray) -> bool:
+    """Whether ``point`` (3,) lies inside a row of ``capsules`` (``capsule_table``)."""
+    if capsules.shape[0] == 0 or not bool(np.all(np.isfinite(point))):
+        return False
+    return bool(in_capsules(float(point[0]), float(point[1]), float(point[2]), capsules))
+
+
+def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
+                               predicted: Optional[np.ndarray],
+                               capsules: np.ndarray) -> ArmResult:
+    """``result`` with a searched hand inside a thigh replaced by the track's prediction.
+
+    Args:
+        result: the arm's result so far.
+        hand_tracked: whether the tracker tracks this hand (then nothing is replaced).
+        predicted: (3,) where the hand's track expects the hand now, or None.
+        capsules: ``capsule_table`` of the thighs.
+
+    Returns:
+        ``result``, its hand the prediction (KINEMATICS, ``REASON``) where the hand came from
+        the depth (DEPTH_CENTROID), lies inside a capsule and farther than OFF_TRACK_M from
+        the prediction on some axis, and the prediction lies outside every capsule.
+    """
+    if (hand_tracked or predicted is None or result.hand.method != Method.DEPTH_CENTROID
+            or not inside_any(result.hand.position, capsules)
+            or not bool(np.all(np.isfinite(predicted)))
+            or np.abs(result.hand.position - predicted).max() <= OFF_TRACK_M
+            or inside_any(predicted, capsules)):
+        return result
+    return replace(result, hand=estimate(np.asarray(predicted, np.float64).copy(),
+                                         Method.KINEMATICS, REASON))
+
+
+def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_s: float,
+                 capsules: np.ndarray) -> ArmResult:
+    """The arm's result after ``track_over_search_in_thigh``, its hand taken by the track.
+
+    The prediction is taken only from a track updated within FRESH_S. The track takes a hand
+    from the depth or the tracker, and the prediction it gave (it then slows down: a hand
+    that reaches the lap stops there).
+
+    Args:
+        result: the arm's result so far.
+        hand_tracked: whether the tracker tracks this hand.
+        track: the hand's track (updated).
+        stamp_s: this frame's time.
+        capsules: ``capsule_table`` of the thighs.
+    """
+    fresh = stamp_s - track.stamp_s <= FRESH_S
+    result = track_over_search_in_thigh(result, hand_tracked,
+                                        track.predict(stamp_s) if fresh else None, capsules)
+    if result.hand.method in _ON_TRACK or result.hand.reason == REASON:
+        track.update(result.hand.position, stamp_s)
+    return result

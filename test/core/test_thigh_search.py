@@ -1,0 +1,83 @@
+"""Tests of core/thigh_search.py: a searched hand inside a thigh, the track's prediction."""
+
+import numpy as np
+
+from kinhand_ros.core.capsules import Capsule, capsule_table
+from kinhand_ros.core.hand_track import HandTrack
+from kinhand_ros.core.joints import Side
+from kinhand_ros.core.thigh_search import (FRESH_S, OFF_TRACK_M, REASON, end_on_track,
+                                           inside_any, track_over_search_in_thigh)
+from kinhand_ros.core.types import ArmResult, JointEstimate, Method
+
+# A thigh pointing at the camera (hip far, knee near), as a sitting person's.
+HIP = np.array([-0.09, 0.30, 1.35])
+KNEE = np.array([-0.09, 0.30, 0.92])
+THIGHS = capsule_table((Capsule(HIP, KNEE, 0.075),))
+# The thigh's rim beside the knee: inside the capsule.
+RIM = np.array([-0.13, 0.29, 0.88])
+# The hand resting on the knee, just outside the capsule, where the track expects it.
+ON_KNEE = np.array([-0.08, 0.22, 0.97])
+WRIST = JointEstimate(np.array([-0.08, 0.15, 0.92]), Method.KINEMATICS)
+
+
+def result(hand: np.ndarray, method: Method = Method.DEPTH_CENTROID) -> ArmResult:
+    return ArmResult(Side.RIGHT, WRIST, JointEstimate(np.asarray(hand, np.float64), method))
+
+
+def test_inside_any_is_the_capsules_own_test():
+    assert inside_any(RIM, THIGHS)
+    assert not inside_any(ON_KNEE, THIGHS)
+    assert not inside_any(RIM, np.zeros((0, 8)))
+    assert not inside_any(np.full(3, np.nan), THIGHS)
+
+
+def test_a_searched_hand_inside_the_thigh_off_the_track_is_the_prediction():
+    taken = track_over_search_in_thigh(result(RIM), False, ON_KNEE, THIGHS)
+    assert taken.hand.method == Method.KINEMATICS and taken.hand.reason == REASON
+    np.testing.assert_array_equal(taken.hand.position, ON_KNEE)
+    assert taken.wrist is WRIST
+
+
+def test_other_hands_are_kept():
+    kept = result(RIM)
+    # The tracker tracks the hand; no prediction; a prediction inside the thigh too.
+    assert track_over_search_in_thigh(kept, True, ON_KNEE, THIGHS) is kept
+    assert track_over_search_in_thigh(kept, False, None, THIGHS) is kept
+    assert track_over_search_in_thigh(kept, False, RIM + [0.0, 0.0, 0.04], THIGHS) is kept
+    # A searched hand outside the thigh, or one not from the depth.
+    outside = result(ON_KNEE + [0.05, 0.0, 0.0])
+    assert track_over_search_in_thigh(outside, False, ON_KNEE, THIGHS) is outside
+    fallback = result(RIM, Method.TRACKER_FALLBACK)
+    assert track_over_search_in_thigh(fallback, False, ON_KNEE, THIGHS) is fallback
+
+
+def test_a_searched_hand_inside_the_thigh_on_the_track_is_kept():
+    # Just inside the thigh, within OFF_TRACK_M of a prediction just outside it.
+    near = np.array([-0.08, 0.23, 1.0])
+    predicted = near - [0.0, OFF_TRACK_M - 0.01, 0.0]
+    assert inside_any(near, THIGHS) and not inside_any(predicted, THIGHS)
+    kept = result(near)
+    assert track_over_search_in_thigh(kept, False, predicted, THIGHS) is kept
+
+
+def test_the_track_takes_the_prediction_and_slows_down():
+    track = HandTrack()
+    track.update(ON_KNEE + [0.0, -0.02, 0.0], 1.0)
+    track.update(ON_KNEE, 1.0 + 1 / 30)
+    before = track.velocity.copy()
+    stamp = 1.0 + 2 / 30
+    predicted = track.predict(stamp)
+    taken = end_on_track(result(RIM), False, track, stamp, THIGHS)
+    assert taken.hand.reason == REASON
+    np.testing.assert_allclose(taken.hand.position, predicted)
+    np.testing.assert_allclose(track.position, predicted)
+    assert np.linalg.norm(track.velocity) < np.linalg.norm(before)
+
+
+def test_a_stale_track_predicts_nothing_here():
+    track = HandTrack()
+    track.update(ON_KNEE, 1.0)
+    kept = result(RIM)
+    assert end_on_track(kept, False, track, 1.0 + FRESH_S + 0.01, THIGHS) is kept
+    # The searched hand, from the depth, still feeds the track.
+    np.testing.assert_array_equal(track.position, RIM)
