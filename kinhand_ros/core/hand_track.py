@@ -43,6 +43,7 @@ class HandTrack:
         bend: the hand's bend at the wrist at the last all-TRACKED frame
             (``hand_bend.HandBend``), or None.
         last_guess: (3,) the tracker's hand joint at the last ``guess_held`` call, or None.
+        coasted: how many updates in a row took the track's own prediction (``coast``).
     """
 
     position: Optional[np.ndarray] = None
@@ -51,6 +52,7 @@ class HandTrack:
     guess: Optional[np.ndarray] = None
     bend: Optional['HandBend'] = None
     last_guess: Optional[np.ndarray] = None
+    coasted: int = 0
 
     def guess_moved(self, guess: np.ndarray) -> bool:
         """Whether the tracker's hand ``guess`` differs from the one it gave last time.
@@ -98,6 +100,13 @@ class HandTrack:
             self.velocity = np.zeros(3)
         self.position = position.copy()
         self.stamp_s = stamp_s
+        self.coasted = 0
+
+    def coast(self, position: np.ndarray, stamp_s: float) -> None:
+        """Take ``position``, the track's own prediction for ``stamp_s``, as the hand."""
+        coasted = self.coasted
+        self.update(position, stamp_s)
+        self.coasted = coasted + 1
 
     def reset(self) -> None:
         """Forget the track."""
@@ -107,3 +116,4 @@ class HandTrack:
         self.guess = None
         self.bend = None
         self.last_guess = None
+        self.coasted = 0

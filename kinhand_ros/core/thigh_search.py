@@ -25,6 +25,9 @@ from kinhand_ros.core.types import ArmResult, Method
 # went on without a hand drifts with its last velocity (the two_bodies scene: 46 cm off
 # after four frames).
 FRESH_S = 0.07
+# Nor from more than this many of its own predictions in a row (a hand resting on the knee
+# for a few frames: the matrix's desk_wave takes three; 2, 3 or none change no cell there).
+MAX_COASTED = 3
 # The hands the track takes: the depth's, the tracker's where kept, and the prediction's.
 _ON_TRACK = (Method.PASSED_THROUGH, Method.DEPTH_CENTROID, Method.DEPTH_REFINED)
 # The reason of a hand taken so.
@@ -60,8 +63,9 @@ def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
         the prediction on some axis, and the prediction lies outside every capsule.
     """
     if (hand_tracked or predicted is None or result.hand.method != Method.DEPTH_CENTROID
-            or not inside_any(result.hand.position, capsules)
-            or not bool(np.all(np.isfinite(predicted)))
+            or not bool(np.all(np.isfinite(predicted)))):
+        return result
+    if (not inside_any(result.hand.position, capsules)
             or np.abs(result.hand.position - predicted).max() <= OFF_TRACK_M
             or inside_any(predicted, capsules)):
         return result
@@ -73,8 +77,9 @@ def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_
                  capsules: np.ndarray) -> ArmResult:
     """The arm's result after ``track_over_search_in_thigh``, its hand taken by the track.
 
-    The prediction is taken only from a track updated within FRESH_S. The track takes a hand
-    from the depth or the tracker, and the prediction it gave (it then slows down: a hand
+    The prediction is taken only from a track updated within FRESH_S, and not after
+    MAX_COASTED of its own predictions in a row. The track takes a hand from the depth or the
+    tracker, and the prediction it gave (``HandTrack.coast``: it then slows down, as a hand
     that reaches the lap stops there).
 
     Args:
@@ -84,9 +89,11 @@ def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_
         stamp_s: this frame's time.
         capsules: ``capsule_table`` of the thighs.
     """
-    fresh = stamp_s - track.stamp_s <= FRESH_S
+    fresh = stamp_s - track.stamp_s <= FRESH_S and track.coasted < MAX_COASTED
     result = track_over_search_in_thigh(result, hand_tracked,
                                         track.predict(stamp_s) if fresh else None, capsules)
-    if result.hand.method in _ON_TRACK or result.hand.reason == REASON:
+    if result.hand.reason == REASON:
+        track.coast(result.hand.position, stamp_s)
+    elif result.hand.method in _ON_TRACK:
         track.update(result.hand.position, stamp_s)
     return result

@@ -114,3 +114,20 @@ def test_a_guess_repeated_to_the_last_bit_is_held():
     assert track.guess_held(START + 1e-9)
     track.reset()
     assert not track.guess_held(START + 1e-9)
+
+
+def test_coasting_counts_the_track_s_own_predictions_until_a_hand_is_taken():
+    track = HandTrack()
+    track.update(START, 1.0)
+    track.update(START + np.array([0.03, 0.0, 0.0]), 1.1)
+    for count in (1, 2):
+        stamp = 1.1 + 0.1 * count
+        track.coast(track.predict(stamp), stamp)
+        assert track.coasted == count
+    # A hand taken from its own prediction slows the track down.
+    assert 0.0 < track.velocity[0] < 0.15
+    track.update(START, 1.5)
+    assert track.coasted == 0
+    track.coast(START, 1.6)
+    track.reset()
+    assert track.coasted == 0

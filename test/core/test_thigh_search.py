@@ -5,8 +5,9 @@ import numpy as np
 from kinhand_ros.core.capsules import Capsule, capsule_table
 from kinhand_ros.core.hand_track import HandTrack
 from kinhand_ros.core.joints import Side
-from kinhand_ros.core.thigh_search import (FRESH_S, OFF_TRACK_M, REASON, end_on_track,
-                                           inside_any, track_over_search_in_thigh)
+from kinhand_ros.core.thigh_search import (FRESH_S, MAX_COASTED, OFF_TRACK_M, REASON,
+                                           end_on_track, inside_any,
+                                           track_over_search_in_thigh)
 from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
 # A thigh pointing at the camera (hip far, knee near), as a sitting person's.
@@ -81,3 +82,18 @@ def test_a_stale_track_predicts_nothing_here():
     assert end_on_track(kept, False, track, 1.0 + FRESH_S + 0.01, THIGHS) is kept
     # The searched hand, from the depth, still feeds the track.
     np.testing.assert_array_equal(track.position, RIM)
+
+
+def test_the_track_coasts_on_its_own_predictions_a_few_frames_at_most():
+    track = HandTrack()
+    track.update(ON_KNEE, 1.0)
+    stamp, taken = 1.0, 0
+    for _ in range(MAX_COASTED + 2):
+        stamp += 1 / 30
+        taken += end_on_track(result(RIM), False, track, stamp, THIGHS).hand.reason == REASON
+    assert taken == MAX_COASTED
+    # A hand from the depth starts it again.
+    track.update(ON_KNEE, stamp + 1 / 30)
+    assert track.coasted == 0
+    assert end_on_track(result(RIM), False, track, stamp + 2 / 30, THIGHS).hand.reason == REASON
+    assert track.coasted == 1
