@@ -43,7 +43,7 @@ class HandTrack:
         bend: the hand's bend at the wrist at the last all-TRACKED frame
             (``hand_bend.HandBend``), or None.
         last_guess: (3,) the tracker's hand joint at the last ``guess_held`` call, or None.
-        coasted: how many updates in a row took the track's own prediction (``coast``).
+        coasted: how many updates in a row took the track's own hand (``coast``).
     """
 
     position: Optional[np.ndarray] = None
@@ -103,7 +103,8 @@ class HandTrack:
         self.coasted = 0
 
     def coast(self, position: np.ndarray, stamp_s: float) -> None:
-        """Take ``position``, the track's own prediction for ``stamp_s``, as the hand."""
+        """Take ``position``, a hand the track gave itself (its last one, or its prediction
+        for ``stamp_s``), as the hand; ``coasted`` counts such updates in a row."""
         coasted = self.coasted
         self.update(position, stamp_s)
         self.coasted = coasted + 1

@@ -1,14 +1,17 @@
-"""A searched hand inside a thigh: the track's prediction where the hand touches the thigh.
+"""A searched hand inside a thigh: the hand where its track last had it, at the thigh.
 
 A hand that comes down onto the lap lies on the thigh, within the thigh's capsule (the
 body parts a hand is not, ``capsules``): its own pixels are never taken, and the paper's
 search keeps what is left beside the capsule, the thigh's rim beside the knee, whose
 centroid, back-projected at that rim's depth, lies inside the thigh itself. No hand lies
 inside a thigh; where the hand's track (``hand_track``) expects the hand outside every
-such capsule, the searched hand is the thigh's, and the track's prediction is the hand:
-the hand cannot be told apart from what it touches there, and a hand does not jump off its
-track between two frames. The matrix's desk_wave cells (a waving hand returning to the lap):
-the search took the knee's rim 4-12 cm off, while the track's prediction lay within 2.5 cm.
+such capsule and the searched hand lies off that prediction, the searched hand is the
+thigh's: the hand cannot be told apart from what it touches there, and it is taken where the
+track last had it (a hand that reaches the lap stops there; the prediction, which carries
+the hand on at its last velocity, is 2-3 cm deeper than the hand after two frames). The
+matrix's desk_wave cells (a waving hand returning to the lap): the search took the knee's
+rim 4-12 cm off; 12-13 of 16 INFERRED hands right become 14-15 (the prediction as the hand:
+13).
 """
 
 from dataclasses import replace
@@ -48,17 +51,20 @@ def inside_any(point: np.ndarray, capsules: np.ndarray) -> bool:
 
 def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
                                predicted: Optional[np.ndarray],
-                               capsules: np.ndarray) -> ArmResult:
-    """``result`` with a searched hand inside a thigh replaced by the track's prediction.
+                               capsules: np.ndarray,
+                               resting: Optional[np.ndarray] = None) -> ArmResult:
+    """``result`` with a searched hand inside a thigh, off the track, replaced.
 
     Args:
         result: the arm's result so far.
         hand_tracked: whether the tracker tracks this hand (then nothing is replaced).
         predicted: (3,) where the hand's track expects the hand now, or None.
         capsules: ``capsule_table`` of the thighs.
+        resting: (3,) where the hand is taken to rest (the track's last hand), or None for
+            ``predicted``.
 
     Returns:
-        ``result``, its hand the prediction (KINEMATICS, ``REASON``) where the hand came from
+        ``result``, its hand ``resting`` (KINEMATICS, ``REASON``) where the hand came from
         the depth (DEPTH_CENTROID), lies inside a capsule and farther than OFF_TRACK_M from
         the prediction on some axis, and the prediction lies outside every capsule.
     """
@@ -69,7 +75,8 @@ def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
             or np.abs(result.hand.position - predicted).max() <= OFF_TRACK_M
             or inside_any(predicted, capsules)):
         return result
-    return replace(result, hand=estimate(np.asarray(predicted, np.float64).copy(),
+    hand = predicted if resting is None else resting
+    return replace(result, hand=estimate(np.asarray(hand, np.float64).copy(),
                                          Method.KINEMATICS, REASON))
 
 
@@ -78,9 +85,9 @@ def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_
     """The arm's result after ``track_over_search_in_thigh``, its hand taken by the track.
 
     The prediction is taken only from a track updated within FRESH_S, and not after
-    MAX_COASTED of its own predictions in a row. The track takes a hand from the depth or the
-    tracker, and the prediction it gave (``HandTrack.coast``: it then slows down, as a hand
-    that reaches the lap stops there).
+    MAX_COASTED of its own hands in a row. The track takes a hand from the depth or the
+    tracker, and the one it gave at the thigh, its own last hand (``HandTrack.coast``: it
+    then slows down, as a hand that reaches the lap stops there).
 
     Args:
         result: the arm's result so far.
@@ -91,7 +98,8 @@ def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_
     """
     fresh = stamp_s - track.stamp_s <= FRESH_S and track.coasted < MAX_COASTED
     result = track_over_search_in_thigh(result, hand_tracked,
-                                        track.predict(stamp_s) if fresh else None, capsules)
+                                        track.predict(stamp_s) if fresh else None, capsules,
+                                        track.position)
     if result.hand.reason == REASON:
         track.coast(result.hand.position, stamp_s)
     elif result.hand.method in _ON_TRACK:

@@ -61,18 +61,21 @@ def test_a_searched_hand_inside_the_thigh_on_the_track_is_kept():
     assert track_over_search_in_thigh(kept, False, predicted, THIGHS) is kept
 
 
-def test_the_track_takes_the_prediction_and_slows_down():
+def test_the_hand_rests_where_the_track_last_had_it_and_the_track_slows_down():
     track = HandTrack()
     track.update(ON_KNEE + [0.0, -0.02, 0.0], 1.0)
     track.update(ON_KNEE, 1.0 + 1 / 30)
     before = track.velocity.copy()
-    stamp = 1.0 + 2 / 30
-    predicted = track.predict(stamp)
-    taken = end_on_track(result(RIM), False, track, stamp, THIGHS)
+    taken = end_on_track(result(RIM), False, track, 1.0 + 2 / 30, THIGHS)
     assert taken.hand.reason == REASON
-    np.testing.assert_allclose(taken.hand.position, predicted)
-    np.testing.assert_allclose(track.position, predicted)
-    assert np.linalg.norm(track.velocity) < np.linalg.norm(before)
+    np.testing.assert_array_equal(taken.hand.position, ON_KNEE)
+    np.testing.assert_array_equal(track.position, ON_KNEE)
+    assert np.linalg.norm(track.velocity) < 0.6 * np.linalg.norm(before)
+
+
+def test_resting_is_the_hand_given():
+    taken = track_over_search_in_thigh(result(RIM), False, ON_KNEE, THIGHS, ON_KNEE + 0.01)
+    np.testing.assert_array_equal(taken.hand.position, ON_KNEE + 0.01)
 
 
 def test_a_stale_track_predicts_nothing_here():
