@@ -1,0 +1,107 @@
+"""A searched hand inside a thigh: the hand where its track last had it, at the thigh.
+
+A hand that comes down onto the lap lies on the thigh, within the thigh's capsule (the
+body parts a hand is not, ``capsules``): its own pixels are never taken, and the paper's
+search keeps what is left beside the capsule, the thigh's rim beside the knee, whose
+centroid, back-projected at that rim's depth, lies inside the thigh itself. No hand lies
+inside a thigh; where the hand's track (``hand_track``) expects the hand outside every
+such capsule and the searched hand lies off that prediction, the searched hand is the
+thigh's: the hand cannot be told apart from what it touches there, and it is taken where the
+track last had it (a hand that reaches the lap stops there; the prediction, which carries
+the hand on at its last velocity, is 2-3 cm deeper than the hand after two frames). The
+matrix's desk_wave cells (a waving hand returning to the lap): the search took the knee's
+rim 4-12 cm off; 12-13 of 16 INFERRED hands right become 14-15 (the prediction as the hand:
+13).
+"""
+
+from dataclasses import replace
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core.arm_state import estimate
+from kinhand_ros.core.capsules import in_capsules
+from kinhand_ros.core.hand_track import HandTrack
+from kinhand_ros.core.types import ArmResult, Method
+
+# The track predicts only from a hand taken this recently (two frames at 30 Hz): one that
+# went on without a hand drifts with its last velocity (the two_bodies scene: 46 cm off
+# after four frames).
+FRESH_S = 0.07
+# Nor from more than this many of its own predictions in a row (a hand resting on the knee
+# for a few frames: the matrix's desk_wave takes three; 2, 3 or none change no cell there).
+MAX_COASTED = 3
+# The hands the track takes: the depth's, the tracker's where kept, and the prediction's.
+_ON_TRACK = (Method.PASSED_THROUGH, Method.DEPTH_CENTROID, Method.DEPTH_REFINED)
+# The reason of a hand taken so.
+REASON = 'hand_on_track_at_thigh'
+# The searched hand left the track: it lies farther than this from the prediction on some
+# axis (``inferred_hand``'s scale of a hand on its track). The matrix: the searched hands
+# inside a thigh that were right lie within 1.8 cm of the prediction (desk_reach, desk_face),
+# the thigh's rims 2.9-11 cm off (desk_wave, desk_face).
+OFF_TRACK_M = 0.03
+
+
+def inside_any(point: np.ndarray, capsules: np.ndarray) -> bool:
+    """Whether ``point`` (3,) lies inside a row of ``capsules`` (``capsule_table``)."""
+    if capsules.shape[0] == 0 or not bool(np.all(np.isfinite(point))):
+        return False
+    return bool(in_capsules(float(point[0]), float(point[1]), float(point[2]), capsules))
+
+
+def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
+                               predicted: Optional[np.ndarray],
+                               capsules: np.ndarray,
+                               resting: Optional[np.ndarray] = None) -> ArmResult:
+    """``result`` with a searched hand inside a thigh, off the track, replaced.
+
+    Args:
+        result: the arm's result so far.
+        hand_tracked: whether the tracker tracks this hand (then nothing is replaced).
+        predicted: (3,) where the hand's track expects the hand now, or None.
+        capsules: ``capsule_table`` of the thighs.
+        resting: (3,) where the hand is taken to rest (the track's last hand), or None for
+            ``predicted``.
+
+    Returns:
+        ``result``, its hand ``resting`` (KINEMATICS, ``REASON``) where the hand came from
+        the depth (DEPTH_CENTROID), lies inside a capsule and farther than OFF_TRACK_M from
+        the prediction on some axis, and the prediction lies outside every capsule.
+    """
+    if (hand_tracked or predicted is None or result.hand.method != Method.DEPTH_CENTROID
+            or not bool(np.all(np.isfinite(predicted)))):
+        return result
+    if (not inside_any(result.hand.position, capsules)
+            or np.abs(result.hand.position - predicted).max() <= OFF_TRACK_M
+            or inside_any(predicted, capsules)):
+        return result
+    hand = predicted if resting is None else resting
+    return replace(result, hand=estimate(np.asarray(hand, np.float64).copy(),
+                                         Method.KINEMATICS, REASON))
+
+
+def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_s: float,
+                 capsules: np.ndarray) -> ArmResult:
+    """The arm's result after ``track_over_search_in_thigh``, its hand taken by the track.
+
+    The prediction is taken only from a track updated within FRESH_S, and not after
+    MAX_COASTED of its own hands in a row. The track takes a hand from the depth or the
+    tracker, and the one it gave at the thigh, its own last hand (``HandTrack.coast``: it
+    then slows down, as a hand that reaches the lap stops there).
+
+    Args:
+        result: the arm's result so far.
+        hand_tracked: whether the tracker tracks this hand.
+        track: the hand's track (updated).
+        stamp_s: this frame's time.
+        capsules: ``capsule_table`` of the thighs.
+    """
+    fresh = stamp_s - track.stamp_s <= FRESH_S and track.coasted < MAX_COASTED
+    result = track_over_search_in_thigh(result, hand_tracked,
+                                        track.predict(stamp_s) if fresh else None, capsules,
+                                        track.position)
+    if result.hand.reason == REASON:
+        track.coast(result.hand.position, stamp_s)
+    elif result.hand.method in _ON_TRACK:
+        track.update(result.hand.position, stamp_s)
+    return result
