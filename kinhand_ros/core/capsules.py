@@ -88,6 +88,8 @@ def _joint_capsules(positions: np.ndarray, usable: np.ndarray, segments: np.ndar
 def warm_up() -> None:
     """Compile the joint capsules' kernel (or load it from numba's cache)."""
     joint_capsule_table(np.ones((2, 3)), np.ones(2, np.bool_), np.array([[0, 1]]), 0.1, 50.0)
+    # thigh_search asks of one point from Python: that call has its own signature.
+    in_capsules(0.0, 0.0, 0.0, np.ones((1, 8)))
 
 
 @numba.njit(cache=True, nogil=True)
