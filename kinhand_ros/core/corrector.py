@@ -16,7 +16,8 @@ import numpy as np
 
 from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body_region,
                               capsules, density, hand_centroid, hand_contact, hand_cut,
-                              kinematics, medians, other_arm, pulled_wrist, swing_table)
+                              kinematics, medians, other_arm, point_buffers, pulled_wrist,
+                              swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
@@ -62,6 +63,7 @@ def warm_up() -> None:
     hand_contact.warm_up()
     arm_following.warm_up()
     other_arm.warm_up()
+    point_buffers.warm_up()
     swing_table.warm_up()
     kinematics.warm_up()
     medians.warm_up()

@@ -20,6 +20,7 @@ import numpy as np
 
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.capsules import in_capsules
+from kinhand_ros.core.point_buffers import BUFFERS
 from kinhand_ros.core.types import Intrinsics
 
 # Pixels within this of the hand's seed give the hand's depth.
@@ -100,9 +101,15 @@ def arm_points(raw_depth: np.ndarray, mask: np.ndarray, origin: tuple[int, int],
     near_centre, near_radius = centre, np.inf
     if near is not None and np.isfinite(near[0]).all():
         near_centre, near_radius = np.asarray(near[0], dtype=np.float64), float(near[1])
-    points, rows, cols = _ball_points(raw_depth, mask, camera, centre, float(radius_m),
-                                      near_centre, near_radius)
-    return ArmPoints(points, rows, cols, float(max(centre[2], 0.1) / intrinsics.fx))
+    points, rows, cols = BUFFERS.take(0)
+    count = _ball_points(raw_depth, mask, camera, centre, float(radius_m), near_centre,
+                         near_radius, points, rows, cols)
+    if count < 0:       # the arrays were too small for the pixels that can be in the ball
+        points, rows, cols = BUFFERS.take(-count)
+        count = _ball_points(raw_depth, mask, camera, centre, float(radius_m), near_centre,
+                             near_radius, points, rows, cols)
+    return ArmPoints(points[:count], rows[:count], cols[:count],
+                     float(max(centre[2], 0.1) / intrinsics.fx))
 
 
 def points_around_arm(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndarray,
@@ -116,9 +123,11 @@ def points_around_arm(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndar
 
 @numba.njit(cache=True, nogil=True)
 def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre: np.ndarray,
-                 radius: float, near: np.ndarray, near_radius: float):
+                 radius: float, near: np.ndarray, near_radius: float, points: np.ndarray,
+                 rows: np.ndarray, cols: np.ndarray) -> int:
     """The body pixels within ``radius`` of ``centre`` (and, for a finite ``near_radius``,
-    within it of ``near``): (points, rows, cols)."""
+    within it of ``near``), written to the start of ``points``, ``rows`` and ``cols``: their
+    count, or minus the arrays' length they need where they are shorter (nothing written)."""
     fx, fy, cx, cy, top, left = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5]
     limited = near_radius < np.inf
     low_row, high_row, low_col, high_col = _ball_box(camera, centre, radius, depth.shape)
@@ -126,9 +135,8 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
         box = _ball_box(camera, near, near_radius, depth.shape)
         low_row, high_row = max(low_row, box[0]), min(high_row, box[1])
         low_col, high_col = max(low_col, box[2]), min(high_col, box[3])
-    # Each row's columns whose rays can meet the ball(s): the arrays hold as many points as
-    # those columns have pixels. Sized by the whole box they took megabytes, mapped afresh
-    # (and page-faulted) on every call in a process that had not freed so large an array.
+    # Each row's columns whose rays can meet the ball(s): the arrays must hold as many points
+    # as those columns have pixels.
     spans = np.empty((max(high_row - low_row, 0), 2), np.int64)
     capacity = 0
     for row in range(low_row, high_row):
@@ -140,9 +148,8 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
                                               first, max(last, first))
         spans[row - low_row, 0], spans[row - low_row, 1] = first, last
         capacity += max(last - first, 0)
-    points = np.empty((capacity, 3))
-    rows = np.empty(capacity, np.int64)
-    cols = np.empty(capacity, np.int64)
+    if capacity > min(points.shape[0], rows.shape[0], cols.shape[0]):
+        return -capacity
     count = 0
     radius_sq, near_sq = radius * radius, near_radius * near_radius
     for row in range(low_row, high_row):
@@ -163,7 +170,7 @@ def _ball_points(depth: np.ndarray, mask: np.ndarray, camera: np.ndarray, centre
             rows[count] = row + np.int64(top)
             cols[count] = col + np.int64(left)
             count += 1
-    return points[:count], rows[:count], cols[:count]
+    return count
 
 
 @numba.njit(cache=True, nogil=True)

@@ -20,6 +20,7 @@ import numpy as np
 from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, follow_arm, near_segment
 from kinhand_ros.core.hand_cut import ArmPoints
 from kinhand_ros.core.joints import ArmChain, TrackingState
+from kinhand_ros.core.point_buffers import BUFFERS, compact
 from kinhand_ros.core.types import BodySkeleton
 from kinhand_ros.core.vector3 import norm
 
@@ -82,7 +83,8 @@ def without_other_forearm(arm: ArmPoints, forearm: Optional[np.ndarray]) -> ArmP
     keep = _off_chain(arm.points, forearm, FOREARM_RADIUS_M * FOREARM_RADIUS_M)
     if keep.all():
         return arm
-    return ArmPoints(arm.points[keep], arm.rows[keep], arm.cols[keep], arm.metres_per_pixel)
+    return ArmPoints(*compact(keep, arm.points, arm.rows, arm.cols, BUFFERS),
+                     arm.metres_per_pixel)
 
 
 @numba.njit(cache=True, nogil=True)
