@@ -8,7 +8,7 @@ A depth median filter then removes isolated noise while keeping the body's edges
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 import cv2
@@ -67,6 +67,8 @@ class BodyRegion:
             filter would replace it by the leg or torso beside it.
         box: a box in crop coordinates holding every pixel of ``mask`` (empty for an empty
             mask); None when not computed.
+        gathered: the arm points gathered on the region so far (``hand_cut``'s, by what was
+            asked): an arm asks for the same points up to three times.
     """
 
     roi: Roi
@@ -75,6 +77,7 @@ class BodyRegion:
     source: str
     raw_depth: np.ndarray
     box: Optional[Roi] = None
+    gathered: dict = field(default_factory=dict, compare=False, repr=False)
 
 
 def usable_joints(skeleton: BodySkeleton) -> np.ndarray:

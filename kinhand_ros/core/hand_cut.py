@@ -101,7 +101,7 @@ def arm_points(raw_depth: np.ndarray, mask: np.ndarray, origin: tuple[int, int],
     near_centre, near_radius = centre, np.inf
     if near is not None and np.isfinite(near[0]).all():
         near_centre, near_radius = np.asarray(near[0], dtype=np.float64), float(near[1])
-    points, rows, cols = BUFFERS.take(0)
+    points, rows, cols = BUFFERS.take_largest()
     count = _ball_points(raw_depth, mask, camera, centre, float(radius_m), near_centre,
                          near_radius, points, rows, cols)
     if count < 0:       # the arrays were too small for the pixels that can be in the ball
@@ -116,9 +116,21 @@ def points_around_arm(region: BodyRegion, intrinsics: Intrinsics, elbow: np.ndar
                       forearm_length: float, beyond_m: float = 0.25,
                       near: Optional[tuple[np.ndarray, float]] = None) -> ArmPoints:
     """The body's points within reach of the elbow: the forearm, and ``beyond_m`` more (a
-    hand and a margin); ``arm_points`` on the body's region (``near`` as there)."""
-    return arm_points(region.raw_depth, region.mask, (region.roi.top, region.roi.left),
-                      intrinsics, elbow, forearm_length + beyond_m, near)
+    hand and a margin); ``arm_points`` on the body's region (``near`` as there).
+
+    The points are gathered once per region and question (``region.gathered``), and shared:
+    no caller writes into them.
+    """
+    radius = forearm_length + beyond_m
+    key = (intrinsics, float(radius), *np.asarray(elbow, dtype=np.float64).tolist())
+    if near is not None:
+        key += (float(near[1]), *np.asarray(near[0], dtype=np.float64).tolist())
+    points = region.gathered.get(key)
+    if points is None:
+        points = region.gathered[key] = arm_points(
+            region.raw_depth, region.mask, (region.roi.top, region.roi.left), intrinsics,
+            elbow, radius, near)
+    return points
 
 
 @numba.njit(cache=True, nogil=True)

@@ -53,6 +53,20 @@ class PointBuffers(threading.local):
             arrays = _new_arrays(size)
         return arrays[0], arrays[1], arrays[2]
 
+    def take_largest(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The largest arrays no earlier caller holds a view of (``take(0)`` where there are
+        none), for a caller that learns only from trying how many elements it needs."""
+        sets = self._sets
+        largest = -1
+        for index, arrays in enumerate(sets):
+            if _unheld(arrays) and (largest < 0
+                                    or arrays[0].shape[0] > sets[largest][0].shape[0]):
+                largest = index
+        if largest < 0:
+            return self.take(0)
+        sets.insert(0, sets.pop(largest))
+        return sets[0][0], sets[0][1], sets[0][2]
+
     def set_count(self) -> int:
         """The number of sets kept."""
         return len(self._sets)

@@ -188,6 +188,22 @@ def test_points_around_arm_reach_a_hand_beyond_the_forearm():
     assert points_around_arm(region, KINECT, ELBOW, forearm, 0.0).count < around.count
 
 
+def test_points_around_arm_are_gathered_once_per_region_and_question():
+    depth = _straight_scene()
+    region = BodyRegion(Roi(0, 0, depth.shape[0], depth.shape[1]), depth > 0, depth, 'test',
+                        depth)
+    forearm = float(np.linalg.norm(WRIST - ELBOW))
+    around = points_around_arm(region, KINECT, ELBOW, forearm)
+    assert points_around_arm(region, KINECT, ELBOW.copy(), forearm) is around
+    near = points_around_arm(region, KINECT, ELBOW, forearm, near=(WRIST, 0.1))
+    assert near is not around and 0 < near.count < around.count
+    assert points_around_arm(region, KINECT, ELBOW, forearm, near=(WRIST, 0.1)) is near
+    assert points_around_arm(region, KINECT, ELBOW + 0.01, forearm) is not around
+    # Another region (its own depth) gathers its own points.
+    other = BodyRegion(region.roi, region.mask, depth, 'test', np.zeros_like(depth))
+    assert points_around_arm(other, KINECT, ELBOW, forearm).count == 0
+
+
 def test_a_hand_found_only_at_the_arm_end_must_lie_near_the_trackers_guess():
     guess = np.array([0.1, -0.2, 1.2])
     offset = np.array([0.0, 0.6, 0.8])      # a unit direction

@@ -66,3 +66,15 @@ def test_compact_is_boolean_indexing():
     assert kept[0].flags.c_contiguous
     none = compact(np.zeros(500, np.bool_), points, rows, cols, PointBuffers())
     assert none[0].shape == (0, 3)
+
+
+def test_take_largest_hands_out_the_largest_free_set():
+    buffers = PointBuffers()
+    large = buffers.take(500)
+    small = buffers.take(10)        # a second set: the first is held
+    del large, small
+    assert buffers.take(0)[0].shape[0] == 10        # the most recently used
+    assert buffers.take_largest()[0].shape[0] == 500
+    held = buffers.take_largest()[0][:1]
+    assert buffers.take_largest()[0].shape[0] == 10
+    assert held.base.shape[0] == 500
