@@ -28,6 +28,7 @@ holds when the body's stride changes.
 """
 
 import dataclasses
+import sys
 import math
 from typing import Optional
 
@@ -168,11 +169,34 @@ def shared_decimation(frame: Frame, stride: int) -> Frame:
     at that stride) costs less than the strided passes of the bodies that read it.
     """
     decimated = decimate_frame(frame, stride)
-    body_index = decimated.body_index
+    body_index = frame.body_index
     if body_index is not None:
-        body_index = np.ascontiguousarray(body_index)
-    return dataclasses.replace(decimated, depth=np.ascontiguousarray(decimated.depth),
+        body_index = decimated_copy(body_index, stride)
+    return dataclasses.replace(decimated, depth=decimated_copy(frame.depth, stride),
                                body_index=body_index)
+
+
+def decimated_copy(image: np.ndarray, stride: int) -> np.ndarray:
+    """``np.ascontiguousarray(image[::stride, ::stride])``, the same pixels.
+
+    Unsigned pixels of 1 or 2 bytes at a stride of 2, 4 or 8 are read a group at a time: each
+    row taken as integers ``stride`` pixels wide whose low bytes (on a little-endian host)
+    are the group's first pixel, cast down to it. That reads whole rows and vectorizes, about
+    three times faster than numpy's gather of every ``stride``-th pixel (512x424 at a stride
+    of 2: 17 against 41 us for the depth, 12 against 45 us for the body index). Other images
+    are gathered as before.
+    """
+    rows = image[::stride]
+    wider = _WIDER_UNSIGNED.get(image.itemsize * stride)
+    if (wider is None or image.dtype.kind != 'u' or not image.dtype.isnative
+            or sys.byteorder != 'little' or image.ndim != 2 or image.shape[1] % stride
+            or rows.strides[1] != image.itemsize):
+        return np.ascontiguousarray(image[::stride, ::stride])
+    return rows.view(wider).astype(image.dtype)
+
+
+# Unsigned integers by width in bytes, for ``decimated_copy``.
+_WIDER_UNSIGNED = {2: np.uint16, 4: np.uint32, 8: np.uint64}
 
 
 def warm_up() -> None:

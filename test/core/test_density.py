@@ -219,3 +219,15 @@ def test_no_kernel_is_compiled_for_decimated_frames_after_warm_up():
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip() == '', f'compiled during frames: {done.stdout}'
+
+
+@pytest.mark.parametrize('dtype', [np.uint16, np.uint8, np.float32, np.int16])
+@pytest.mark.parametrize('stride', [2, 3, 4, 5, 8])
+def test_decimated_copy_is_the_gather_of_every_strideth_pixel(dtype, stride):
+    rng = np.random.default_rng(stride)
+    image = rng.integers(0, 60000, (424, 512)).astype(dtype)
+    for source in (image, image[1:, 2:], image[:, :509], np.asfortranarray(image)):
+        copied = density.decimated_copy(source, stride)
+        expected = np.ascontiguousarray(source[::stride, ::stride])
+        assert copied.dtype == expected.dtype and copied.flags.c_contiguous
+        np.testing.assert_array_equal(copied, expected)
