@@ -28,8 +28,8 @@ holds when the body's stride changes.
 """
 
 import dataclasses
-import sys
 import math
+import sys
 from typing import Optional
 
 import numba

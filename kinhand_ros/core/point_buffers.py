@@ -119,7 +119,9 @@ def _new_arrays(size: int) -> list[np.ndarray]:
 def _unheld(arrays: list[np.ndarray]) -> bool:
     """Whether only the list refers to each of ``arrays`` (a view holds its base array, so
     a live view of one counts)."""
-    return all(sys.getrefcount(arrays[index]) <= _OWN_REFERENCES for index in range(3))
+    return (sys.getrefcount(arrays[0]) <= _OWN_REFERENCES
+            and sys.getrefcount(arrays[1]) <= _OWN_REFERENCES
+            and sys.getrefcount(arrays[2]) <= _OWN_REFERENCES)
 
 
 def _own_references() -> int:
