@@ -255,7 +255,7 @@ class ArmCorrector:
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
         return hand_at_bend(work.state.track, work.skeleton, work.usable, work.chain, result,
-                            work.stamp_s, cut_along)
+                            work.stamp_s, cut_along, work.state.pixel_area)
 
     def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
                intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,

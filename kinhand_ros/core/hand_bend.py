@@ -12,10 +12,26 @@ It places the hand where a frozen guess seemed borne out by the depth
 (``tracker_hand_agrees``, ``inferred_hand``): a guess frozen where the hand was last seen
 agrees with the paper's search that started from it, so their agreement proves nothing.
 Real depth, subjects 1-4: 44 such INFERRED hands, 20 right against 41 cut along the carried
-bend (the forearm: 22); the matrix has none that changes. The paper's search's own hands
-(reason '') are left to it: cut along the carried bend, 87 more of 337 real ones are right
-and 35 fewer, but the matrix's desk cells lose up to 93 (their hand is the visible centre,
-8-12 cm beyond the wrist), even where the guess is frozen (desk_reach/freeze -21).
+bend (the forearm: 22); the matrix has none that changes.
+
+It also places a lost hand found by the paper's own search (reason '') where the carried
+bend lies more than ``MIN_SEARCH_BEND_DEG`` (20 degrees) off the forearm: the search looks
+along the forearm, and a hand bent that far at the wrist lies off that line. Only a part of
+a hand (30 to under 130 full-resolution pixels; more hold the whole hand, whose centroid the
+search has) found less than 10 cm beyond the wrist along the forearm (farther out, the hand
+reaches along the forearm: the bend has straightened). Real depth, subjects 1-4: of the 334
+INFERRED search hands 104 are right, and the misses are mostly the search centred on a wrist
+6 cm or more off the SDK's (78), hands found 4 cm or more too far out along the forearm (56),
+or at another depth (48). Measured (run.sh): INFERRED hands 671 -> 696 of 1244 (s1 left +8,
+s2 left +2, s2 right +1, s3 left +7, s4 left +7; act 9 -1), the matrix and the four sim
+scenes' hand scores unchanged. Without the pixel band and the 10 cm, the sim scenes lose
+(the bend over 20 degrees alone: paper INFERRED 93.5 -> 88.3%, the walk cells up to -7;
+with 30 pixels: out_of_plane 97.4 -> 86.2%, two_bodies 80.4 -> 68.6%: their visible hand
+lies 11-18 cm out); without the 130 pixels act 19 loses 2 (real +18). At 10 and 15 degrees
+the matrix's desk cells lose 59 and 5 (their hands hang nearly straight). Cut along the
+carried bend everywhere, 87 more real ones are right and 35 fewer, but the desk cells lose up
+to 93 (their hand is the visible centre, 8-12 cm beyond the wrist), even where the guess is
+frozen (desk_reach/freeze -21).
 """
 
 import math
@@ -36,7 +52,15 @@ _MIN_FOREARM_M = 0.05
 _TRACKED = int(TrackingState.TRACKED)
 # The reason of the hands cut along the carried bend, and of the hands they replace.
 BENT_REASON = 'hand_at_carried_bend'
+SEARCH_BENT_REASON = 'search_at_carried_bend'
 _AGREED_REASON = 'tracker_hand_agrees'
+# A search's hand is cut along a carried bend at least this far off the forearm, where the
+# search found from MIN to under MAX (full-resolution) pixels less than this far beyond the wrist.
+MIN_SEARCH_BEND_DEG = 20.0
+MIN_SEARCH_PIXELS = 30
+MAX_SEARCH_PIXELS = 130
+MAX_SEARCH_BEYOND_M = 0.10
+_MAX_SEARCH_BEND_COSINE = math.cos(math.radians(MIN_SEARCH_BEND_DEG))
 
 
 @dataclass(frozen=True)
@@ -67,9 +91,10 @@ def bend_of(elbow: np.ndarray, wrist: np.ndarray, hand: np.ndarray,
 
 def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
                  chain: ArmChain, result: ArmResult, stamp_s: float,
-                 cut_along: Callable[[np.ndarray, np.ndarray], Optional[HandCut]]
-                 ) -> ArmResult:
-    """Keep an all-TRACKED arm's bend; cut a frozen guess's agreed hand along the carried one.
+                 cut_along: Callable[[np.ndarray, np.ndarray], Optional[HandCut]],
+                 pixel_area: int = 1) -> ArmResult:
+    """Keep an all-TRACKED arm's bend; cut a frozen guess's agreed hand, or a lost hand of the
+    paper's search where the bend lies far off the forearm, along the carried one.
 
     Args:
         track: the hand's track (its bend, and the tracker's last hand guess).
@@ -79,10 +104,14 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
         result: the arm's result so far (its wrist is the corrected one).
         stamp_s: this frame's time.
         cut_along: the paper's hand cut beyond a wrist along a unit direction.
+        pixel_area: the full-resolution pixels one of the result's hand pixels stands for.
 
     Returns:
-        ``result``, its hand replaced (reason ``BENT_REASON``) where it was a frozen guess's
-        agreed hand, a bend at most ``MAX_TRACK_AGE_S`` old is known and the cut finds a hand.
+        ``result``, its hand replaced where a bend at most ``MAX_TRACK_AGE_S`` old is known,
+        the cut finds a hand, and the hand was a frozen guess's agreed hand (reason
+        ``BENT_REASON``) or a lost hand of the search whose bend lies more than
+        ``MIN_SEARCH_BEND_DEG`` off the forearm (``_bent_search_hand``; reason
+        ``SEARCH_BENT_REASON``).
     """
     positions = skeleton.positions
     elbow = positions[chain.elbow]
@@ -92,16 +121,39 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
                              stamp_s) or track.bend
     bend, wrist = track.bend, result.wrist.position
     frozen = track.guess_held(positions[chain.hand])
-    if (result.hand.reason != _AGREED_REASON or not frozen or bend is None
-            or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
+    if (bend is None or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
             or not np.all(np.isfinite(wrist))):
+        return result
+    if result.hand.reason == _AGREED_REASON and frozen:
+        reason = BENT_REASON
+    elif (skeleton.states[chain.hand] != _TRACKED
+          and _bent_search_hand(result, bend, elbow, pixel_area)):
+        reason = SEARCH_BENT_REASON
+    else:
         return result
     direction = carried_direction(bend, elbow, wrist)
     cut = None if direction is None else cut_along(wrist, direction)
     if cut is None:
         return result
-    return replace(result, hand=JointEstimate(cut.position, Method.DEPTH_CENTROID, BENT_REASON),
+    return replace(result, hand=JointEstimate(cut.position, Method.DEPTH_CENTROID, reason),
                    hand_pixel_count=cut.count)
+
+
+def _bent_search_hand(result: ArmResult, bend: HandBend, elbow: np.ndarray,
+                      pixel_area: int) -> bool:
+    """Whether ``result``'s hand is the search's own (reason ''), with ``bend`` more than
+    ``MIN_SEARCH_BEND_DEG`` off the forearm, a part of a hand (``MIN_SEARCH_PIXELS`` to under
+    ``MAX_SEARCH_PIXELS``: fewer are too few to place, more hold the whole hand, whose
+    centroid the search has) less than ``MAX_SEARCH_BEYOND_M`` beyond the wrist along the
+    forearm (a hand found farther out reaches along it: its bend has straightened)."""
+    hand, wrist = result.hand, result.wrist.position
+    pixels = result.hand_pixel_count * pixel_area
+    if (hand.reason != '' or hand.method != Method.DEPTH_CENTROID
+            or not MIN_SEARCH_PIXELS <= pixels < MAX_SEARCH_PIXELS
+            or float(bend.hand @ bend.forearm) >= _MAX_SEARCH_BEND_COSINE):
+        return False
+    forearm = _unit(wrist - np.asarray(elbow, np.float64), _MIN_FOREARM_M)
+    return forearm is not None and float((hand.position - wrist) @ forearm) < MAX_SEARCH_BEYOND_M
 
 
 def carried_direction(bend: HandBend, elbow: np.ndarray, wrist: np.ndarray

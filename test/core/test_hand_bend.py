@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from kinhand_ros.core.hand_bend import (BENT_REASON, bend_of, carried_direction,
+from kinhand_ros.core.hand_bend import (BENT_REASON, MAX_SEARCH_BEYOND_M, MAX_SEARCH_PIXELS,
+                                        MIN_SEARCH_BEND_DEG, MIN_SEARCH_PIXELS,
+                                        SEARCH_BENT_REASON, bend_of, carried_direction,
                                         hand_at_bend)
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
@@ -115,3 +117,56 @@ def test_no_cut_leaves_the_result_and_a_forgotten_track_forgets_the_bend():
     assert out.hand.reason == 'tracker_hand_agrees'
     track.reset()
     assert track.bend is None and track.last_guess is None
+
+
+def searched(method: Method = Method.DEPTH_CENTROID, pixels: int = MIN_SEARCH_PIXELS,
+             hand: np.ndarray = GUESS) -> ArmResult:
+    return ArmResult(Side.LEFT, JointEstimate(WRIST, Method.KINEMATICS, 'frozen_guess'),
+                     JointEstimate(hand, method), hand_pixel_count=pixels)
+
+
+def bent_track(degrees: float, stamp_s: float = 10.0) -> HandTrack:
+    """A track that saw the hand bent ``degrees`` off the forearm at ``stamp_s``."""
+    track = HandTrack()
+    angle = np.radians(degrees)
+    hand = WRIST + 0.08 * np.array([np.cos(angle), np.sin(angle), 0.0])
+    result = ArmResult(Side.LEFT, JointEstimate(WRIST, Method.PASSED_THROUGH),
+                       JointEstimate(hand, Method.DEPTH_CENTROID))
+    run(track, skeleton(TrackingState.TRACKED, hand), result, stamp_s, Cutter())
+    return track
+
+
+def test_a_lost_search_hand_is_cut_along_a_carried_bend_far_off_the_forearm():
+    cutter = Cutter()
+    out = run(bent_track(45.0), skeleton(TrackingState.INFERRED, GUESS), searched(), 10.2,
+              cutter)
+    assert out.hand.reason == SEARCH_BENT_REASON and out.hand.method == Method.DEPTH_CENTROID
+    np.testing.assert_array_equal(out.hand.position, CUT)
+    wrist, direction = cutter.calls[-1]
+    np.testing.assert_array_equal(wrist, WRIST)
+    np.testing.assert_allclose(direction, [np.sqrt(0.5), np.sqrt(0.5), 0.0])
+
+
+def test_a_small_search_hand_counts_its_full_resolution_pixels():
+    lost = skeleton(TrackingState.INFERRED, GUESS)
+    small = searched(pixels=-(-MIN_SEARCH_PIXELS // 4))   # a quarter, rounded up
+    assert run(bent_track(45.0), lost, small, 10.2, Cutter()) is small
+    out = hand_at_bend(bent_track(45.0), lost, np.ones(25, bool), CHAIN, small, 10.2,
+                       Cutter(), pixel_area=4)
+    assert out.hand.reason == SEARCH_BENT_REASON
+
+
+@pytest.mark.parametrize('case', ['straight', 'tracked', 'refined', 'stale', 'far_out',
+                                  'whole_hand'])
+def test_a_search_hand_is_left_where_the_bend_is_small_old_the_hand_tracked_or_far_out(case):
+    cutter = Cutter()
+    track = bent_track(MIN_SEARCH_BEND_DEG - 2.0 if case == 'straight' else 45.0)
+    stamp = 10.0 + (MAX_TRACK_AGE_S + 0.1 if case == 'stale' else 0.2)
+    state = TrackingState.TRACKED if case == 'tracked' else TrackingState.INFERRED
+    # Far out: found farther beyond the wrist along the forearm than a bent hand reaches.
+    far = WRIST + np.array([MAX_SEARCH_BEYOND_M + 0.01, 0.03, 0.0])
+    hand = far if case == 'far_out' else GUESS
+    result = searched(Method.DEPTH_REFINED if case == 'refined' else Method.DEPTH_CENTROID,
+                      MAX_SEARCH_PIXELS if case == 'whole_hand' else MIN_SEARCH_PIXELS, hand)
+    assert run(track, skeleton(state, GUESS), result, stamp, cutter) is result
+    assert cutter.calls == []
