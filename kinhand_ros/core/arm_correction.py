@@ -32,6 +32,7 @@ from kinhand_ros.core.inferred_hand import borne_out_guess, hand_at_tracked_wris
 from kinhand_ros.core.inferred_wrist import final_wrist
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
+from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
 from kinhand_ros.core.other_arm import follow_without_other, other_forearm
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
@@ -254,14 +255,14 @@ class ArmCorrector:
                     work.state.forearm.length() or self._config.default_forearm_m))
         if result.hand.method in (_PASSED_THROUGH, _DEPTH_CENTROID, _DEPTH_REFINED):
             work.state.track.update(result.hand.position, work.stamp_s)
-        return hand_at_bend(work.state.track, work.skeleton, work.usable, work.chain, result,
-                            work.stamp_s, cut_along, work.state.pixel_area)
+        return hand_beyond_search_wrist(hand_at_bend(
+            work.state.track, work.skeleton, work.usable, work.chain, result, work.stamp_s,
+            cut_along, work.state.pixel_area), work.skeleton, work.chain, work.wrist, cut_along)
 
     def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
                intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,
                direction: Optional[np.ndarray] = None) -> Optional[HandCut]:
-        """The paper's hand cut of an arm beyond ``wrist`` along ``direction`` (None: the
-        forearm), outside the body parts ``exclude``."""
+        """The paper's hand cut beyond ``wrist`` along ``direction`` (None: the forearm)."""
         config, elbow = self._config, skeleton.positions[chain.elbow]
         return hand_at_tracked_wrist(
             points_around_arm(region, intrinsics, elbow, norm(wrist - elbow)), elbow, wrist,
