@@ -257,7 +257,7 @@ class ArmCorrector:
                               work.view[2])
         return hand_beyond_search_wrist(hand_at_bend(
             work.state.track, work.skeleton, work.usable, work.chain, result, work.stamp_s,
-            cut_along, work.state.pixel_area), work.skeleton, work.chain, work.wrist, cut_along)
+            cut_along, work.view[1]), work.skeleton, work.chain, work.wrist, cut_along)
 
     def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
                intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,

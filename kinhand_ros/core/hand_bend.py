@@ -17,9 +17,12 @@ bend (the forearm: 22); the matrix has none that changes.
 It also places a lost hand found by the paper's own search (reason '') where the carried
 bend lies more than ``MIN_SEARCH_BEND_DEG`` (20 degrees) off the forearm: the search looks
 along the forearm, and a hand bent that far at the wrist lies off that line. Only a part of
-a hand (30 to under 130 full-resolution pixels; more hold the whole hand, whose centroid the
-search has) found less than 10 cm beyond the wrist along the forearm (farther out, the hand
-reaches along the forearm: the bend has straightened). Real depth, subjects 1-4: of the 334
+a hand (29 to under 125 cm^2 of surface seen from the camera, its pixels at its depth; more
+hold the whole hand, whose centroid the search has) found less than 10 cm beyond the wrist
+along the forearm (farther out, the hand reaches along the forearm: the bend has
+straightened). The surface, not the pixel count, so that the rule means the same at every
+distance and camera: counted in pixels (30 to 129 at 320x240) it gained 4 real hands more
+(709 against 705 of 1244) but would never see a near Kinect v2's hand, 400-1500 pixels. Real depth, subjects 1-4: of the 334
 INFERRED search hands 104 are right, and the misses are mostly the search centred on a wrist
 6 cm or more off the SDK's (78), hands found 4 cm or more too far out along the forearm (56),
 or at another depth (48). Measured (run.sh): INFERRED hands 671 -> 696 of 1244 (s1 left +8,
@@ -43,7 +46,7 @@ import numpy as np
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
 from kinhand_ros.core.joints import ArmChain, TrackingState
-from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 from kinhand_ros.core.vector3 import norm
 
 # Directions shorter than these (joints on top of each other) are unknown.
@@ -55,10 +58,13 @@ BENT_REASON = 'hand_at_carried_bend'
 SEARCH_BENT_REASON = 'search_at_carried_bend'
 _AGREED_REASON = 'tracker_hand_agrees'
 # A search's hand is cut along a carried bend at least this far off the forearm, where the
-# search found from MIN to under MAX (full-resolution) pixels less than this far beyond the wrist.
+# search found from MIN to under MAX of the hand's surface (m^2, seen from the camera: a whole
+# open hand is about 0.015) less than this far beyond the wrist. The real-depth recordings'
+# hands lie about 2.8 m from a Kinect v1 at 320x240 (a pixel there is about 0.96 cm^2): the
+# bounds are 30 and 130 of its pixels.
 MIN_SEARCH_BEND_DEG = 20.0
-MIN_SEARCH_PIXELS = 30
-MAX_SEARCH_PIXELS = 130
+MIN_SEARCH_AREA_M2 = 0.0029
+MAX_SEARCH_AREA_M2 = 0.0125
 MAX_SEARCH_BEYOND_M = 0.10
 _MAX_SEARCH_BEND_COSINE = math.cos(math.radians(MIN_SEARCH_BEND_DEG))
 
@@ -92,7 +98,7 @@ def bend_of(elbow: np.ndarray, wrist: np.ndarray, hand: np.ndarray,
 def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
                  chain: ArmChain, result: ArmResult, stamp_s: float,
                  cut_along: Callable[[np.ndarray, np.ndarray], Optional[HandCut]],
-                 pixel_area: int = 1) -> ArmResult:
+                 intrinsics: Optional[Intrinsics] = None) -> ArmResult:
     """Keep an all-TRACKED arm's bend; cut a frozen guess's agreed hand, or a lost hand of the
     paper's search where the bend lies far off the forearm, along the carried one.
 
@@ -104,7 +110,8 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
         result: the arm's result so far (its wrist is the corrected one).
         stamp_s: this frame's time.
         cut_along: the paper's hand cut beyond a wrist along a unit direction.
-        pixel_area: the full-resolution pixels one of the result's hand pixels stands for.
+        intrinsics: the intrinsics of the grid the result's hand pixels were counted on (None:
+            no search hand is cut along the bend).
 
     Returns:
         ``result``, its hand replaced where a bend at most ``MAX_TRACK_AGE_S`` old is known,
@@ -127,7 +134,7 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
     if result.hand.reason == _AGREED_REASON and frozen:
         reason = BENT_REASON
     elif (skeleton.states[chain.hand] != _TRACKED
-          and _bent_search_hand(result, bend, elbow, pixel_area)):
+          and intrinsics is not None and _bent_search_hand(result, bend, elbow, intrinsics)):
         reason = SEARCH_BENT_REASON
     else:
         return result
@@ -140,16 +147,17 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
 
 
 def _bent_search_hand(result: ArmResult, bend: HandBend, elbow: np.ndarray,
-                      pixel_area: int) -> bool:
+                      intrinsics: Intrinsics) -> bool:
     """Whether ``result``'s hand is the search's own (reason ''), with ``bend`` more than
-    ``MIN_SEARCH_BEND_DEG`` off the forearm, a part of a hand (``MIN_SEARCH_PIXELS`` to under
-    ``MAX_SEARCH_PIXELS``: fewer are too few to place, more hold the whole hand, whose
-    centroid the search has) less than ``MAX_SEARCH_BEYOND_M`` beyond the wrist along the
+    ``MIN_SEARCH_BEND_DEG`` off the forearm, a part of a hand (``MIN_SEARCH_AREA_M2`` to under
+    ``MAX_SEARCH_AREA_M2`` of surface: less is too little to place, more holds the whole hand,
+    whose centroid the search has) less than ``MAX_SEARCH_BEYOND_M`` beyond the wrist along the
     forearm (a hand found farther out reaches along it: its bend has straightened)."""
     hand, wrist = result.hand, result.wrist.position
-    pixels = result.hand_pixel_count * pixel_area
+    depth = float(hand.position[2])
+    area = result.hand_pixel_count * depth * depth / (intrinsics.fx * intrinsics.fy)
     if (hand.reason != '' or hand.method != Method.DEPTH_CENTROID
-            or not MIN_SEARCH_PIXELS <= pixels < MAX_SEARCH_PIXELS
+            or not MIN_SEARCH_AREA_M2 <= area < MAX_SEARCH_AREA_M2
             or float(bend.hand @ bend.forearm) >= _MAX_SEARCH_BEND_COSINE):
         return False
     forearm = _unit(wrist - np.asarray(elbow, np.float64), _MIN_FOREARM_M)

@@ -1,16 +1,18 @@
 """Tests of kinhand_ros.core.hand_bend: the hand's bend carried from the last TRACKED frame."""
 
+import math
+
 import numpy as np
 import pytest
 
-from kinhand_ros.core.hand_bend import (BENT_REASON, MAX_SEARCH_BEYOND_M, MAX_SEARCH_PIXELS,
-                                        MIN_SEARCH_BEND_DEG, MIN_SEARCH_PIXELS,
+from kinhand_ros.core.hand_bend import (BENT_REASON, MAX_SEARCH_AREA_M2, MAX_SEARCH_BEYOND_M,
+                                        MIN_SEARCH_AREA_M2, MIN_SEARCH_BEND_DEG,
                                         SEARCH_BENT_REASON, bend_of, carried_direction,
                                         hand_at_bend)
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
-from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 
 CHAIN = ARMS[Side.LEFT]
 ELBOW = np.array([0.2, 0.0, 2.0])
@@ -19,6 +21,14 @@ WRIST = ELBOW + np.array([0.25, 0.0, 0.0])
 HAND = WRIST + 0.08 * np.array([np.sqrt(0.5), np.sqrt(0.5), 0.0])
 GUESS = np.array([0.1, 0.4, 2.0])
 CUT = np.array([0.5, 0.06, 2.0])
+# A grid on which a pixel at the hands' depth (2 m) is 1 cm^2 of surface.
+GRID = Intrinsics(200.0, 200.0, 160.0, 120.0, 320, 240)
+HALF_GRID = Intrinsics(100.0, 100.0, 80.0, 60.0, 160, 120)    # the same camera, decimated by 2
+
+
+def pixels_of(area_m2: float) -> int:
+    """The pixels of ``GRID`` that cover at least ``area_m2`` at 2 m."""
+    return math.ceil(round(area_m2 / 1e-4, 6))
 
 
 def skeleton(state: TrackingState, hand: np.ndarray = HAND) -> BodySkeleton:
@@ -48,7 +58,7 @@ class Cutter:
 
 def run(track: HandTrack, body: BodySkeleton, result: ArmResult, stamp_s: float,
         cutter: Cutter) -> ArmResult:
-    return hand_at_bend(track, body, np.ones(25, bool), CHAIN, result, stamp_s, cutter)
+    return hand_at_bend(track, body, np.ones(25, bool), CHAIN, result, stamp_s, cutter, GRID)
 
 
 def test_the_bend_turns_with_the_forearm():
@@ -119,8 +129,8 @@ def test_no_cut_leaves_the_result_and_a_forgotten_track_forgets_the_bend():
     assert track.bend is None and track.last_guess is None
 
 
-def searched(method: Method = Method.DEPTH_CENTROID, pixels: int = MIN_SEARCH_PIXELS,
-             hand: np.ndarray = GUESS) -> ArmResult:
+def searched(method: Method = Method.DEPTH_CENTROID,
+             pixels: int = pixels_of(MIN_SEARCH_AREA_M2), hand: np.ndarray = GUESS) -> ArmResult:
     return ArmResult(Side.LEFT, JointEstimate(WRIST, Method.KINEMATICS, 'frozen_guess'),
                      JointEstimate(hand, method), hand_pixel_count=pixels)
 
@@ -147,13 +157,17 @@ def test_a_lost_search_hand_is_cut_along_a_carried_bend_far_off_the_forearm():
     np.testing.assert_allclose(direction, [np.sqrt(0.5), np.sqrt(0.5), 0.0])
 
 
-def test_a_small_search_hand_counts_its_full_resolution_pixels():
+def test_a_search_hand_is_measured_by_its_surface_not_its_pixel_count():
     lost = skeleton(TrackingState.INFERRED, GUESS)
-    small = searched(pixels=-(-MIN_SEARCH_PIXELS // 4))   # a quarter, rounded up
+    small = searched(pixels=pixels_of(MIN_SEARCH_AREA_M2 / 4))   # a quarter of the surface
     assert run(bent_track(45.0), lost, small, 10.2, Cutter()) is small
+    # On a grid decimated by 2 each pixel covers four times the surface.
     out = hand_at_bend(bent_track(45.0), lost, np.ones(25, bool), CHAIN, small, 10.2,
-                       Cutter(), pixel_area=4)
+                       Cutter(), HALF_GRID)
     assert out.hand.reason == SEARCH_BENT_REASON
+    # Without the grid's intrinsics no search hand is cut along the bend.
+    assert hand_at_bend(bent_track(45.0), lost, np.ones(25, bool), CHAIN, searched(), 10.2,
+                        Cutter()).hand.reason == ''
 
 
 @pytest.mark.parametrize('case', ['straight', 'tracked', 'refined', 'stale', 'far_out',
@@ -167,6 +181,7 @@ def test_a_search_hand_is_left_where_the_bend_is_small_old_the_hand_tracked_or_f
     far = WRIST + np.array([MAX_SEARCH_BEYOND_M + 0.01, 0.03, 0.0])
     hand = far if case == 'far_out' else GUESS
     result = searched(Method.DEPTH_REFINED if case == 'refined' else Method.DEPTH_CENTROID,
-                      MAX_SEARCH_PIXELS if case == 'whole_hand' else MIN_SEARCH_PIXELS, hand)
+                      pixels_of(MAX_SEARCH_AREA_M2 if case == 'whole_hand'
+                                else MIN_SEARCH_AREA_M2), hand)
     assert run(track, skeleton(state, GUESS), result, stamp, cutter) is result
     assert cutter.calls == []
