@@ -56,6 +56,11 @@ _MIN_INSIDE_M = 0.01
 _HAND_GAP_M = 0.02
 _ON_ARM_HAND_GAP_M = 0.04
 _ON_ARM = 'tracker_wrist_on_arm'
+# An agreed hand (``inferred_hand.borne_out_guess``) is the mean of the tracker's guess and
+# the depth's hand: the guess lies half its gap to the depth's hand from it, so the gap is
+# doubled. Real depth (subjects 1-4): INFERRED hands 671 -> 676 of 1244, INFERRED wrist
+# 52.2 -> 51.9 mm (drifting guesses on the arm whose hands agreed, now taken back).
+_AGREED = 'tracker_hand_agrees'
 # Corrected hands not found in the depth.
 _NO_DEPTH_HAND = frozenset((Method.TRACKER_FALLBACK, Method.KINEMATICS))
 # The swing table's own wrists (``swing_wrist.choose_wrist``), proven on TRACKED frames.
@@ -239,9 +244,10 @@ def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     not the swing table's (proven on TRACKED frames) and finite; the guess at least 1 cm
     nearer the elbow than the forearm is long; and the tracker's hand guess away from the
     corrected hand (a hand guess the depth bears out was not pulled): by 2 cm, or by 4 cm
-    where the guess lies on the arm's own points (``tracker_wrist_on_arm``). A corrected
-    hand that is the tracker's own guess or the kinematic hand bears nothing out, and is not
-    asked to.
+    where the guess lies on the arm's own points (``tracker_wrist_on_arm``); from the
+    depth's own hand where the corrected hand is the mean of the two
+    (``tracker_hand_agrees``). A corrected hand that is the tracker's own guess or the
+    kinematic hand bears nothing out, and is not asked to.
     """
     states, positions = skeleton.states, skeleton.positions
     if (states[chain.wrist] == _TRACKED or states[chain.elbow] != _TRACKED
@@ -257,4 +263,6 @@ def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     if hand.method in _NO_DEPTH_HAND:
         return True
     gap = norm(positions[chain.hand] - hand.position)
+    if hand.reason == _AGREED:
+        gap *= 2.0
     return gap > (_ON_ARM_HAND_GAP_M if wrist.reason == _ON_ARM else _HAND_GAP_M)

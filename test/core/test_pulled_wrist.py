@@ -163,6 +163,21 @@ def test_a_hand_not_found_in_the_depth_bears_nothing_out():
         assert wrist.reason == UNPULLED, method
 
 
+@pytest.mark.parametrize('depth_gap, taken', [(0.03, True), (0.016, False)])
+def test_an_agreed_hand_shows_the_pull_by_its_gap_to_the_depth_hand(depth_gap, taken):
+    # The agreed hand is the mean of the guess and the depth's hand: the guess lies half
+    # the gap from it, and the whole gap from the depth's hand, which is what tells a pull.
+    guess = pulled(0.4)
+    hand_guess = guess + [0.0, 0.08, 0.0]
+    agreed = JointEstimate(hand_guess + [0.5 * depth_gap, 0.0, 0.0], Method.DEPTH_REFINED,
+                           'tracker_hand_agrees')
+    estimate = passed_on(guess)
+    wrist = unpull(estimate, body(guess, hand_guess), ARM, usable(), forearm_estimator(),
+                   agreed, arm_region(), INTRINSICS)
+    assert (wrist.reason == UNPULLED) is taken
+    assert taken or wrist is estimate
+
+
 @pytest.mark.parametrize('case', ['tracked', 'elbow_inferred', 'few_lengths', 'table',
                                   'at_length', 'on_arm'])
 def test_nothing_else_is_taken_back(case):
