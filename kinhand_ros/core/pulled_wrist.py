@@ -61,6 +61,10 @@ _ON_ARM = 'tracker_wrist_on_arm'
 # doubled. Real depth (subjects 1-4): INFERRED hands 671 -> 676 of 1244, INFERRED wrist
 # 52.2 -> 51.9 mm (drifting guesses on the arm whose hands agreed, now taken back).
 _AGREED = 'tracker_hand_agrees'
+# A hand kept on its track (``tracker_hand_on_track``) is the tracker's own guess, kept
+# where the depth's hand jumped off the track: it bears nothing out. Real depth (subjects
+# 1-4): INFERRED hands 676 -> 689 of 1244, INFERRED wrist 51.9 -> 51.2 mm.
+_ON_TRACK = 'tracker_hand_on_track'
 # Corrected hands not found in the depth.
 _NO_DEPTH_HAND = frozenset((Method.TRACKER_FALLBACK, Method.KINEMATICS))
 # The swing table's own wrists (``swing_wrist.choose_wrist``), proven on TRACKED frames.
@@ -246,8 +250,9 @@ def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     corrected hand (a hand guess the depth bears out was not pulled): by 2 cm, or by 4 cm
     where the guess lies on the arm's own points (``tracker_wrist_on_arm``); from the
     depth's own hand where the corrected hand is the mean of the two
-    (``tracker_hand_agrees``). A corrected hand that is the tracker's own guess or the
-    kinematic hand bears nothing out, and is not asked to.
+    (``tracker_hand_agrees``). A corrected hand that is the tracker's own guess (passed on,
+    or kept on the hand's track) or the kinematic hand bears nothing out, and is not asked
+    to.
     """
     states, positions = skeleton.states, skeleton.positions
     if (states[chain.wrist] == _TRACKED or states[chain.elbow] != _TRACKED
@@ -260,7 +265,7 @@ def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     inside = forearm.length() - norm(positions[chain.wrist] - positions[chain.elbow])
     if inside < _MIN_INSIDE_M:
         return False
-    if hand.method in _NO_DEPTH_HAND:
+    if hand.method in _NO_DEPTH_HAND or hand.reason == _ON_TRACK:
         return True
     gap = norm(positions[chain.hand] - hand.position)
     if hand.reason == _AGREED:

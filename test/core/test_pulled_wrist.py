@@ -178,6 +178,18 @@ def test_an_agreed_hand_shows_the_pull_by_its_gap_to_the_depth_hand(depth_gap, t
     assert taken or wrist is estimate
 
 
+def test_a_hand_kept_on_its_track_is_the_guess_and_bears_nothing_out():
+    # ``tracker_hand_on_track`` is the tracker's own guess, kept where the depth's hand
+    # jumped off the track: its gap of 0 shows no agreement with the depth.
+    guess = pulled(0.4)
+    hand_guess = guess + [0.0, 0.08, 0.0]
+    on_track = JointEstimate(hand_guess.copy(), Method.DEPTH_REFINED, 'tracker_hand_on_track')
+    wrist = unpull(passed_on(guess), body(guess, hand_guess), ARM, usable(),
+                   forearm_estimator(), on_track, arm_region(), INTRINSICS)
+    assert wrist.reason == UNPULLED
+    assert np.linalg.norm(wrist.position - TRUE_WRIST) < 0.01
+
+
 @pytest.mark.parametrize('case', ['tracked', 'elbow_inferred', 'few_lengths', 'table',
                                   'at_length', 'on_arm'])
 def test_nothing_else_is_taken_back(case):
