@@ -16,6 +16,7 @@ import numpy as np
 
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, wrist_fits_arm
+from kinhand_ros.core.arm_reach import within_reach
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate, norm,
                                         tracker_estimate)
@@ -140,14 +141,12 @@ class ArmCorrector:
         positions = work.skeleton.positions
         elbow, wrist, axis = positions[chain.elbow], work.wrist, work.axis
         kinematic_hand = work.kinematic_hand
-        # Where to look for the hand beside the body: the tracker's hand when it is TRACKED
-        # and plausible, else the kinematic hand.
+        # Look beside the body at the tracker's hand, TRACKED and plausible, else the kinematic.
         expected = kinematic_hand
         tracked_hand = positions[chain.hand]
         if work.hand_tracked and norm(tracked_hand - kinematic_hand) <= config.max_correction_m:
             expected = tracked_hand
-        # A TRACKED hand is only moved onto the depth evidence around it; otherwise every
-        # guess is tried.
+        # A TRACKED hand only moves onto the depth evidence around it; else every guess is tried.
         starts = [expected]
         if expected is kinematic_hand and usable[chain.hand]:
             starts.append(tracked_hand)
@@ -231,14 +230,15 @@ class ArmCorrector:
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
         hidden = bool(states[chain.wrist] != _TRACKED and usable[chain.wrist]
                       and behind_body(region, intrinsics, positions[chain.wrist]))
-        # An end beside the body (not in front of it) still places a hidden wrist on the
-        # arm, but its hand is left to the paper's search, which is right more often there
-        # (real depth, subjects 1-4, the same 267 samples: 32% against 7%); the end is the
-        # hand only where that search finds none.
+        # An end beside the body (not in front of it) still places a hidden wrist on the arm,
+        # but its hand is left to the paper's search, right more often there (real depth, s1-4,
+        # the same 267 samples: 32% against 7%); the end is the hand only where it finds none.
         return None if cut is None else _DepthHand(cut, end, points, end.in_front, hidden)
 
     def _end_arm(self, work: '_ArmWork') -> ArmResult:
         """Step 4's outcome for one arm, the INFERRED wrist's last say, and the hand's track."""
+        forearm = work.state.forearm.length() or self._config.default_forearm_m
+        predicted = work.state.track.predict(work.stamp_s)     # before the track takes this hand
         result = (self._end_depth_arm(work) if work.depth_hand is not None
                   else self._end_segment_arm(work))
         region, intrinsics, _ = work.view
@@ -251,13 +251,14 @@ class ArmCorrector:
             work.skeleton, work.chain, work.lost_end)
         result = guess_over_misplaced_search(
             result, work.wrist, work.skeleton, work.chain, work.usable, region, intrinsics,
-            partial(self._guess_wrist_fits, work, region, intrinsics,
-                    work.state.forearm.length() or self._config.default_forearm_m))
+            partial(self._guess_wrist_fits, work, region, intrinsics, forearm))
         result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s,
                               work.view[2])
-        return hand_beyond_search_wrist(hand_at_bend(
+        return within_reach(hand_beyond_search_wrist(hand_at_bend(
             work.state.track, work.skeleton, work.usable, work.chain, result, work.stamp_s,
-            cut_along, work.view[1]), work.skeleton, work.chain, work.wrist, cut_along)
+            cut_along, work.view[1]), work.skeleton, work.chain, work.wrist, cut_along),
+            work.skeleton, work.chain, work.usable, forearm + self._config.hand_length_m,
+            norm(work.kinematic_hand - work.wrist), predicted)
 
     def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
                intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,
@@ -292,9 +293,8 @@ class ArmCorrector:
 
     def _wrist_kept(self, work: '_ArmWork', points: Optional[ArmPoints]
                     ) -> Optional[JointEstimate]:
-        """The tracker's own (INFERRED) wrist where it lies on the arm, at the forearm
-        length from the elbow: it is then no worse than a wrist put there (None: it is not).
-        """
+        """The tracker's own (INFERRED) wrist where it lies on the arm, at the forearm length
+        from the elbow: it is then no worse than a wrist put there (None: it is not)."""
         chain, positions = work.chain, work.skeleton.positions
         elbow = positions[chain.elbow]
         if (points is None or not work.usable[chain.wrist] or not wrist_fits_arm(

@@ -5,7 +5,7 @@ from typing import Optional
 import numpy as np
 from flat_scene import KINECT, bar, box, disc, render
 
-from kinhand_ros.core import kinematics
+from kinhand_ros.core import arm_reach, kinematics
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_segmentation import ArmSplit, BlockDepths
 from kinhand_ros.core.arm_state import ArmState
@@ -140,10 +140,11 @@ def test_a_trusted_swing_table_still_lets_the_arm_end_be_a_hand_the_search_canno
     assert result.hand.reason == 'arm_end'
     assert np.all(np.abs(result.hand.position - visible) <= 0.02)
     # Guesses 40 cm off: an arm's end that far from the tracker's guess is another body
-    # part (a second person in front of the hidden hand); the guess is passed on.
+    # part (a second person in front of the hidden hand), so it is not the hand; the guess,
+    # beyond any arm's reach from the TRACKED elbow, is not passed on either (arm_reach).
     result = _correct(region, _skeleton_with_guesses(np.array([0.0, 0.0, -0.40])), True)
-    assert result.hand.method == Method.TRACKER_FALLBACK
-    assert result.hand.reason == 'hand_too_few_pixels'
+    assert result.hand.method == Method.KINEMATICS
+    assert result.hand.reason in (arm_reach.REASON, arm_reach.PREDICTED)
 
 
 def test_a_trusted_swing_table_far_from_the_trackers_wrist_is_of_another_pose():
