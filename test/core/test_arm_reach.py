@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from kinhand_ros.core.arm_reach import PREDICTED, REASON, within_reach
+from kinhand_ros.core.arm_reach import FROZEN as FROZEN_REASON, PREDICTED, REASON, within_reach
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 
@@ -29,8 +29,9 @@ def skeleton(hand_state: int = TrackingState.INFERRED,
     return BodySkeleton(1, positions, states)
 
 
-def result(hand: np.ndarray, method: Method = Method.TRACKER_FALLBACK) -> ArmResult:
-    return ArmResult(Side.RIGHT, JointEstimate(WRIST.copy(), Method.KINEMATICS, 'frozen_guess'),
+def result(hand: np.ndarray, method: Method = Method.TRACKER_FALLBACK,
+           wrist_reason: str = 'frozen_guess') -> ArmResult:
+    return ArmResult(Side.RIGHT, JointEstimate(WRIST.copy(), Method.KINEMATICS, wrist_reason),
                      JointEstimate(np.asarray(hand, np.float64), method, 'hand_too_few_pixels'))
 
 
@@ -75,3 +76,20 @@ def test_tracked_hands_and_untracked_elbows_are_left_alone():
     arm = result(FROZEN)
     assert run(arm, skeleton(hand_state=TrackingState.TRACKED)) is arm
     assert run(arm, skeleton(elbow_state=TrackingState.INFERRED)) is arm
+
+
+def test_a_frozen_guess_passed_on_within_reach_is_the_kinematic_hand_at_the_wrist():
+    guess = ELBOW + [0.0, 0.35, 0.0]
+    predicted = ELBOW + [0.05, 0.3, 0.0]
+    for reason in ('frozen_guess', 'frozen_guess_carried'):
+        placed = run(result(guess, wrist_reason=reason), predicted=predicted)
+        assert placed.hand.method == Method.KINEMATICS and placed.hand.reason == FROZEN_REASON
+        np.testing.assert_allclose(placed.hand.position, WRIST + [0.0, OFFSET_M, 0.0])
+
+
+def test_a_guess_passed_on_within_reach_and_not_frozen_is_kept():
+    guess = ELBOW + [0.0, 0.35, 0.0]
+    arm = result(guess, wrist_reason='tracker_wrist_unpulled')
+    assert run(arm) is arm
+    arm = result(guess, Method.DEPTH_CENTROID)
+    assert run(arm) is arm
