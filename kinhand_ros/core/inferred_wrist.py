@@ -18,13 +18,15 @@ elbow bend carried along with the upper arm (forward kinematics in the upper-arm
 Neither is reliable alone on real gestures; on real depth their mean beats the first in
 every subject-arm. On the first two frozen frames the last TRACKED motion is carried on
 instead (``extrapolated``); from the fourth on the guess is stale, and the bend alone is
-used. The result is then checked against the depth (``frozen_on_depth``). A guess that
+used. The result is then checked against the depth (``frozen_on_depth``), and a blend
+still standing is drawn toward the bend of the nearest recent upper-arm pose
+(``pose_bend``). A guess that
 moves was pulled toward the body instead, and is taken back (``pulled_wrist``). Every
 INFERRED wrist is last steadied toward the one put out on the frame before (``steadied``).
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Optional
 
 import numpy as np
@@ -32,6 +34,7 @@ import numpy as np
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.joints import ArmChain, TrackingState
+from kinhand_ros.core.pose_bend import PoseBends, toward_pose_bend
 from kinhand_ros.core.pulled_wrist import UNPULLED, segment_off_share, unpull
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
 from kinhand_ros.core.vector3 import all_finite, blend, norm
@@ -105,6 +108,7 @@ class WristMemory:
         frozen_frames: how many frames in a row the guess has been frozen.
         tracked_offsets: up to two ((3,) wrist minus elbow, stamp) of the last frames whose
             wrist and elbow were TRACKED, the older first.
+        poses: the upper arm's and forearm's directions of the last TRACKED frames.
     """
 
     tracked_local: Optional[np.ndarray] = None
@@ -114,6 +118,7 @@ class WristMemory:
     previous_stamp_s: float = -np.inf
     frozen_frames: int = 0
     tracked_offsets: tuple = ()
+    poses: PoseBends = field(default_factory=PoseBends)
 
     def predicted(self, elbow: np.ndarray, stamp_s: float) -> Optional[np.ndarray]:
         """The last wrist put out, carried along with the elbow since (None: that wrist is
@@ -140,6 +145,8 @@ class WristMemory:
             if states[chain.elbow] == _TRACKED and upper_frame is not None:
                 local = kinematics.forearm_local(upper_frame, positions[chain.elbow], guess)
                 self.tracked_local = local if local is not None else self.tracked_local
+                if local is not None:
+                    self.poses.add(upper_frame, local)
             if states[chain.elbow] == _TRACKED:
                 self.tracked_offsets = (self.tracked_offsets[-1:]
                                         + ((guess - positions[chain.elbow], stamp_s),))
@@ -305,7 +312,8 @@ def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     A passed-on guess is put at the forearm length (``settle_inferred_wrist``); then a
     frozen guess is blended with the last TRACKED elbow bend (``unfreeze``), on its first
     frames extrapolated from the last TRACKED motion (``extrapolated``), and checked against
-    the depth (``frozen_on_depth``), and a moving
+    the depth (``frozen_on_depth``) and drawn toward the nearest pose's bend
+    (``pose_bend.toward_pose_bend``), and a moving
     one taken back from the body where the depth bears it out (``pulled_wrist.unpull``,
     which also weighs how far each candidate lies from the last wrist put out). Last, the
     wrist is blended with the predicted one (``steadied``).
@@ -320,6 +328,8 @@ def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
         wrist = extrapolated(wrist, skeleton, chain, memory, length, stamp_s)
         wrist = frozen_on_depth(wrist, skeleton, chain, memory, upper_frame, length, region,
                                 intrinsics, predicted)
+        wrist = toward_pose_bend(wrist, skeleton, chain, memory.poses, upper_frame, length,
+                                 FROZEN)
     else:
         wrist = unpull(wrist, skeleton, chain, usable, state.forearm, hand, region,
                        intrinsics, predicted)
