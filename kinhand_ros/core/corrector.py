@@ -16,8 +16,8 @@ import numpy as np
 
 from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body_region,
                               capsules, density, hand_assignment, hand_centroid, hand_contact,
-                              hand_cut, kinematics, medians, other_arm, point_buffers,
-                              pulled_wrist, swing_table)
+                              hand_cut, kinematics, medians, other_arm,
+                              paired_hand_direction, point_buffers, pulled_wrist, swing_table)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
@@ -297,9 +297,13 @@ class HandCorrector:
         for side, chain in ARMS.items():
             arms[side] = self._arm.process(body.arms[side], chain, skeleton, usable, axes,
                                            region, split, frame.intrinsics, stamp_s, thighs)
-        arms = hand_assignment.assign(arms, skeleton, {
-            side: functools.partial(self._arm.cut_at, skeleton, chain, region, frame.intrinsics)
-            for side, chain in ARMS.items()}, thighs)
+        cut_at = {side: functools.partial(self._arm.cut_at, skeleton, chain, region,
+                                          frame.intrinsics) for side, chain in ARMS.items()}
+        arms = hand_assignment.assign(arms, skeleton, cut_at, thighs)
+        arms = paired_hand_direction.paired_hands(
+            arms, skeleton, cut_at, thighs, lambda side: paired_hand_direction.bent_direction(
+                body.arms[side].track, skeleton.positions[ARMS[side].elbow],
+                arms[side].wrist.position, stamp_s))
         for side, chain in ARMS.items():
             result = arms[side]
             for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
