@@ -27,9 +27,10 @@ from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 
-# Two corrected hands nearer each other than this are held together (real depth, s1-4,
-# INFERRED hands +7, none lost; 15 cm: +9, but the sim scene out_of_plane -4 samples).
-PAIRED_HANDS_M = 0.10
+# Two corrected hands nearer each other than this are held together (real depth, s1-4:
+# INFERRED hands +4, clap +3, every other output unchanged; 10 cm: +7, but the sim scene
+# out_of_plane -1 INFERRED sample; 15 cm: +9, out_of_plane -4).
+PAIRED_HANDS_M = 0.08
 PAIRED_REASON = 'paired_hand_at_bend'
 
 _TRACKED = int(TrackingState.TRACKED)
