@@ -86,7 +86,7 @@ def _values(saved: object, size: int) -> list[np.ndarray]:
             value = np.asarray(item, dtype=np.float64).reshape(-1)
         except (TypeError, ValueError):
             continue
-        if value.size == size and np.isfinite(value).all():
+        if value.size == size and all_finite(value):
             kept.append(value)
     return kept
 

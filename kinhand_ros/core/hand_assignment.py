@@ -30,6 +30,7 @@ from kinhand_ros.core.capsules import Capsule, capsule_table
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.vector3 import all_finite
 
 # Two corrected hands nearer each other than this are one hand taken by both arms.
 SHARED_HAND_M = 0.05
@@ -113,7 +114,7 @@ def reassigned(arms: dict[Side, ArmResult], side: Side,
 def _near(a: np.ndarray, b: np.ndarray, limit_m: float) -> bool:
     """Whether two points lie within ``limit_m`` of each other (False where not finite)."""
     gap = np.asarray(a, np.float64) - np.asarray(b, np.float64)
-    return bool(np.isfinite(gap).all() and float(gap @ gap) < limit_m * limit_m)
+    return bool(all_finite(gap) and float(gap @ gap) < limit_m * limit_m)
 
 
 def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:

@@ -47,7 +47,7 @@ from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
-from kinhand_ros.core.vector3 import norm
+from kinhand_ros.core.vector3 import all_finite, norm
 
 # Directions shorter than these (joints on top of each other) are unknown.
 _MIN_HAND_M = 0.01
@@ -129,7 +129,7 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
     bend, wrist = track.bend, result.wrist.position
     frozen = track.guess_held(positions[chain.hand])
     if (bend is None or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
-            or not np.all(np.isfinite(wrist))):
+            or not all_finite(wrist)):
         return result
     if result.hand.reason == _AGREED_REASON and frozen:
         reason = BENT_REASON

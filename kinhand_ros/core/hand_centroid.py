@@ -22,6 +22,7 @@ from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_kernels import (HAND_INLIER_M, arm_hand_kernel, basis_of,
                                            hand_kernel, robust_depth_of)
 from kinhand_ros.core.types import Intrinsics
+from kinhand_ros.core.vector3 import all_finite
 
 
 # The mean shift's radius at each step, as multiples of the final radius: wide enough at
@@ -349,7 +350,7 @@ def segment_problem(segment: HandSegment, kinematic_hand: np.ndarray, config: Co
     min_pixels, max_correction_m = config.min_hand_pixels, config.max_correction_m
     if segment.count < min_pixels:
         return 'hand_too_few_pixels'
-    if not np.isfinite(segment.position).all():
+    if not all_finite(segment.position):
         return 'hand_no_depth'
     diff = segment.position - kinematic_hand
     if float(np.sqrt(diff @ diff)) > max_correction_m:

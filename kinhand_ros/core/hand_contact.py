@@ -14,6 +14,7 @@ import numpy as np
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.hand_centroid import HandSegment
 from kinhand_ros.core.types import Intrinsics
+from kinhand_ros.core.vector3 import all_finite
 
 # The rim's neighbours: about this far (and twice this far) from the hand's pixels along the
 # rows and the columns, at least one (two) pixels: a ring of the same width in metres at any
@@ -42,7 +43,7 @@ def contact_share(segment: HandSegment, region: BodyRegion, intrinsics: Intrinsi
         elbow: (3,) float64, the arm's elbow.
         wrist: (3,) float64, the arm's wrist.
     """
-    if segment.count == 0 or not np.isfinite(segment.position).all():
+    if segment.count == 0 or not all_finite(segment.position):
         return 0.0
     # The segment's crop lies inside the region; its offset is what its centroid adds to the
     # mean of its (integer) columns and rows.

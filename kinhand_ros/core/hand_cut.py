@@ -22,6 +22,7 @@ from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.capsules import in_capsules
 from kinhand_ros.core.point_buffers import BUFFERS
 from kinhand_ros.core.types import Intrinsics
+from kinhand_ros.core.vector3 import all_finite
 
 # Pixels within this of the hand's seed give the hand's depth.
 _SEED_RADIUS_M = 0.06
@@ -99,7 +100,7 @@ def arm_points(raw_depth: np.ndarray, mask: np.ndarray, origin: tuple[int, int],
     camera = np.array([intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy,
                        float(origin[0]), float(origin[1])])
     near_centre, near_radius = centre, np.inf
-    if near is not None and np.isfinite(near[0]).all():
+    if near is not None and all_finite(near[0]):
         near_centre, near_radius = np.asarray(near[0], dtype=np.float64), float(near[1])
     points, rows, cols = BUFFERS.take_largest()
     count = _ball_points(raw_depth, mask, camera, centre, float(radius_m), near_centre,
@@ -275,7 +276,7 @@ def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.
     """
     vectors = [np.asarray(vector, dtype=np.float64).reshape(-1)
                for vector in (wrist, direction, seed)]
-    if arm.count < min_pixels or not all(v.shape == (3,) and np.isfinite(v).all()
+    if arm.count < min_pixels or not all(v.shape == (3,) and all_finite(v)
                                          for v in vectors):
         return None
     result = _cut_kernel(arm.points, vectors[0], vectors[1], vectors[2],

@@ -38,6 +38,7 @@ from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.occlusion import depth_around
 from kinhand_ros.core.pulled_wrist import UNPULLED
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
+from kinhand_ros.core.vector3 import all_finite
 
 # The visible surface lies this far in front of the hand joint at most (a hand is 3-5 cm
 # thick) and not behind it by more than the depth noise.
@@ -140,7 +141,7 @@ def cut_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain, positions
     if (states[chain.hand] == _TRACKED or states[chain.wrist] == _TRACKED
             or not usable[chain.elbow]):
         return None
-    unfound = hand_reason in _UNFOUND_REASONS and bool(np.all(np.isfinite(wrist.position)))
+    unfound = hand_reason in _UNFOUND_REASONS and all_finite(wrist.position)
     if not unfound and not hand_beside_wrist(wrist, hand, positions[chain.elbow],
                                              search_wrist):
         return None
@@ -192,8 +193,8 @@ def hand_beside_wrist(wrist: JointEstimate, hand: np.ndarray, elbow: np.ndarray,
     """
     position = wrist.position
     if wrist.reason not in _CUT_AT_REASONS or not (
-            np.all(np.isfinite(position)) and np.all(np.isfinite(hand))
-            and np.all(np.isfinite(elbow)) and np.all(np.isfinite(search_wrist))):
+            all_finite(position) and all_finite(hand)
+            and all_finite(elbow) and all_finite(search_wrist)):
         return False
     if float(np.linalg.norm(position - search_wrist)) >= _MAX_TAKEN_BACK_M:
         return False
@@ -293,7 +294,7 @@ def agreed_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
         of a centre-like tracker; ``tracker_hand_on_track``: the guess, the depth's hand
         having jumped off the track), or None where the guess is not borne out.
     """
-    if not (np.all(np.isfinite(found)) and np.all(np.isfinite(guess))):
+    if not (all_finite(found) and all_finite(guess)):
         return None
     if on_track(guess, found, predicted):
         hand, reason = guess.copy(), 'tracker_hand_on_track'
@@ -330,7 +331,7 @@ def on_track(guess: np.ndarray, found: np.ndarray, predicted: Optional[np.ndarra
         found: (3,) the hand found in the depth.
         predicted: (3,) the track's prediction for this frame, or None (no recent track).
     """
-    if predicted is None or not np.all(np.isfinite(predicted)):
+    if predicted is None or not all_finite(predicted):
         return False
     return bool(np.abs(guess - predicted).max() <= _ON_TRACK_M
                 and np.abs(found - predicted).max() > _OFF_TRACK_M)
@@ -367,7 +368,7 @@ def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
         Whether most of the window around the guess's pixel is this body's surface, at most
         a hand's thickness in front of the guess, and the guess is within reach of the wrist.
     """
-    if not (np.all(np.isfinite(guess)) and np.all(np.isfinite(wrist))) or guess[2] <= 0:
+    if not (all_finite(guess) and all_finite(wrist)) or guess[2] <= 0:
         return False
     if float(np.linalg.norm(guess - wrist)) > _HAND_REACH_M:
         return False

@@ -25,6 +25,7 @@ import numpy as np
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.vector3 import all_finite
 
 # A search's hand less than this far beyond its wrist (and the corrected one) is on the wrist.
 MAX_BEYOND_M = 0.05
@@ -64,7 +65,7 @@ def hand_beyond_search_wrist(result: ArmResult, skeleton: BodySkeleton, chain: A
     hand = result.hand
     if (hand.reason != '' or hand.method != Method.DEPTH_CENTROID
             or skeleton.states[chain.hand] == _TRACKED
-            or not np.all(np.isfinite(search_wrist))):
+            or not all_finite(search_wrist)):
         return result
     elbow = skeleton.positions[chain.elbow]
     for wrist in (search_wrist, result.wrist.position):

@@ -26,6 +26,7 @@ from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.vector3 import all_finite
 
 # Two corrected hands nearer each other than this are held together (real depth, s1-4:
 # INFERRED hands +4, clap +3, every other output unchanged; 10 cm: +7, but the sim scene
@@ -50,7 +51,7 @@ def bent_direction(track: HandTrack, elbow: np.ndarray, wrist: np.ndarray,
     """
     bend = track.bend
     if (bend is None or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
-            or not np.all(np.isfinite(wrist))
+            or not all_finite(wrist)
             or float(bend.hand @ bend.forearm) >= _MAX_BEND_COSINE):
         return None
     return carried_direction(bend, elbow, wrist)
@@ -80,7 +81,7 @@ def paired_hands(arms: dict[Side, ArmResult], skeleton: BodySkeleton,
         return arms
     gap = (np.asarray(arms[Side.LEFT].hand.position, np.float64)
            - np.asarray(arms[Side.RIGHT].hand.position, np.float64))
-    if not np.isfinite(gap).all() or float(gap @ gap) >= PAIRED_HANDS_M * PAIRED_HANDS_M:
+    if not all_finite(gap) or float(gap @ gap) >= PAIRED_HANDS_M * PAIRED_HANDS_M:
         return arms
     result = dict(arms)
     for side in (Side.LEFT, Side.RIGHT):

@@ -239,7 +239,7 @@ class SwingTable:
                 count = max(int(entry['count']), 1)
             except (KeyError, TypeError, ValueError):
                 continue
-            if not (np.isfinite(alpha) and np.isfinite(beta) and np.all(np.isfinite(local))):
+            if not (np.isfinite(alpha) and np.isfinite(beta) and all_finite(local)):
                 continue
             length = norm(local)
             if length < 1e-6:

@@ -23,6 +23,7 @@ from kinhand_ros.core.arm_state import estimate
 from kinhand_ros.core.capsules import in_capsules
 from kinhand_ros.core.hand_track import HandTrack
 from kinhand_ros.core.types import ArmResult, Method
+from kinhand_ros.core.vector3 import all_finite
 
 # The track predicts only from a hand taken this recently (two frames at 30 Hz): one that
 # went on without a hand drifts with its last velocity (the two_bodies scene: 46 cm off
@@ -44,7 +45,7 @@ OFF_TRACK_M = 0.03
 
 def inside_any(point: np.ndarray, capsules: np.ndarray) -> bool:
     """Whether ``point`` (3,) lies inside a row of ``capsules`` (``capsule_table``)."""
-    if capsules.shape[0] == 0 or not bool(np.all(np.isfinite(point))):
+    if capsules.shape[0] == 0 or not all_finite(point):
         return False
     return bool(in_capsules(float(point[0]), float(point[1]), float(point[2]), capsules))
 
@@ -69,7 +70,7 @@ def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
         the prediction on some axis, and the prediction lies outside every capsule.
     """
     if (hand_tracked or predicted is None or result.hand.method != Method.DEPTH_CENTROID
-            or not bool(np.all(np.isfinite(predicted)))):
+            or not all_finite(predicted)):
         return result
     if (not inside_any(result.hand.position, capsules)
             or np.abs(result.hand.position - predicted).max() <= OFF_TRACK_M
