@@ -69,13 +69,13 @@ def taken_hand(arms: dict[Side, ArmResult], states: np.ndarray) -> Optional[Side
                              == Method.FAILED for arm in arms.values()):
         return None
     left, right = arms[Side.LEFT], arms[Side.RIGHT]
-    if not _near(left.hand.position, right.hand.position, SHARED_HAND_M):
+    if not near(left.hand.position, right.hand.position, SHARED_HAND_M):
         return None
     for side, owner in ((Side.LEFT, right), (Side.RIGHT, left)):
         arm = arms[side]
         if (int(states[ARMS[side].hand]) != _TRACKED and arm.hand.method in _FOUND
-                and not _near(arm.hand.position, arm.wrist.position, LOSER_FROM_WRIST_M)
-                and _near(owner.hand.position, owner.wrist.position, OWNER_FROM_WRIST_M)):
+                and not near(arm.hand.position, arm.wrist.position, LOSER_FROM_WRIST_M)
+                and near(owner.hand.position, owner.wrist.position, OWNER_FROM_WRIST_M)):
             return side
     return None
 
@@ -105,13 +105,13 @@ def reassigned(arms: dict[Side, ArmResult], side: Side,
     arm = arms[side]
     owner = arms[Side.RIGHT if side == Side.LEFT else Side.LEFT].hand.position
     cut = cut_at(without_hand(exclude, owner), arm.wrist.position)
-    if cut is None or _near(cut.position, owner, SHARED_HAND_M):
+    if cut is None or near(cut.position, owner, SHARED_HAND_M):
         return arm
     return replace(arm, hand=JointEstimate(cut.position, Method.DEPTH_CENTROID, TAKEN_REASON),
                    hand_pixel_count=cut.count)
 
 
-def _near(a: np.ndarray, b: np.ndarray, limit_m: float) -> bool:
+def near(a: np.ndarray, b: np.ndarray, limit_m: float) -> bool:
     """Whether two points lie within ``limit_m`` of each other (False where not finite)."""
     gap = np.asarray(a, np.float64) - np.asarray(b, np.float64)
     return bool(all_finite(gap) and float(gap @ gap) < limit_m * limit_m)
@@ -129,7 +129,7 @@ def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
                              or int(states[ARMS[side].hand]) == _TRACKED
                              for side, arm in arms.items()):
         return False
-    return _near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position, SHARED_HAND_M)
+    return near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position, SHARED_HAND_M)
 
 
 def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,

@@ -158,10 +158,15 @@ def _bent_search_hand(result: ArmResult, bend: HandBend, elbow: np.ndarray,
     area = result.hand_pixel_count * depth * depth / (intrinsics.fx * intrinsics.fy)
     if (hand.reason != '' or hand.method != Method.DEPTH_CENTROID
             or not MIN_SEARCH_AREA_M2 <= area < MAX_SEARCH_AREA_M2
-            or float(bend.hand @ bend.forearm) >= _MAX_SEARCH_BEND_COSINE):
+            or not bent_off_forearm(bend)):
         return False
     forearm = _unit(wrist - np.asarray(elbow, np.float64), _MIN_FOREARM_M)
     return forearm is not None and float((hand.position - wrist) @ forearm) < MAX_SEARCH_BEYOND_M
+
+
+def bent_off_forearm(bend: HandBend) -> bool:
+    """Whether ``bend``'s hand direction lies more than ``MIN_SEARCH_BEND_DEG`` off its forearm."""
+    return float(bend.hand @ bend.forearm) < _MAX_SEARCH_BEND_COSINE
 
 
 def carried_direction(bend: HandBend, elbow: np.ndarray, wrist: np.ndarray

@@ -21,7 +21,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from kinhand_ros.core.hand_bend import MIN_SEARCH_BEND_DEG, carried_direction
+from kinhand_ros.core.hand_assignment import near
+from kinhand_ros.core.hand_bend import bent_off_forearm, carried_direction
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
@@ -35,7 +36,6 @@ PAIRED_HANDS_M = 0.08
 PAIRED_REASON = 'paired_hand_at_bend'
 
 _TRACKED = int(TrackingState.TRACKED)
-_MAX_BEND_COSINE = float(np.cos(np.radians(MIN_SEARCH_BEND_DEG)))
 
 
 def bent_direction(track: HandTrack, elbow: np.ndarray, wrist: np.ndarray,
@@ -51,8 +51,7 @@ def bent_direction(track: HandTrack, elbow: np.ndarray, wrist: np.ndarray,
     """
     bend = track.bend
     if (bend is None or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
-            or not all_finite(wrist)
-            or float(bend.hand @ bend.forearm) >= _MAX_BEND_COSINE):
+            or not all_finite(wrist) or not bent_off_forearm(bend)):
         return None
     return carried_direction(bend, elbow, wrist)
 
@@ -79,9 +78,8 @@ def paired_hands(arms: dict[Side, ArmResult], skeleton: BodySkeleton,
     if len(arms) != 2 or any(arm.hand.method == Method.FAILED or arm.wrist.method
                              == Method.FAILED for arm in arms.values()):
         return arms
-    gap = (np.asarray(arms[Side.LEFT].hand.position, np.float64)
-           - np.asarray(arms[Side.RIGHT].hand.position, np.float64))
-    if not all_finite(gap) or float(gap @ gap) >= PAIRED_HANDS_M * PAIRED_HANDS_M:
+    if not near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position,
+                PAIRED_HANDS_M):
         return arms
     result = dict(arms)
     for side in (Side.LEFT, Side.RIGHT):
