@@ -20,9 +20,9 @@ every subject-arm. On the first two frozen frames the last TRACKED motion is car
 instead (``extrapolated``); from the fourth on the guess is stale, and the bend alone is
 used. The result is then checked against the depth (``frozen_on_depth``), and a blend
 still standing is drawn toward the bend of the nearest recent upper-arm pose
-(``pose_bend``). A guess that
-moves was pulled toward the body instead, and is taken back (``pulled_wrist``). Every
-INFERRED wrist is last steadied toward the one put out on the frame before (``steadied``).
+(``pose_bend``). A guess that moves was pulled toward the body instead, and is taken back
+(``pulled_wrist``). Every INFERRED wrist is last steadied toward the one put out on the
+frame before (``steadied``).
 """
 
 import math
@@ -313,10 +313,10 @@ def final_wrist(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     frozen guess is blended with the last TRACKED elbow bend (``unfreeze``), on its first
     frames extrapolated from the last TRACKED motion (``extrapolated``), and checked against
     the depth (``frozen_on_depth``) and drawn toward the nearest pose's bend
-    (``pose_bend.toward_pose_bend``), and a moving
-    one taken back from the body where the depth bears it out (``pulled_wrist.unpull``,
-    which also weighs how far each candidate lies from the last wrist put out). Last, the
-    wrist is blended with the predicted one (``steadied``).
+    (``pose_bend.toward_pose_bend``), and a moving one taken back from the body where the
+    depth bears it out (``pulled_wrist.unpull``, which also weighs how far each candidate
+    lies from the last wrist put out). Last, the wrist is blended with the predicted one
+    (``steadied``).
     """
     memory, elbow = state.wrist_memory, skeleton.positions[chain.elbow]
     # The wrist put out on the last frame, carried with the elbow: put_out below replaces it.
