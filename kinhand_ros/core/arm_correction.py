@@ -241,24 +241,23 @@ class ArmCorrector:
         predicted = work.state.track.predict(work.stamp_s)     # before the track takes this hand
         result = (self._end_depth_arm(work) if work.depth_hand is not None
                   else self._end_segment_arm(work))
-        region, intrinsics, _ = work.view
-        wrist = final_wrist(result.wrist, work.skeleton, work.chain, work.usable, work.state,
+        (region, intrinsics, exclude), skeleton, chain = work.view, work.skeleton, work.chain
+        wrist = final_wrist(result.wrist, skeleton, chain, work.usable, work.state,
                             work.upper_frame, result.hand, region, intrinsics, work.stamp_s)
-        cut_along = partial(self.cut_at, work.skeleton, work.chain, *work.view)
-        result = end_over_search_behind(hand_at_wrist(
-            work.skeleton, work.usable, work.chain, work.wrist,
-            result if wrist is result.wrist else replace(result, wrist=wrist), cut_along),
-            work.skeleton, work.chain, work.lost_end)
+        result = result if wrist is result.wrist else replace(result, wrist=wrist)
+        cut_along = partial(self.cut_at, skeleton, chain, *work.view)
+        result = hand_at_wrist(skeleton, work.usable, chain, work.wrist, result, cut_along)
+        result = end_over_search_behind(result, skeleton, chain, work.lost_end)
         result = guess_over_misplaced_search(
-            result, work.wrist, work.skeleton, work.chain, work.usable, region, intrinsics,
+            result, work.wrist, skeleton, chain, work.usable, region, intrinsics,
             partial(self._guess_wrist_fits, work, region, intrinsics, forearm))
-        result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s,
-                              work.view[2])
-        return within_reach(hand_beyond_search_wrist(hand_at_bend(
-            work.state.track, work.skeleton, work.usable, work.chain, result, work.stamp_s,
-            cut_along, work.view[1]), work.skeleton, work.chain, work.wrist, cut_along),
-            work.skeleton, work.chain, work.usable, forearm + self._config.hand_length_m,
-            norm(work.kinematic_hand - work.wrist), predicted)
+        result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude)
+        result = hand_at_bend(work.state.track, skeleton, work.usable, chain, result,
+                              work.stamp_s, cut_along, intrinsics)
+        result = hand_beyond_search_wrist(result, skeleton, chain, work.wrist, cut_along)
+        return within_reach(result, skeleton, chain, work.usable,
+                            forearm + self._config.hand_length_m,
+                            norm(work.kinematic_hand - work.wrist), predicted)
 
     def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
                intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,

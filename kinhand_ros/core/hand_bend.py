@@ -22,13 +22,13 @@ hold the whole hand, whose centroid the search has) found less than 10 cm beyond
 along the forearm (farther out, the hand reaches along the forearm: the bend has
 straightened). The surface, not the pixel count, so that the rule means the same at every
 distance and camera: counted in pixels (30 to 129 at 320x240) it gained 4 real hands more
-(709 against 705 of 1244) but would never see a near Kinect v2's hand, 400-1500 pixels. Real depth, subjects 1-4: of the 334
-INFERRED search hands 104 are right, and the misses are mostly the search centred on a wrist
-6 cm or more off the SDK's (78), hands found 4 cm or more too far out along the forearm (56),
-or at another depth (48). Measured (run.sh): INFERRED hands 671 -> 696 of 1244 (s1 left +8,
-s2 left +2, s2 right +1, s3 left +7, s4 left +7; act 9 -1), the matrix and the four sim
-scenes' hand scores unchanged. Without the pixel band and the 10 cm, the sim scenes lose
-(the bend over 20 degrees alone: paper INFERRED 93.5 -> 88.3%, the walk cells up to -7;
+(709 against 705 of 1244) but would never see a near Kinect v2's hand, 400-1500 pixels.
+Real depth, subjects 1-4: of the 334 INFERRED search hands 104 are right, and the misses
+are mostly the search centred on a wrist 6 cm or more off the SDK's (78), hands found 4 cm
+or more too far out along the forearm (56), or at another depth (48). Measured (run.sh):
+INFERRED hands 671 -> 696 of 1244 (s1 left +8, s2 left +2, s2 right +1, s3 left +7, s4 left
++7; act 9 -1), the matrix and the four sim scenes' hand scores unchanged. Without the
+pixel band and the 10 cm, the sim scenes lose (the bend over 20 degrees alone: paper INFERRED 93.5 -> 88.3%, the walk cells up to -7;
 with 30 pixels: out_of_plane 97.4 -> 86.2%, two_bodies 80.4 -> 68.6%: their visible hand
 lies 11-18 cm out); without the 130 pixels act 19 loses 2 (real +18). At 10 and 15 degrees
 the matrix's desk cells lose 59 and 5 (their hands hang nearly straight). Cut along the
@@ -46,6 +46,7 @@ import numpy as np
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
 from kinhand_ros.core.joints import ArmChain, TrackingState
+from kinhand_ros.core.near_wrist_search import beyond
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 from kinhand_ros.core.vector3 import all_finite, norm
 
@@ -160,8 +161,8 @@ def _bent_search_hand(result: ArmResult, bend: HandBend, elbow: np.ndarray,
             or not MIN_SEARCH_AREA_M2 <= area < MAX_SEARCH_AREA_M2
             or not bent_off_forearm(bend)):
         return False
-    forearm = _unit(wrist - np.asarray(elbow, np.float64), _MIN_FOREARM_M)
-    return forearm is not None and float((hand.position - wrist) @ forearm) < MAX_SEARCH_BEYOND_M
+    along = beyond(elbow, wrist, hand.position)
+    return along is not None and along < MAX_SEARCH_BEYOND_M
 
 
 def bent_off_forearm(bend: HandBend) -> bool:

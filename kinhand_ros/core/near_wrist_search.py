@@ -25,7 +25,7 @@ import numpy as np
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, norm
 
 # A search's hand less than this far beyond its wrist (and the corrected one) is on the wrist.
 MAX_BEYOND_M = 0.05
@@ -37,7 +37,7 @@ _TRACKED = int(TrackingState.TRACKED)
 def beyond(elbow: np.ndarray, wrist: np.ndarray, point: np.ndarray) -> Optional[float]:
     """How far ``point`` lies beyond ``wrist`` along the forearm (None: no forearm)."""
     forearm = np.asarray(wrist, np.float64) - np.asarray(elbow, np.float64)
-    length = float(np.linalg.norm(forearm))
+    length = norm(forearm)
     if not np.isfinite(length) or length < _MIN_FOREARM_M:
         return None
     return float((np.asarray(point, np.float64) - wrist) @ forearm) / length
