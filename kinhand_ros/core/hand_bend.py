@@ -27,14 +27,14 @@ Real depth, subjects 1-4: of the 334 INFERRED search hands 104 are right, and th
 are mostly the search centred on a wrist 6 cm or more off the SDK's (78), hands found 4 cm
 or more too far out along the forearm (56), or at another depth (48). Measured (run.sh):
 INFERRED hands 671 -> 696 of 1244 (s1 left +8, s2 left +2, s2 right +1, s3 left +7, s4 left
-+7; act 9 -1), the matrix and the four sim scenes' hand scores unchanged. Without the
-pixel band and the 10 cm, the sim scenes lose (the bend over 20 degrees alone: paper INFERRED 93.5 -> 88.3%, the walk cells up to -7;
-with 30 pixels: out_of_plane 97.4 -> 86.2%, two_bodies 80.4 -> 68.6%: their visible hand
-lies 11-18 cm out); without the 130 pixels act 19 loses 2 (real +18). At 10 and 15 degrees
-the matrix's desk cells lose 59 and 5 (their hands hang nearly straight). Cut along the
-carried bend everywhere, 87 more real ones are right and 35 fewer, but the desk cells lose up
-to 93 (their hand is the visible centre, 8-12 cm beyond the wrist), even where the guess is
-frozen (desk_reach/freeze -21).
++7; act 9 -1), the matrix and the four sim scenes' hand scores unchanged. Without the pixel
+band and the 10 cm, the sim scenes lose (the bend over 20 degrees alone: paper INFERRED
+93.5 -> 88.3%, the walk cells up to -7; with 30 pixels: out_of_plane 97.4 -> 86.2%,
+two_bodies 80.4 -> 68.6%: their visible hand lies 11-18 cm out); without the 130 pixels act
+19 loses 2 (real +18). At 10 and 15 degrees the matrix's desk cells lose 59 and 5 (their
+hands hang nearly straight). Cut along the carried bend everywhere, 87 more real ones are
+right and 35 fewer, but the desk cells lose up to 93 (their hand is the visible centre,
+8-12 cm beyond the wrist), even where the guess is frozen (desk_reach/freeze -21).
 """
 
 import math
