@@ -8,37 +8,34 @@ body; beside the body it places the hidden wrist, and its end is the hand only w
 paper's search finds none (or another body part). ``ArmState`` is what the arm remembers.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from functools import partial
-from typing import Callable, Optional
+from typing import Optional
 
 import numpy as np
 
 from kinhand_ros.core import kinematics
-from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry, wrist_fits_arm
-from kinhand_ros.core.arm_reach import within_reach
+from kinhand_ros.core.arm_following import ArmGeometry, wrist_fits_arm
 from kinhand_ros.core.arm_segmentation import ArmSplit
+from kinhand_ros.core.arm_work import ArmWork, DepthHand
 from kinhand_ros.core.arm_state import (HAND_OFFSET_RANGE_M, ArmState, estimate, norm,
                                         tracker_estimate)
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_contact import contact_share
-from kinhand_ros.core.hand_centroid import (ArmHand, HandSegment, find_arm_hand,
-                                            search_settings, segment_problem)
+from kinhand_ros.core.hand_centroid import (ArmHand, find_arm_hand, search_settings,
+                                            segment_problem)
 from kinhand_ros.core.hand_cut import (DOUBTED_TABLE_WRIST_M, ArmPoints, HandCut, cut_hand,
                                        cut_reach, near_guess, points_around_arm)
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
-from kinhand_ros.core.hand_bend import hand_at_bend
-from kinhand_ros.core.inferred_hand import borne_out_guess, hand_at_tracked_wrist, hand_at_wrist
+from kinhand_ros.core.inferred_hand import borne_out_guess, hand_at_tracked_wrist
 from kinhand_ros.core.inferred_wrist import final_wrist
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
-from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
-from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
+from kinhand_ros.core.lost_hand_review import review_lost_hand
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
 from kinhand_ros.core.other_arm import follow_without_other, other_forearm
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
                                           table_trusted)
-from kinhand_ros.core.thigh_search import end_on_track
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 
 # Region B's seeds, between the elbow (0) and the kinematic hand (1).
@@ -89,7 +86,7 @@ class ArmCorrector:
 
     def _begin_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                    usable: np.ndarray, axes: np.ndarray, region: BodyRegion, split: ArmSplit,
-                   intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray) -> '_ArmWork':
+                   intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray) -> ArmWork:
         """Step 3 (the swing table, the wrist) and the arm's hand search (steps 2 and 4)."""
         config = self._config
         positions = skeleton.positions
@@ -99,7 +96,7 @@ class ArmCorrector:
             upper_frame, alpha = kinematics.upper_arm(shoulder, elbow, axes)
         if upper_frame is None:
             reason = 'no_elbow' if not usable[chain.elbow] else 'no_shoulder'
-            return _ArmWork(state, chain, skeleton, usable, result=ArmResult(
+            return ArmWork(state, chain, skeleton, usable, result=ArmResult(
                 chain.side, tracker_estimate(skeleton, chain.wrist, usable, reason),
                 tracker_estimate(skeleton, chain.hand, usable, reason)))
         all_tracked = learn_swing(state, config, chain, skeleton, usable, upper_frame, alpha,
@@ -120,12 +117,12 @@ class ArmCorrector:
         depth_hand = follow(usable[chain.wrist] and not near_guess(    # a table of another pose
             wrist, positions[chain.wrist], DOUBTED_TABLE_WRIST_M))
         if depth_hand is not None and depth_hand.hand_usable:
-            return _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
+            return ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason,
                             depth_hand.end.direction, kinematic_hand, False, all_tracked,
                             stamp_s=stamp_s, depth_hand=depth_hand, upper_frame=upper_frame)
 
         hand_tracked = bool(skeleton.states[chain.hand] == _TRACKED and usable[chain.hand])
-        work = _ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
+        work = ArmWork(state, chain, skeleton, usable, wrist, wrist_method, wrist_reason, axis,
                         kinematic_hand, hand_tracked, all_tracked, stamp_s=stamp_s,
                         upper_frame=upper_frame, beside_end=depth_hand,
                         arm_points=None if depth_hand is None else depth_hand.points,
@@ -133,9 +130,9 @@ class ArmCorrector:
                             follow, True))
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
-    def _search_hand(self, work: '_ArmWork', region: BodyRegion, split: ArmSplit,
+    def _search_hand(self, work: ArmWork, region: BodyRegion, split: ArmSplit,
                      intrinsics: Intrinsics, exclude: np.ndarray,
-                     forearm_length: float) -> '_ArmWork':
+                     forearm_length: float) -> ArmWork:
         """The paper's hand search beyond the wrist (and the cut of a TRACKED hand)."""
         config, chain, usable = self._config, work.chain, work.usable
         positions = work.skeleton.positions
@@ -172,7 +169,7 @@ class ArmCorrector:
                                                  axis, forearm_length, exclude)
         return work
 
-    def _guess_wrist_fits(self, work: '_ArmWork', region: BodyRegion, intrinsics: Intrinsics,
+    def _guess_wrist_fits(self, work: ArmWork, region: BodyRegion, intrinsics: Intrinsics,
                           forearm_length: float) -> bool:
         """Whether the tracker's own wrist lies on the arm at the forearm length."""
         if work.arm_points is None:   # gathered once per arm and frame, kept for the wrist
@@ -197,7 +194,7 @@ class ArmCorrector:
     def _depth_hand(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                     usable: np.ndarray, region: BodyRegion, split: ArmSplit,
                     intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray,
-                    forearm_length: float, despite_table: bool = False) -> Optional['_DepthHand']:
+                    forearm_length: float, despite_table: bool = False) -> Optional[DepthHand]:
         """A hand the tracker lost, found at the end of the arm (None: no clear evidence).
 
         Where the hand is not TRACKED but the elbow is, and the swing table has not shown
@@ -233,31 +230,23 @@ class ArmCorrector:
         # An end beside the body (not in front of it) still places a hidden wrist on the arm,
         # but its hand is left to the paper's search, right more often there (real depth, s1-4,
         # the same 267 samples: 32% against 7%); the end is the hand only where it finds none.
-        return None if cut is None else _DepthHand(cut, end, points, end.in_front, hidden)
+        return None if cut is None else DepthHand(cut, end, points, end.in_front, hidden)
 
-    def _end_arm(self, work: '_ArmWork') -> ArmResult:
-        """Step 4's outcome for one arm, the INFERRED wrist's last say, and the hand's track."""
+    def _end_arm(self, work: ArmWork) -> ArmResult:
+        """Step 4's outcome for one arm, the INFERRED wrist's last say, the lost hand's review."""
         forearm = work.state.forearm.length() or self._config.default_forearm_m
         predicted = work.state.track.predict(work.stamp_s)     # before the track takes this hand
         result = (self._end_depth_arm(work) if work.depth_hand is not None
                   else self._end_segment_arm(work))
-        (region, intrinsics, exclude), skeleton, chain = work.view, work.skeleton, work.chain
+        (region, intrinsics, _), skeleton, chain = work.view, work.skeleton, work.chain
         wrist = final_wrist(result.wrist, skeleton, chain, work.usable, work.state,
                             work.upper_frame, result.hand, region, intrinsics, work.stamp_s)
         result = result if wrist is result.wrist else replace(result, wrist=wrist)
         cut_along = partial(self.cut_at, skeleton, chain, *work.view)
-        result = hand_at_wrist(skeleton, work.usable, chain, work.wrist, result, cut_along)
-        result = end_over_search_behind(result, skeleton, chain, work.lost_end)
-        result = guess_over_misplaced_search(
-            result, work.wrist, skeleton, chain, work.usable, region, intrinsics,
-            partial(self._guess_wrist_fits, work, region, intrinsics, forearm))
-        result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude)
-        result = hand_at_bend(work.state.track, skeleton, work.usable, chain, result,
-                              work.stamp_s, cut_along, intrinsics)
-        result = hand_beyond_search_wrist(result, skeleton, chain, work.wrist, cut_along)
-        return within_reach(result, skeleton, chain, work.usable,
-                            forearm + self._config.hand_length_m,
-                            norm(work.kinematic_hand - work.wrist), predicted)
+        return review_lost_hand(
+            result, work, cut_along,
+            partial(self._guess_wrist_fits, work, region, intrinsics, forearm),
+            forearm + self._config.hand_length_m, predicted)
 
     def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
                intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,
@@ -269,7 +258,7 @@ class ArmCorrector:
             (_CUT_LENGTH_M, TRACKED_CUT_RADIUS_M, _CUT_DEPTH_BAND_M, config.wrist_cut_m,
              exclude, config.min_hand_pixels), direction)
 
-    def _end_depth_arm(self, work: '_ArmWork') -> ArmResult:
+    def _end_depth_arm(self, work: ArmWork) -> ArmResult:
         """The hand (and a hidden wrist) at the end of the followed arm."""
         state, chain = work.state, work.chain
         cut, end = work.depth_hand.cut, work.depth_hand.end
@@ -279,7 +268,7 @@ class ArmCorrector:
                  or estimate(work.wrist, work.wrist_method, work.wrist_reason))
         return ArmResult(chain.side, wrist, hand, state.table.size(), cut.count)
 
-    def _arm_end_wrist(self, work: '_ArmWork', depth_hand: '_DepthHand'
+    def _arm_end_wrist(self, work: ArmWork, depth_hand: DepthHand
                        ) -> Optional[JointEstimate]:
         """A hidden wrist on the followed arm (None: the wrist is TRACKED, or the arm's end
         was not where the hand's track expected it)."""
@@ -290,7 +279,7 @@ class ArmCorrector:
                 or self._wrist_kept(work, depth_hand.points)
                 or estimate(depth_hand.end.wrist, Method.DEPTH_REFINED, 'wrist_on_arm'))
 
-    def _wrist_kept(self, work: '_ArmWork', points: Optional[ArmPoints]
+    def _wrist_kept(self, work: ArmWork, points: Optional[ArmPoints]
                     ) -> Optional[JointEstimate]:
         """The tracker's own (INFERRED) wrist where it lies on the arm, at the forearm length
         from the elbow: it is then no worse than a wrist put there (None: it is not)."""
@@ -301,7 +290,7 @@ class ArmCorrector:
             return None
         return estimate(positions[chain.wrist], _TRACKER_FALLBACK, 'tracker_wrist_on_arm')
 
-    def _end_segment_arm(self, work: '_ArmWork') -> ArmResult:
+    def _end_segment_arm(self, work: ArmWork) -> ArmResult:
         """Step 4's outcome for one arm: the hand from its segment, or a fallback."""
         state, chain, skeleton, usable = work.state, work.chain, work.skeleton, work.usable
         positions = skeleton.positions
@@ -355,45 +344,3 @@ class ArmCorrector:
         if hand.method == _FAILED:
             hand = tracker_estimate(skeleton, chain.hand, usable, 'hand_not_finite')
         return ArmResult(chain.side, wrist_estimate, hand, state.table.size(), count)
-
-
-@dataclass
-class _ArmWork:
-    """One arm after step 3 and its hand search (``result``: settled without a search)."""
-
-    state: ArmState
-    chain: ArmChain
-    skeleton: BodySkeleton
-    usable: np.ndarray
-    wrist: Optional[np.ndarray] = None
-    wrist_method: Method = _FAILED
-    wrist_reason: str = ''
-    axis: Optional[np.ndarray] = None
-    kinematic_hand: Optional[np.ndarray] = None
-    hand_tracked: bool = False
-    all_tracked: bool = False
-    reason: str = ''
-    segment: Optional[HandSegment] = None
-    result: Optional[ArmResult] = None
-    stamp_s: float = 0.0
-    depth_hand: Optional['_DepthHand'] = None
-    beside_end: Optional['_DepthHand'] = None
-    tracked_cut: Optional[HandCut] = None
-    arm_points: Optional[ArmPoints] = None
-    upper_frame: Optional[np.ndarray] = None
-    contact: Optional[Callable[[], float]] = None
-    lost_end: Optional[Callable[[], Optional['_DepthHand']]] = None   # _depth_hand anyway
-    agreed_hand: Optional[JointEstimate] = None
-    view: Optional[tuple] = None       # the region, its intrinsics, the excluded body parts
-
-
-@dataclass(frozen=True)
-class _DepthHand:
-    """The hand cut beyond the followed arm's wrist, and its end; ``hand_usable``: False beside
-    the body (its hand used only where the search finds none)."""
-
-    cut: HandCut
-    end: ArmEnd
-    points: ArmPoints
-    hand_usable: bool = True
-    wrist_hidden: bool = False      # the tracker's wrist lies behind the body

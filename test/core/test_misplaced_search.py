@@ -119,7 +119,7 @@ def test_the_arm_corrector_passes_every_searched_hand_through_it(monkeypatch):
     # found by the search, placed by the tracker's own wrist), with the wrist it was placed by.
     from test_arm_correction import WRIST, _correct, _scene, _skeleton
 
-    from kinhand_ros.core import arm_correction
+    from kinhand_ros.core import lost_hand_review
     seen = []
 
     def spy(result, search_wrist, *args):
@@ -129,8 +129,8 @@ def test_the_arm_corrector_passes_every_searched_hand_through_it(monkeypatch):
         seen_behind.append(result.hand.reason)
         return end_over_search_behind(result, *args)
     seen_behind = []
-    monkeypatch.setattr(arm_correction, 'guess_over_misplaced_search', spy)
-    monkeypatch.setattr(arm_correction, 'end_over_search_behind', behind_spy)
+    monkeypatch.setattr(lost_hand_review, 'guess_over_misplaced_search', spy)
+    monkeypatch.setattr(lost_hand_review, 'end_over_search_behind', behind_spy)
     region, _ = _scene()
     result = _correct(region, _skeleton())
     assert len(seen) == 1 and result.hand.reason == 'tracker_hand_agrees'

@@ -1,0 +1,63 @@
+"""The last say over an arm's hand: the steps that may take its result over, in order.
+
+Once step 4 has settled one arm (the paper's search, the followed arm's end, or a fallback), each
+of these steps looks at the result and either keeps it or replaces the hand (rarely the wrist)
+with what it has better evidence for. Most act only on a hand the tracker lost. The order
+matters: a later step sees what the earlier ones made.
+
+1. ``hand_at_wrist``: a lost hand beside a TRACKED or trusted wrist is cut there.
+2. ``end_over_search_behind``: the followed arm's end over a search hand behind the arm.
+3. ``guess_over_misplaced_search``: the tracker's guess over a misplaced search.
+4. ``end_on_track``: the hand's track over a search hand inside a thigh.
+5. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
+6. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
+7. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
+"""
+
+from typing import Callable, Optional
+
+import numpy as np
+
+from kinhand_ros.core.arm_reach import within_reach
+from kinhand_ros.core.arm_state import norm
+from kinhand_ros.core.arm_work import ArmWork
+from kinhand_ros.core.hand_bend import hand_at_bend
+from kinhand_ros.core.hand_cut import HandCut
+from kinhand_ros.core.inferred_hand import hand_at_wrist
+from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
+from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
+from kinhand_ros.core.thigh_search import end_on_track
+from kinhand_ros.core.types import ArmResult
+
+CutAlong = Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
+
+
+def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
+                     guess_wrist_fits: Callable[[], bool], reach_m: float,
+                     predicted: Optional[np.ndarray]) -> ArmResult:
+    """``result`` after each step of the module's list has had its say.
+
+    Args:
+        result: the arm's result from step 4, its wrist already final.
+        work: the arm as step 3 and the hand search left it (``work.view``: the body region,
+            its intrinsics and the excluded body parts).
+        cut_along: the paper's hand cut beyond a wrist along a direction (None: the forearm).
+        guess_wrist_fits: whether the tracker's own wrist lies on the arm.
+        reach_m: the arm's reach from the elbow (the forearm and the hand's length).
+        predicted: the hand's track prediction, taken before the track saw this frame.
+
+    Returns:
+        The arm's result, its hand replaced where a step had better evidence.
+    """
+    region, intrinsics, exclude = work.view
+    skeleton, chain, usable = work.skeleton, work.chain, work.usable
+    result = hand_at_wrist(skeleton, usable, chain, work.wrist, result, cut_along)
+    result = end_over_search_behind(result, skeleton, chain, work.lost_end)
+    result = guess_over_misplaced_search(result, work.wrist, skeleton, chain, usable, region,
+                                         intrinsics, guess_wrist_fits)
+    result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude)
+    result = hand_at_bend(work.state.track, skeleton, usable, chain, result, work.stamp_s,
+                          cut_along, intrinsics)
+    result = hand_beyond_search_wrist(result, skeleton, chain, work.wrist, cut_along)
+    return within_reach(result, skeleton, chain, usable, reach_m,
+                        norm(work.kinematic_hand - work.wrist), predicted)
