@@ -80,8 +80,14 @@ class BodyRegion:
     gathered: dict = field(default_factory=dict, compare=False, repr=False)
 
 
+# No depth camera sees a joint this far away (metres, along any camera axis).
+MAX_JOINT_M = 50.0
+
+
 def usable_joints(skeleton: BodySkeleton) -> np.ndarray:
-    """(25,) bool: joints that are tracked or inferred, finite and in front of the camera."""
+    """(25,) bool: joints that are tracked or inferred, finite, in front of the camera and
+    within ``MAX_JOINT_M`` of it (farther is no depth camera's joint but garbage, whose squares
+    would overflow)."""
     positions = np.ascontiguousarray(skeleton.positions, dtype=np.float64)
     usable = np.empty(positions.shape[0], np.bool_)
     _usable_into(positions, np.ascontiguousarray(skeleton.states), _INFERRED, usable)
@@ -95,6 +101,7 @@ def _usable_into(positions: np.ndarray, states: np.ndarray, inferred: int,
     for joint in range(positions.shape[0]):
         x, y, z = positions[joint, 0], positions[joint, 1], positions[joint, 2]
         usable[joint] = (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and z > 0.1
+                         and z < MAX_JOINT_M and abs(x) < MAX_JOINT_M and abs(y) < MAX_JOINT_M
                          and states[joint] >= inferred)
 
 

@@ -114,9 +114,19 @@ def test_the_compiled_roi_and_usable_joints_equal_numpy():
         usable = br.usable_joints(skeleton)
         np.testing.assert_array_equal(
             usable, np.all(np.isfinite(positions), axis=1) & (positions[:, 2] > 0.1)
-            & (states >= 1))
+            & np.all(np.abs(positions) < br.MAX_JOINT_M, axis=1) & (states >= 1))
         assert br.body_roi(skeleton, INTRINSICS, 0.1, 0.55) == reference_roi(
             skeleton, INTRINSICS, 0.1, 0.55), trial
+
+
+def test_a_joint_beyond_any_depth_camera_is_not_usable():
+    skeleton = skeleton_at(2.0)
+    positions = skeleton.positions.copy()
+    positions[3] = (0.1, 0.2, 1e200)       # its square would overflow
+    positions[4] = (-1e160, 0.2, 2.0)
+    positions[5] = (0.1, 60.0, 2.0)
+    usable = br.usable_joints(BodySkeleton(5, positions, skeleton.states))
+    assert not usable[3:6].any() and usable[6:].all() and usable[:3].all()
 
 
 def reference_match(crop, seeds):
