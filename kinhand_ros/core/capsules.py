@@ -30,6 +30,11 @@ def capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
     return _capsule_table(capsules)
 
 
+def with_capsule(table: np.ndarray, capsule: Capsule) -> np.ndarray:
+    """The capsule table ``table`` (possibly empty) with ``capsule`` appended as its last row."""
+    return np.ascontiguousarray(np.vstack([table.reshape(-1, 8), _capsule_table((capsule,))]))
+
+
 def _capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
     """(m, 8) the capsules as rows: start (3), segment (3), its squared length, squared radius."""
     rows = []

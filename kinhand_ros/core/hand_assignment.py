@@ -26,7 +26,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from kinhand_ros.core.capsules import Capsule, capsule_table
+from kinhand_ros.core.capsules import Capsule, with_capsule
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
@@ -82,8 +82,7 @@ def taken_hand(arms: dict[Side, ArmResult], states: np.ndarray) -> Optional[Side
 
 def without_hand(exclude: np.ndarray, hand: np.ndarray) -> np.ndarray:
     """The exclusion table ``exclude`` with a ball of ``OWNER_HAND_RADIUS_M`` around ``hand``."""
-    ball = capsule_table((Capsule(hand, hand, OWNER_HAND_RADIUS_M),))
-    return np.ascontiguousarray(np.vstack([exclude.reshape(-1, 8), ball]))
+    return with_capsule(exclude, Capsule(hand, hand, OWNER_HAND_RADIUS_M))
 
 
 def reassigned(arms: dict[Side, ArmResult], side: Side,
@@ -155,9 +154,8 @@ def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,
         length = float(np.sqrt(axis @ axis))
         if not np.isfinite(length) or length < 1e-6:
             continue
-        line = capsule_table((Capsule(wrist, wrist + PAIR_LINE_M * axis / length,
-                                      PAIR_LINE_RADIUS_M),))
-        table = np.ascontiguousarray(np.vstack([exclude.reshape(-1, 8), line]))
+        table = with_capsule(exclude, Capsule(wrist, wrist + PAIR_LINE_M * axis / length,
+                                              PAIR_LINE_RADIUS_M))
         cut = cut_at[side](table, arms[side].wrist.position)
         if cut is not None:
             result[side] = replace(arms[side], hand=JointEstimate(

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from kinhand_ros.core.capsules import Capsule, inside_capsules
+from kinhand_ros.core.capsules import Capsule, capsule_table, inside_capsules, with_capsule
 
 
 def test_inside_capsules_is_the_distance_to_the_segment():
@@ -31,3 +31,13 @@ def test_inside_capsules_agrees_with_the_point_to_segment_distance():
     np.testing.assert_array_equal(inside_capsules(points, capsules), expected)
     assert inside_capsules(points, ()).sum() == 0
     assert inside_capsules(points[:0], capsules).shape == (0,)
+
+
+def test_with_capsule_appends_one_row_to_any_table():
+    ball = Capsule(np.array([0.1, 0.2, 1.0]), np.array([0.1, 0.2, 1.0]), 0.05)
+    empty = with_capsule(np.zeros((0, 8)), ball)
+    np.testing.assert_array_equal(empty, capsule_table((ball,)))
+    line = Capsule(np.zeros(3), np.array([0.0, 0.0, 0.3]), 0.02)
+    both = with_capsule(capsule_table((line,)).ravel(), ball)
+    np.testing.assert_array_equal(both, capsule_table((line, ball)))
+    assert both.flags.c_contiguous
