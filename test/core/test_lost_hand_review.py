@@ -8,7 +8,8 @@ from kinhand_ros.core.joints import ARMS, Side
 from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
 STEPS = ('hand_at_wrist', 'end_over_search_behind', 'guess_over_misplaced_search',
-         'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist', 'within_reach')
+         'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist', 'hand_slid_past',
+         'within_reach')
 
 
 def _result(reason: str) -> ArmResult:
