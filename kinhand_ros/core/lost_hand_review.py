@@ -12,7 +12,8 @@ matters: a later step sees what the earlier ones made.
 5. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
 6. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
 7. ``hand_slid_past``: a search hand slid past the hand, onto the body, cut at the wrist.
-8. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
+8. ``hanging_hand_at_bend``: a search hand beside the thigh cut along its straight bend.
+9. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
 """
 
 from typing import Callable, Optional
@@ -27,7 +28,7 @@ from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.inferred_hand import hand_at_wrist
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
-from kinhand_ros.core.slid_search import hand_slid_past
+from kinhand_ros.core.slid_search import hand_slid_past, hanging_hand_at_bend
 from kinhand_ros.core.thigh_search import end_on_track
 from kinhand_ros.core.types import ArmResult
 
@@ -62,5 +63,7 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
                           cut_along, intrinsics)
     result = hand_beyond_search_wrist(result, skeleton, chain, work.wrist, cut_along)
     result = hand_slid_past(result, skeleton, usable, chain, cut_along)
+    result = hanging_hand_at_bend(result, skeleton, usable, chain, work.state.track.bend,
+                                  work.stamp_s, cut_along)
     return within_reach(result, skeleton, chain, usable, reach_m,
                         norm(work.kinematic_hand - work.wrist), predicted)

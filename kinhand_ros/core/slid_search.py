@@ -22,6 +22,19 @@ Measured (run.sh): real INFERRED hands 735 -> 748 of 1244 (drop-out 578 -> 591 o
 s1 left +4, s2 left +3, s3 left +2, s4 left +4; bowling +6, draw x +3), TRACKED hands and
 wrists unchanged, no cell worse than raw; the matrix unchanged; paper and out_of_plane the
 same, two_bodies INFERRED +1 sample, crossing's hand scores unchanged.
+
+A search hand of such a hanging arm beside its thigh that did not slide so far is still the
+cylinder along the thigh's rim more often than the hand: where the hand's bend at the last
+all-TRACKED frame, turned with the forearm (``hand_bend``), lies within
+``MAX_STRAIGHT_BEND_DEG`` (20 degrees) of the forearm (a hand hanging nearly straight; more
+bent ones are ``hand_bend``'s own) and is at most ``MAX_TRACK_AGE_S`` old, the paper's hand
+is cut at the corrected wrist along that bend (``hanging_hand_at_bend``). Real depth, the
+same run: of 107 such hands 16 turn right and 5 wrong (within 10 degrees: 66, +13 -3; along
+the forearm instead: +12 -8). Measured (run.sh, after ``hand_slid_past``): real INFERRED
+hands 748 -> 762 of 1244 (drop-out 591 -> 605; s1 left +2, s1 right +1, s2 left +3, s3
+left +2, s4 left +6; draw x +6, clap +3, tennis swing -1), none worse than raw; the matrix's
+walk/knuckles INFERRED -1 (of 53); paper hand scores the same (per arm INFERRED 94.0 and
+93.7%), crossing INFERRED -1 (of 241), wrists unchanged.
 """
 
 import math
@@ -30,7 +43,9 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from kinhand_ros.core.hand_bend import HandBend, carried_direction
 from kinhand_ros.core.hand_cut import HandCut
+from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S
 from kinhand_ros.core.joints import ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 from kinhand_ros.core.vector3 import all_finite, norm
@@ -45,8 +60,14 @@ _MIN_HANG_COSINE = math.cos(math.radians(MAX_HANG_DEG))
 _THIGHS = {Side.LEFT: (Joint.HIP_LEFT, Joint.KNEE_LEFT),
            Side.RIGHT: (Joint.HIP_RIGHT, Joint.KNEE_RIGHT)}
 REASON = 'search_slid_past_hand'
+# A hanging search hand left is cut along its carried bend where that lies within this of the
+# forearm (a hand hanging nearly straight; more bent ones are ``hand_bend``'s).
+MAX_STRAIGHT_BEND_DEG = 20.0
+_MIN_STRAIGHT_COSINE = math.cos(math.radians(MAX_STRAIGHT_BEND_DEG))
+BENT_REASON = 'hanging_hand_at_bend'
 _MIN_LENGTH_M = 1e-3
 _TRACKED = int(TrackingState.TRACKED)
+CutAlong = Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
 
 
 def slid_past(hand: np.ndarray, cut: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
@@ -95,10 +116,30 @@ def hangs_along_body(elbow: np.ndarray, wrist: np.ndarray, shoulders: np.ndarray
     return float(forearm @ axis) >= _MIN_HANG_COSINE * lengths
 
 
+def hanging_search_hand(result: ArmResult, skeleton: BodySkeleton, usable: np.ndarray,
+                        chain: ArmChain) -> Optional[np.ndarray]:
+    """The corrected wrist where ``result``'s hand is a lost hand of the paper's search (reason
+    '', not TRACKED), its arm ``hangs_along_body`` and it lies ``beside_thigh`` (its own
+    side's); None otherwise."""
+    hand = result.hand
+    if (hand.reason != '' or hand.method != Method.DEPTH_CENTROID
+            or skeleton.states[chain.hand] == _TRACKED
+            or not all(usable[j] for j in (chain.elbow, Joint.SPINE_BASE, Joint.SPINE_SHOULDER,
+                                           *_THIGHS[chain.side]))):
+        return None
+    wrist = np.asarray(result.wrist.position, np.float64)
+    positions = skeleton.positions
+    hip, knee = (positions[j] for j in _THIGHS[chain.side])
+    if not (all_finite(wrist) and all_finite(hand.position)
+            and hangs_along_body(positions[chain.elbow], wrist, positions[Joint.SPINE_SHOULDER],
+                                 positions[Joint.SPINE_BASE])
+            and beside_thigh(hand.position, hip, knee)):
+        return None
+    return wrist
+
+
 def hand_slid_past(result: ArmResult, skeleton: BodySkeleton, usable: np.ndarray,
-                   chain: ArmChain,
-                   cut_along: Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
-                   ) -> ArmResult:
+                   chain: ArmChain, cut_along: CutAlong) -> ArmResult:
     """The arm's result with a lost search hand that slid past the hand replaced by the cut.
 
     Args:
@@ -111,27 +152,45 @@ def hand_slid_past(result: ArmResult, skeleton: BodySkeleton, usable: np.ndarray
 
     Returns:
         ``result``, its hand the cut at the corrected wrist along the forearm (reason
-        ``REASON``) where the hand was not TRACKED, is the search's own (reason ''), its arm
-        ``hangs_along_body``, it lies ``beside_thigh`` (its own side's) and ``slid_past``
-        that cut.
+        ``REASON``) where it is a ``hanging_search_hand`` that ``slid_past`` that cut.
     """
-    hand = result.hand
-    if (hand.reason != '' or hand.method != Method.DEPTH_CENTROID
-            or skeleton.states[chain.hand] == _TRACKED
-            or not all(usable[j] for j in (chain.elbow, Joint.SPINE_BASE, Joint.SPINE_SHOULDER,
-                                           *_THIGHS[chain.side]))):
-        return result
-    wrist = np.asarray(result.wrist.position, np.float64)
+    wrist = hanging_search_hand(result, skeleton, usable, chain)
+    cut = None if wrist is None else cut_along(wrist, None)
     positions = skeleton.positions
-    hip, knee = (positions[j] for j in _THIGHS[chain.side])
-    if not (all_finite(wrist) and all_finite(hand.position)
-            and hangs_along_body(positions[chain.elbow], wrist, positions[Joint.SPINE_SHOULDER],
-                                 positions[Joint.SPINE_BASE])
-            and beside_thigh(hand.position, hip, knee)):
-        return result
-    cut = cut_along(wrist, None)
-    if cut is None or not slid_past(hand.position, cut.position, positions[chain.elbow],
-                                    wrist, positions[Joint.SPINE_BASE]):
+    if cut is None or not slid_past(result.hand.position, cut.position,
+                                    positions[chain.elbow], wrist,
+                                    positions[Joint.SPINE_BASE]):
         return result
     return replace(result, hand=JointEstimate(cut.position, Method.DEPTH_CENTROID, REASON),
+                   hand_pixel_count=cut.count)
+
+
+def hanging_hand_at_bend(result: ArmResult, skeleton: BodySkeleton, usable: np.ndarray,
+                         chain: ArmChain, bend: Optional[HandBend], stamp_s: float,
+                         cut_along: CutAlong) -> ArmResult:
+    """The arm's result with a hanging search hand cut along its nearly straight carried bend.
+
+    Args:
+        result: the arm's result so far (its wrist is the corrected one).
+        skeleton: the body's skeleton.
+        usable: (25,) which joints are usable.
+        chain: the arm's joints.
+        bend: the hand's bend at the last all-TRACKED frame (None: none seen).
+        stamp_s: this frame's time.
+        cut_along: the paper's hand cut beyond a wrist along a unit direction.
+
+    Returns:
+        ``result``, its hand the cut at the corrected wrist along the carried bend (reason
+        ``BENT_REASON``) where it is a ``hanging_search_hand``, the bend is at most
+        ``MAX_TRACK_AGE_S`` old and lies within ``MAX_STRAIGHT_BEND_DEG`` of its forearm.
+    """
+    wrist = hanging_search_hand(result, skeleton, usable, chain)
+    if (wrist is None or bend is None or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
+            or float(bend.hand @ bend.forearm) < _MIN_STRAIGHT_COSINE):
+        return result
+    direction = carried_direction(bend, skeleton.positions[chain.elbow], wrist)
+    cut = None if direction is None else cut_along(wrist, direction)
+    if cut is None:
+        return result
+    return replace(result, hand=JointEstimate(cut.position, Method.DEPTH_CENTROID, BENT_REASON),
                    hand_pixel_count=cut.count)

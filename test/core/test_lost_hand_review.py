@@ -9,7 +9,7 @@ from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
 STEPS = ('hand_at_wrist', 'end_over_search_behind', 'guess_over_misplaced_search',
          'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist', 'hand_slid_past',
-         'within_reach')
+         'hanging_hand_at_bend', 'within_reach')
 
 
 def _result(reason: str) -> ArmResult:
@@ -18,7 +18,7 @@ def _result(reason: str) -> ArmResult:
 
 
 def _work() -> ArmWork:
-    state = type('State', (), {'track': object()})()
+    state = type('State', (), {'track': type('Track', (), {'bend': None})()})()
     work = ArmWork(state, ARMS[Side.LEFT], object(), np.ones(1, dtype=bool),
                    wrist=np.zeros(3), kinematic_hand=np.array([0.0, 0.0, 0.1]), stamp_s=1.0)
     work.view = (object(), object(), np.zeros((0, 7)))

@@ -2,11 +2,13 @@
 
 import numpy as np
 
+from kinhand_ros.core.hand_bend import HandBend
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, Joint, Side, TrackingState
-from kinhand_ros.core.slid_search import (MAX_HANG_DEG, MAX_THIGH_M, MIN_SLID_M, REASON,
-                                          beside_thigh, hand_slid_past, hangs_along_body,
-                                          slid_past)
+from kinhand_ros.core.slid_search import (BENT_REASON, MAX_HANG_DEG, MAX_STRAIGHT_BEND_DEG,
+                                          MAX_THIGH_M, MIN_SLID_M, REASON, beside_thigh,
+                                          hand_slid_past, hanging_hand_at_bend,
+                                          hangs_along_body, slid_past)
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 
 CHAIN = ARMS[Side.LEFT]
@@ -134,3 +136,50 @@ def test_other_hands_are_left_alone():
 def test_no_cut_keeps_the_search_hand():
     given = result(SLID)
     assert hand_slid_past(given, skeleton(), USABLE, CHAIN, Cutter(None)) is given
+
+
+DOWN = np.array([0.0, 1.0, 0.0])
+
+
+def bent(degrees: float, stamp_s: float = 1.0) -> HandBend:
+    """A bend of ``degrees`` outward (away from the body) off a forearm hanging straight down."""
+    angle = np.radians(degrees)
+    return HandBend(np.array([np.sin(angle), np.cos(angle), 0.0]), DOWN, stamp_s)
+
+
+def test_a_hanging_search_hand_is_cut_along_its_straight_carried_bend():
+    cutter = Cutter()
+    out = hanging_hand_at_bend(result(CUT), skeleton(), USABLE, CHAIN, bent(10.0), 1.2, cutter)
+    assert out.hand.reason == BENT_REASON and out.hand.method == Method.DEPTH_CENTROID
+    np.testing.assert_array_equal(out.hand.position, CUT)
+    wrist, direction = cutter.calls[-1]
+    np.testing.assert_array_equal(wrist, WRIST)
+    # The forearm has not turned: the direction is the bend's own.
+    np.testing.assert_allclose(direction, bent(10.0).hand, atol=1e-12)
+
+
+def test_a_bent_an_old_or_no_bend_keeps_the_hanging_search_hand():
+    given = result(CUT)
+    cutter = Cutter()
+    for bend, stamp_s in ((bent(MAX_STRAIGHT_BEND_DEG + 1.0), 1.2), (bent(5.0), 1.7),
+                          (bent(5.0), 0.9), (None, 1.2)):
+        assert hanging_hand_at_bend(given, skeleton(), USABLE, CHAIN, bend, stamp_s,
+                                    cutter) is given
+    assert cutter.calls == []
+
+
+def test_a_search_hand_away_from_the_thigh_or_not_hanging_is_not_cut_at_the_bend():
+    cutter = Cutter()
+    away = skeleton()
+    away.positions[Joint.HIP_LEFT] = HIP + [-0.2, 0.0, 0.0]
+    away.positions[Joint.KNEE_LEFT] = KNEE + [-0.2, 0.0, 0.0]
+    raised = skeleton()
+    raised.positions[CHAIN.elbow] = WRIST + [0.0, 0.02, 0.25]
+    for body in (away, raised, skeleton(TrackingState.TRACKED)):
+        given = result(CUT)
+        assert hanging_hand_at_bend(given, body, USABLE, CHAIN, bent(5.0), 1.2,
+                                    cutter) is given
+    given = result(CUT, 'search_slid_past_hand')
+    assert hanging_hand_at_bend(given, skeleton(), USABLE, CHAIN, bent(5.0), 1.2,
+                                cutter) is given
+    assert cutter.calls == []
