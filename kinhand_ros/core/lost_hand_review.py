@@ -12,7 +12,7 @@ matters: a later step sees what the earlier ones made.
 5. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
 6. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
 7. ``hand_slid_past``: a search hand slid past the hand, onto the body, cut at the wrist.
-8. ``hanging_hand_at_bend``: a search hand beside the thigh cut along its straight bend.
+8. ``hanging_hand_at_bend``: a lost hand hanging beside the thigh cut along its carried bend.
 9. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
 """
 

@@ -35,6 +35,15 @@ hands 748 -> 762 of 1244 (drop-out 591 -> 605; s1 left +2, s1 right +1, s2 left 
 left +2, s4 left +6; draw x +6, clap +3, tennis swing -1), none worse than raw; the matrix's
 walk/knuckles INFERRED -1 (of 53); paper hand scores the same (per arm INFERRED 94.0 and
 93.7%), crossing INFERRED -1 (of 241), wrists unchanged.
+
+A hanging hand beside its thigh that was cut at its TRACKED wrist along the forearm
+(``hand_at_tracked_wrist``) is cut there again along its carried bend where that lies more
+than ``MAX_STRAIGHT_BEND_DEG`` off the forearm: along the forearm the box takes the thigh's
+rim below the bent hand. Real depth, the same run: of 19 such hands 11 turn right and 5
+wrong (not hanging: 78 hands, +5 -17; straight bends: 21, +1 -6). Measured (run.sh, after
+the above): real INFERRED hands 762 -> 770 of 1244 (drop-out 605 -> 613; s3 left +9, s2
+right -1; knock +9, draw x -1), none worse than raw; the matrix and the four sim scenes
+unchanged.
 """
 
 import math
@@ -65,6 +74,9 @@ REASON = 'search_slid_past_hand'
 MAX_STRAIGHT_BEND_DEG = 20.0
 _MIN_STRAIGHT_COSINE = math.cos(math.radians(MAX_STRAIGHT_BEND_DEG))
 BENT_REASON = 'hanging_hand_at_bend'
+# A hanging hand cut at its TRACKED wrist along the forearm, whose carried bend lies farther
+# off the forearm than that, is cut along the bend.
+_AT_TRACKED_WRIST = 'hand_at_tracked_wrist'
 _MIN_LENGTH_M = 1e-3
 _TRACKED = int(TrackingState.TRACKED)
 CutAlong = Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
@@ -117,12 +129,13 @@ def hangs_along_body(elbow: np.ndarray, wrist: np.ndarray, shoulders: np.ndarray
 
 
 def hanging_search_hand(result: ArmResult, skeleton: BodySkeleton, usable: np.ndarray,
-                        chain: ArmChain) -> Optional[np.ndarray]:
-    """The corrected wrist where ``result``'s hand is a lost hand of the paper's search (reason
-    '', not TRACKED), its arm ``hangs_along_body`` and it lies ``beside_thigh`` (its own
-    side's); None otherwise."""
+                        chain: ArmChain, reasons: tuple[str, ...] = ('',)
+                        ) -> Optional[np.ndarray]:
+    """The corrected wrist where ``result``'s hand is a lost hand of the paper's search (or
+    cut, its reason in ``reasons``; not TRACKED), its arm ``hangs_along_body`` and it lies
+    ``beside_thigh`` (its own side's); None otherwise."""
     hand = result.hand
-    if (hand.reason != '' or hand.method != Method.DEPTH_CENTROID
+    if (hand.reason not in reasons or hand.method != Method.DEPTH_CENTROID
             or skeleton.states[chain.hand] == _TRACKED
             or not all(usable[j] for j in (chain.elbow, Joint.SPINE_BASE, Joint.SPINE_SHOULDER,
                                            *_THIGHS[chain.side]))):
@@ -181,12 +194,14 @@ def hanging_hand_at_bend(result: ArmResult, skeleton: BodySkeleton, usable: np.n
 
     Returns:
         ``result``, its hand the cut at the corrected wrist along the carried bend (reason
-        ``BENT_REASON``) where it is a ``hanging_search_hand``, the bend is at most
-        ``MAX_TRACK_AGE_S`` old and lies within ``MAX_STRAIGHT_BEND_DEG`` of its forearm.
+        ``BENT_REASON``) where it is a ``hanging_search_hand`` and the bend is at most
+        ``MAX_TRACK_AGE_S`` old and lies within ``MAX_STRAIGHT_BEND_DEG`` of its forearm
+        (reason '') or farther off it (reason ``hand_at_tracked_wrist``).
     """
-    wrist = hanging_search_hand(result, skeleton, usable, chain)
+    wrist = hanging_search_hand(result, skeleton, usable, chain, ('', _AT_TRACKED_WRIST))
     if (wrist is None or bend is None or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
-            or float(bend.hand @ bend.forearm) < _MIN_STRAIGHT_COSINE):
+            or (float(bend.hand @ bend.forearm) >= _MIN_STRAIGHT_COSINE)
+            != (result.hand.reason == '')):
         return result
     direction = carried_direction(bend, skeleton.positions[chain.elbow], wrist)
     cut = None if direction is None else cut_along(wrist, direction)

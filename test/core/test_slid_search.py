@@ -183,3 +183,16 @@ def test_a_search_hand_away_from_the_thigh_or_not_hanging_is_not_cut_at_the_bend
     assert hanging_hand_at_bend(given, skeleton(), USABLE, CHAIN, bent(5.0), 1.2,
                                 cutter) is given
     assert cutter.calls == []
+
+
+def test_a_hanging_hand_cut_at_its_tracked_wrist_is_cut_again_along_a_bent_carried_bend():
+    cutter = Cutter()
+    given = result(CUT, 'hand_at_tracked_wrist')
+    out = hanging_hand_at_bend(given, skeleton(), USABLE, CHAIN,
+                               bent(MAX_STRAIGHT_BEND_DEG + 10.0), 1.2, cutter)
+    assert out.hand.reason == BENT_REASON
+    np.testing.assert_allclose(cutter.calls[-1][1], bent(MAX_STRAIGHT_BEND_DEG + 10.0).hand,
+                               atol=1e-12)
+    # Nearly straight, the cut along the forearm stands.
+    assert hanging_hand_at_bend(given, skeleton(), USABLE, CHAIN, bent(5.0), 1.2,
+                                cutter) is given
