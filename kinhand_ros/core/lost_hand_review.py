@@ -6,12 +6,13 @@ with what it has better evidence for. Most act only on a hand the tracker lost. 
 matters: a later step sees what the earlier ones made.
 
 1. ``hand_at_wrist``: a lost hand beside a TRACKED or trusted wrist is cut there.
-2. ``end_over_search_behind``: the followed arm's end over a search hand behind the arm.
-3. ``guess_over_misplaced_search``: the tracker's guess over a misplaced search.
-4. ``end_on_track``: the hand's track over a search hand inside a thigh.
-5. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
-6. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
-7. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
+2. ``hand_toward_camera``: such a hand at a TRACKED wrist, bent toward the camera, cut so.
+3. ``end_over_search_behind``: the followed arm's end over a search hand behind the arm.
+4. ``guess_over_misplaced_search``: the tracker's guess over a misplaced search.
+5. ``end_on_track``: the hand's track over a search hand inside a thigh.
+6. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
+7. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
+8. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
 """
 
 from typing import Callable, Optional
@@ -23,6 +24,7 @@ from kinhand_ros.core.arm_state import norm
 from kinhand_ros.core.arm_work import ArmWork
 from kinhand_ros.core.hand_bend import hand_at_bend
 from kinhand_ros.core.hand_cut import HandCut
+from kinhand_ros.core.hand_toward_camera import hand_toward_camera
 from kinhand_ros.core.inferred_hand import hand_at_wrist
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
@@ -52,6 +54,7 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
     region, intrinsics, exclude = work.view
     skeleton, chain, usable = work.skeleton, work.chain, work.usable
     result = hand_at_wrist(skeleton, usable, chain, work.wrist, result, cut_along)
+    result = hand_toward_camera(result, skeleton, chain, cut_along)
     result = end_over_search_behind(result, skeleton, chain, work.lost_end)
     result = guess_over_misplaced_search(result, work.wrist, skeleton, chain, usable, region,
                                          intrinsics, guess_wrist_fits)
