@@ -127,7 +127,7 @@ class ArmCorrector:
                         upper_frame=upper_frame, beside_end=depth_hand,
                         arm_points=None if depth_hand is None else depth_hand.points,
                         lost_end=None if depth_hand is not None or hand_tracked else partial(
-                            follow, True))
+                            follow, True), trackless_end=partial(follow, True, True))
         return self._search_hand(work, region, split, intrinsics, exclude, forearm_length)
 
     def _search_hand(self, work: ArmWork, region: BodyRegion, split: ArmSplit,
@@ -194,13 +194,15 @@ class ArmCorrector:
     def _depth_hand(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
                     usable: np.ndarray, region: BodyRegion, split: ArmSplit,
                     intrinsics: Intrinsics, stamp_s: float, exclude: np.ndarray,
-                    forearm_length: float, despite_table: bool = False) -> Optional[DepthHand]:
+                    forearm_length: float, despite_table: bool = False,
+                    trackless: bool = False) -> Optional[DepthHand]:
         """A hand the tracker lost, found at the end of the arm (None: no clear evidence).
 
         Where the hand is not TRACKED but the elbow is, and the swing table has not shown
         that it predicts this arm's wrist (or ``despite_table``), the arm is followed from
         the elbow to its end through the depth, the wrist put on it at the forearm length,
-        and the hand cut beyond that wrist along the hand's own direction.
+        and the hand cut beyond that wrist along the hand's own direction. ``trackless``: the
+        arm is followed without the hand's track's prediction (``frozen_guess_end``).
         """
         config = self._config
         positions, states = skeleton.positions, skeleton.states
@@ -220,7 +222,8 @@ class ArmCorrector:
                                other_upper)
         points = points_around_arm(region, intrinsics, elbow, forearm_length)
         end = follow_without_other(points, geometry, other_forearm(skeleton, usable, other),
-                                   state.track.predict(stamp_s), state.track.gate(stamp_s),
+                                   None if trackless else state.track.predict(stamp_s),
+                                   state.track.gate(stamp_s),
                                    config.min_hand_pixels)
         if end is None:
             return None

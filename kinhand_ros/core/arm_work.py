@@ -43,6 +43,7 @@ class ArmWork:
     upper_frame: Optional[np.ndarray] = None
     contact: Optional[Callable[[], float]] = None
     lost_end: Optional[Callable[[], Optional['DepthHand']]] = None   # _depth_hand anyway
+    trackless_end: Optional[Callable[[], Optional['DepthHand']]] = None   # ... without the track
     agreed_hand: Optional[JointEstimate] = None
     view: Optional[tuple] = None       # the region, its intrinsics, the excluded body parts
 

@@ -12,7 +12,8 @@ matters: a later step sees what the earlier ones made.
 5. ``end_on_track``: the hand's track over a search hand inside a thigh.
 6. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
 7. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
-8. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
+8. ``end_over_frozen_guess``: a frozen guess's hand replaced by the arm's end reaching forward.
+9. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
 """
 
 from typing import Callable, Optional
@@ -22,6 +23,7 @@ import numpy as np
 from kinhand_ros.core.arm_reach import within_reach
 from kinhand_ros.core.arm_state import norm
 from kinhand_ros.core.arm_work import ArmWork
+from kinhand_ros.core.frozen_guess_end import end_over_frozen_guess
 from kinhand_ros.core.hand_bend import hand_at_bend
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_toward_camera import hand_toward_camera
@@ -62,5 +64,6 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
     result = hand_at_bend(work.state.track, skeleton, usable, chain, result, work.stamp_s,
                           cut_along, intrinsics)
     result = hand_beyond_search_wrist(result, skeleton, chain, work.wrist, cut_along)
+    result = end_over_frozen_guess(result, skeleton, chain, work.trackless_end)
     return within_reach(result, skeleton, chain, usable, reach_m,
                         norm(work.kinematic_hand - work.wrist), predicted)

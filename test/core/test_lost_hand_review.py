@@ -7,8 +7,9 @@ from kinhand_ros.core.arm_work import ArmWork
 from kinhand_ros.core.joints import ARMS, Side
 from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
-STEPS = ('hand_at_wrist', 'hand_toward_camera', 'end_over_search_behind', 'guess_over_misplaced_search',
-         'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist', 'within_reach')
+STEPS = ('hand_at_wrist', 'hand_toward_camera', 'end_over_search_behind',
+         'guess_over_misplaced_search', 'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist',
+         'end_over_frozen_guess', 'within_reach')
 
 
 def _result(reason: str) -> ArmResult:
