@@ -33,7 +33,8 @@ from kinhand_ros.core.inferred_wrist import final_wrist
 from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.lost_hand_review import review_lost_hand
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
-from kinhand_ros.core.other_arm import follow_without_other, other_forearm
+from kinhand_ros.core.other_arm import other_forearm
+from kinhand_ros.core.torso_front import follow_off_thighs
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
                                           table_trusted)
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -82,6 +83,7 @@ class ArmCorrector:
         if work.result is not None:
             return work.result
         work.view = (region, intrinsics, exclude)
+        work.chest_front_m = split.front_m
         return self._end_arm(work)
 
     def _begin_arm(self, state: ArmState, chain: ArmChain, skeleton: BodySkeleton,
@@ -215,13 +217,15 @@ class ArmCorrector:
         other_upper = None
         if usable[other.shoulder] and usable[other.elbow]:
             other_upper = positions[[other.shoulder, other.elbow]]
-        front = split.threshold_m if split.threshold_m is not None else np.nan
+        front = split.front_m if split.front_m is not None else split.threshold_m
+        front = front if front is not None else np.nan
         geometry = ArmGeometry(positions[chain.shoulder], elbow, forearm_length, front,
                                other_upper)
         points = points_around_arm(region, intrinsics, elbow, forearm_length)
-        end = follow_without_other(points, geometry, other_forearm(skeleton, usable, other),
-                                   state.track.predict(stamp_s), state.track.gate(stamp_s),
-                                   config.min_hand_pixels)
+        end, points = follow_off_thighs(
+            points, geometry, other_forearm(skeleton, usable, other), state.track.predict(stamp_s),
+            state.track.gate(stamp_s), config.min_hand_pixels,
+            None if split.front_m is None else exclude)
         if end is None:
             return None
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
@@ -230,7 +234,9 @@ class ArmCorrector:
         # An end beside the body (not in front of it) still places a hidden wrist on the arm,
         # but its hand is left to the paper's search, right more often there (real depth, s1-4,
         # the same 267 samples: 32% against 7%); the end is the hand only where it finds none.
-        return None if cut is None else DepthHand(cut, end, points, end.in_front, hidden)
+        # An end in front of the chest (not of the split) is only an end beside the body.
+        usable_end = end.in_front and split.front_m is None
+        return None if cut is None else DepthHand(cut, end, points, usable_end, hidden)
 
     def _end_arm(self, work: ArmWork) -> ArmResult:
         """Step 4's outcome for one arm, the INFERRED wrist's last say, the lost hand's review."""
@@ -274,10 +280,12 @@ class ArmCorrector:
         was not where the hand's track expected it)."""
         if work.skeleton.states[work.chain.wrist] == _TRACKED or not depth_hand.end.tracked:
             return None
+        on_arm = estimate(depth_hand.end.wrist, Method.DEPTH_REFINED, 'wrist_on_arm')
+        if work.chest_front_m is not None and depth_hand.end.in_front:
+            return on_arm     # the forearm in front of the chest: a guess behind it is not
         forearm = norm(work.wrist - work.skeleton.positions[work.chain.elbow])
         return ((depth_hand.wrist_hidden and hidden_guess(work.skeleton, work.chain, forearm))
-                or self._wrist_kept(work, depth_hand.points)
-                or estimate(depth_hand.end.wrist, Method.DEPTH_REFINED, 'wrist_on_arm'))
+                or self._wrist_kept(work, depth_hand.points) or on_arm)
 
     def _wrist_kept(self, work: ArmWork, points: Optional[ArmPoints]
                     ) -> Optional[JointEstimate]:

@@ -40,11 +40,14 @@ class ArmSplit:
             None when the histogram could not be split.
         torso_depth_m: the dominant (torso) depth removed by eq. 1, or None.
         blocks: the block segmentation the histogram was taken from.
+        front_m: where the arm's points are in front of the body when the dominant depth
+            is not the torso's (``torso_front``); None: in front of ``threshold_m``.
     """
 
     threshold_m: Optional[float]
     torso_depth_m: Optional[float]
     blocks: BlockDepths
+    front_m: Optional[float] = None
 
 
 def pyramid_blocks(depth: np.ndarray, mask: np.ndarray, block_size: int, levels: int,

@@ -45,6 +45,7 @@ class ArmWork:
     lost_end: Optional[Callable[[], Optional['DepthHand']]] = None   # _depth_hand anyway
     agreed_hand: Optional[JointEstimate] = None
     view: Optional[tuple] = None       # the region, its intrinsics, the excluded body parts
+    chest_front_m: Optional[float] = None    # ``ArmSplit.front_m``
 
 
 @dataclass(frozen=True)

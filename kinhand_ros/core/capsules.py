@@ -25,6 +25,12 @@ def inside_capsules(points: np.ndarray, capsules: tuple[Capsule, ...]) -> np.nda
     return _inside_each(points, _capsule_table(capsules))
 
 
+def inside_table(points: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """(n,) bool: the points (n, 3) lying inside any capsule of ``table`` (``capsule_table``)."""
+    points = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    return _inside_each(points, np.ascontiguousarray(table, dtype=np.float64))
+
+
 def capsule_table(capsules: tuple[Capsule, ...]) -> np.ndarray:
     """The capsules as the compiled searches take them (see ``ArmHand.exclude``)."""
     return _capsule_table(capsules)

@@ -17,7 +17,8 @@ import numpy as np
 from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body_region,
                               capsules, density, hand_assignment, hand_centroid, hand_contact,
                               hand_cut, kinematics, medians, other_arm,
-                              paired_hand_direction, point_buffers, pulled_wrist, swing_table)
+                              paired_hand_direction, point_buffers, pulled_wrist, swing_table,
+                              torso_front)
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
@@ -281,12 +282,12 @@ class HandCorrector:
                                      frame.intrinsics, roi, config.median_kernel,
                                      config.body_band_m, frame.body_index, index_value,
                                      usable, self._region_buffers)
-        split_started = time.perf_counter()
-        box = region.box
+        split_started, box = time.perf_counter(), region.box
         split = split_arm_depth(region.depth, region.mask, config.block_size_px,
                                 config.pyramid_levels, config.block_tolerance_m,
                                 config.histogram_bin_m, config.torso_half_width_m,
                                 (box.top, box.left, box.bottom, box.right) if box else None)
+        split = torso_front.with_chest_front(split, region, frame.intrinsics, skeleton, usable)
         arms_started = time.perf_counter()
         axes = kinematics.body_axes(skeleton.positions)
         thighs = capsules.joint_capsule_table(skeleton.positions, usable, _THIGHS,

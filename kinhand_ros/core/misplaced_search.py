@@ -45,6 +45,11 @@ REASON = 'tracker_hand_search_misplaced'
 # hands, through the hand's track as well); the matrix: desk_cross +3 INFERRED hands at
 # 0.06-0.10 m (+1 at 0.12 m), no other cell changes; the sim scenes: no such hand.
 _BEHIND_M = 0.1
+# How much deeper than the arm's end in front of a sitting body's chest a searched hand lies
+# at least to be behind the arm (the chest behind forearms crossed in front of it).
+_BEHIND_END_M = 0.06
+# A searched hand this near the chest's front, or behind it, lies on the chest.
+_CHEST_SURFACE_M = 0.06
 # The reason of a hand taken so.
 BEHIND_REASON = 'arm_end_behind_search'
 _TRACKED = int(TrackingState.TRACKED)
@@ -90,7 +95,8 @@ def guess_over_misplaced_search(result: ArmResult, search_wrist: np.ndarray,
 
 
 def end_over_search_behind(result: ArmResult, skeleton: BodySkeleton, chain: ArmChain,
-                           lost_end: Optional[Callable[[], Optional[Any]]]) -> ArmResult:
+                           lost_end: Optional[Callable[[], Optional[Any]]],
+                           chest_front_m: Optional[float] = None) -> ArmResult:
     """``result`` with its hand replaced by the followed arm's end where the search's hand
     lies behind the arm.
 
@@ -104,6 +110,10 @@ def end_over_search_behind(result: ArmResult, skeleton: BodySkeleton, chain: Arm
         lost_end: follows the arm from its elbow (``ArmCorrector._depth_hand``): returns the
             arm's end, whose ``cut`` is the hand cut there, or None; None where the arm is
             not followed (a TRACKED hand, or the end already used).
+        chest_front_m: where the arm is followed in front of a sitting body's chest
+            (``ArmSplit.front_m``), or None: a searched hand on the chest (within
+            _CHEST_SURFACE_M of its front, or behind it) more than _BEHIND_END_M behind the
+            arm's end found in front of the chest is then behind the arm as well.
 
     Returns:
         ``result``, or a copy whose hand is the arm end's cut (DEPTH_CENTROID, BEHIND_REASON).
@@ -112,10 +122,14 @@ def end_over_search_behind(result: ArmResult, skeleton: BodySkeleton, chain: Arm
     if (lost_end is None or hand.method != Method.DEPTH_CENTROID or hand.reason
             or skeleton.states[chain.hand] == _TRACKED):
         return result
-    if not float(hand.position[2] - result.wrist.position[2]) > _BEHIND_M:
+    behind_wrist = float(hand.position[2] - result.wrist.position[2]) > _BEHIND_M
+    on_chest = chest_front_m is not None and float(hand.position[2]) > (
+        chest_front_m - _CHEST_SURFACE_M)
+    if not (behind_wrist or on_chest):
         return result
     end = lost_end()
-    if end is None:
+    if end is None or not (behind_wrist or (
+            end.end.in_front and float(hand.position[2] - end.cut.position[2]) > _BEHIND_END_M)):
         return result
     return ArmResult(result.side, result.wrist,
                      estimate(end.cut.position, Method.DEPTH_CENTROID, BEHIND_REASON),

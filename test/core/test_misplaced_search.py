@@ -197,3 +197,42 @@ def test_only_a_searched_hand_is_replaced_by_the_end(reason):
     assert end_over_search_behind(tracked, skeleton(TrackingState.TRACKED), CHAIN,
                                   lost_end) is tracked
     assert calls == []
+
+
+class _FrontEnd(_End):
+    """A followed arm's end, found in front of the chest or not."""
+
+    def __init__(self, position: np.ndarray, in_front: bool) -> None:
+        super().__init__(position, 120)
+        self.end = type('End', (), {'in_front': in_front})()
+
+
+def test_a_searched_hand_on_a_sitting_chest_behind_the_arms_end_gives_way_to_it():
+    # The search took the chest 3 cm behind the wrist; the end in front of it is 10 cm nearer.
+    result = behind_result(0.03)
+    hand_z = float(result.hand.position[2])
+    chest_front = hand_z + 0.02
+    end = GUESS_WRIST + [0.03, 0.03, -0.07]
+    lost_end, calls = follow(_FrontEnd(end, True))
+    out = end_over_search_behind(result, skeleton(), CHAIN, lost_end, chest_front)
+    np.testing.assert_array_equal(out.hand.position, end)
+    assert out.hand.reason == BEHIND_REASON and calls == [1]
+    # Without the chest (a standing body), the rule of the wrist alone: kept, not followed.
+    lost_end, calls = follow(_FrontEnd(end, True))
+    assert end_over_search_behind(result, skeleton(), CHAIN, lost_end) is result
+    assert calls == []
+
+
+def test_a_searched_hand_off_the_chest_or_near_the_end_is_kept():
+    result = behind_result(0.03)
+    hand_z = float(result.hand.position[2])
+    end = GUESS_WRIST + [0.03, 0.03, -0.07]
+    # The searched hand well in front of the chest (on the lap): not followed at all.
+    lost_end, calls = follow(_FrontEnd(end, True))
+    assert end_over_search_behind(result, skeleton(), CHAIN, lost_end, hand_z + 0.2) is result
+    assert calls == []
+    # An end not in front of the chest, or one less than 6 cm nearer than the hand.
+    for found in (_FrontEnd(end, False), _FrontEnd(result.hand.position - [0, 0, 0.04], True)):
+        lost_end, calls = follow(found)
+        assert end_over_search_behind(result, skeleton(), CHAIN, lost_end, hand_z) is result
+        assert calls == [1]
