@@ -52,7 +52,8 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
     region, intrinsics, exclude = work.view
     skeleton, chain, usable = work.skeleton, work.chain, work.usable
     result = hand_at_wrist(skeleton, usable, chain, work.wrist, result, cut_along)
-    result = end_over_search_behind(result, skeleton, chain, work.lost_end, work.chest_front_m)
+    result = end_over_search_behind(result, skeleton, chain, work.lost_end, work.chest_front_m,
+                                    predicted)
     result = guess_over_misplaced_search(result, work.wrist, skeleton, chain, usable, region,
                                          intrinsics, guess_wrist_fits)
     result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude)

@@ -52,6 +52,12 @@ _BEHIND_END_M = 0.06
 _CHEST_SURFACE_M = 0.06
 # The reason of a hand taken so.
 BEHIND_REASON = 'arm_end_behind_search'
+# A searched hand this far from the arm's end in front of a sitting body's chest, and farther
+# than it from the hand's track, took another part (the matrix's desk_face: a hand coming
+# down from the chin, the search placed by a table wrist 8 cm off took the forearm's middle
+# or the lap, 11-13 cm off; the end 1 cm off). Its reason:
+_OFF_END_M = 0.05
+ON_TRACK_REASON = 'arm_end_on_track'
 _TRACKED = int(TrackingState.TRACKED)
 
 
@@ -96,7 +102,8 @@ def guess_over_misplaced_search(result: ArmResult, search_wrist: np.ndarray,
 
 def end_over_search_behind(result: ArmResult, skeleton: BodySkeleton, chain: ArmChain,
                            lost_end: Optional[Callable[[], Optional[Any]]],
-                           chest_front_m: Optional[float] = None) -> ArmResult:
+                           chest_front_m: Optional[float] = None,
+                           predicted: Optional[np.ndarray] = None) -> ArmResult:
     """``result`` with its hand replaced by the followed arm's end where the search's hand
     lies behind the arm.
 
@@ -113,10 +120,13 @@ def end_over_search_behind(result: ArmResult, skeleton: BodySkeleton, chain: Arm
         chest_front_m: where the arm is followed in front of a sitting body's chest
             (``ArmSplit.front_m``), or None: a searched hand on the chest (within
             _CHEST_SURFACE_M of its front, or behind it) more than _BEHIND_END_M behind the
-            arm's end found in front of the chest is then behind the arm as well.
+            arm's end found in front of the chest is then behind the arm as well, and one
+            ``off_track`` of that end gives way to it too (ON_TRACK_REASON).
+        predicted: (3,) the hand track's prediction, taken before this frame, or None.
 
     Returns:
-        ``result``, or a copy whose hand is the arm end's cut (DEPTH_CENTROID, BEHIND_REASON).
+        ``result``, or a copy whose hand is the arm end's cut (DEPTH_CENTROID, BEHIND_REASON
+        or ON_TRACK_REASON).
     """
     hand = result.hand
     if (lost_end is None or hand.method != Method.DEPTH_CENTROID or hand.reason
@@ -125,12 +135,28 @@ def end_over_search_behind(result: ArmResult, skeleton: BodySkeleton, chain: Arm
     behind_wrist = float(hand.position[2] - result.wrist.position[2]) > _BEHIND_M
     on_chest = chest_front_m is not None and float(hand.position[2]) > (
         chest_front_m - _CHEST_SURFACE_M)
-    if not (behind_wrist or on_chest):
+    if not (behind_wrist or chest_front_m is not None):
         return result
     end = lost_end()
-    if end is None or not (behind_wrist or (
-            end.end.in_front and float(hand.position[2] - end.cut.position[2]) > _BEHIND_END_M)):
+    if end is None:
         return result
+    reason = BEHIND_REASON
+    if not behind_wrist:
+        if not end.end.in_front:
+            return result
+        if not (on_chest and float(hand.position[2] - end.cut.position[2]) > _BEHIND_END_M):
+            if not off_track(hand.position, end.cut.position, predicted):
+                return result
+            reason = ON_TRACK_REASON
     return ArmResult(result.side, result.wrist,
-                     estimate(end.cut.position, Method.DEPTH_CENTROID, BEHIND_REASON),
+                     estimate(end.cut.position, Method.DEPTH_CENTROID, reason),
                      result.swing_table_size, end.cut.count)
+
+
+
+def off_track(hand: np.ndarray, end: np.ndarray, predicted: Optional[np.ndarray]) -> bool:
+    """Whether a searched ``hand`` lies more than _OFF_END_M from the arm's ``end`` and
+    farther than it from the hand track's prediction (False without one)."""
+    if predicted is None or not norm(hand - end) > _OFF_END_M:
+        return False
+    return norm(end - predicted) < norm(hand - predicted)

@@ -5,9 +5,9 @@ import pytest
 
 from kinhand_ros.core.body_region import BodyRegion, Roi
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
-from kinhand_ros.core.misplaced_search import (BEHIND_REASON, MISPLACED_M, REASON,
-                                               end_over_search_behind,
-                                               guess_over_misplaced_search)
+from kinhand_ros.core.misplaced_search import (BEHIND_REASON, MISPLACED_M, ON_TRACK_REASON,
+                                               REASON, end_over_search_behind,
+                                               guess_over_misplaced_search, off_track)
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 
 INTRINSICS = Intrinsics(365.0, 365.0, 256.0, 212.0, 512, 424)
@@ -227,12 +227,37 @@ def test_a_searched_hand_off_the_chest_or_near_the_end_is_kept():
     result = behind_result(0.03)
     hand_z = float(result.hand.position[2])
     end = GUESS_WRIST + [0.03, 0.03, -0.07]
-    # The searched hand well in front of the chest (on the lap): not followed at all.
+    # The searched hand well in front of the chest (on the lap), no track to tell them apart.
     lost_end, calls = follow(_FrontEnd(end, True))
     assert end_over_search_behind(result, skeleton(), CHAIN, lost_end, hand_z + 0.2) is result
-    assert calls == []
+    assert calls == [1]
     # An end not in front of the chest, or one less than 6 cm nearer than the hand.
     for found in (_FrontEnd(end, False), _FrontEnd(result.hand.position - [0, 0, 0.04], True)):
         lost_end, calls = follow(found)
         assert end_over_search_behind(result, skeleton(), CHAIN, lost_end, hand_z) is result
         assert calls == [1]
+
+
+
+def test_a_searched_hand_off_the_end_and_off_the_track_gives_way_to_the_end():
+    # A searched hand on the lap 12 cm from the end in front of the chest, where the track
+    # expects the hand within 2 cm of the end.
+    result = behind_result(0.0)
+    end = result.hand.position + [0.06, -0.1, -0.02]
+    predicted = end + [0.0, 0.02, 0.0]
+    assert off_track(result.hand.position, end, predicted)
+    lost_end, calls = follow(_FrontEnd(end, True))
+    chest = float(result.hand.position[2]) + 0.2
+    out = end_over_search_behind(result, skeleton(), CHAIN, lost_end, chest, predicted)
+    np.testing.assert_array_equal(out.hand.position, end)
+    assert out.hand.reason == ON_TRACK_REASON
+    # The track nearer the searched hand, no track, an end near the hand, or one beside the
+    # chest: kept.
+    near_hand = result.hand.position + [0.0, 0.0, 0.01]
+    assert not off_track(result.hand.position, end, near_hand)
+    assert not off_track(result.hand.position, end, None)
+    assert not off_track(result.hand.position, result.hand.position + [0.04, 0.0, 0.0], end)
+    for found, expected in ((_FrontEnd(end, True), near_hand), (_FrontEnd(end, False), predicted)):
+        lost_end, _ = follow(found)
+        assert end_over_search_behind(result, skeleton(), CHAIN, lost_end, chest,
+                                      expected) is result
