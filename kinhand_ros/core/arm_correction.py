@@ -34,9 +34,9 @@ from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
 from kinhand_ros.core.lost_hand_review import review_lost_hand
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
 from kinhand_ros.core.other_arm import other_forearm
-from kinhand_ros.core.torso_front import follow_off_thighs
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
                                           table_trusted)
+from kinhand_ros.core.torso_front import follow_off_thighs
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 
 # Region B's seeds, between the elbow (0) and the kinematic hand (1).

@@ -1,12 +1,23 @@
-"""The front of a torso that is not the body's dominant depth (a body sitting at a desk).
+"""The front of a sitting body's chest, where the arm is followed in front of it.
 
 The paper's split of the body's depth (step 2) removes the dominant depth, the torso's on a
 person standing or walking, and puts region B in front of it. A person sitting faces the
-camera with the thighs and shins: the shins are the body's largest flat part, 0.4-0.5 m
-nearer than the chest, and the split lies in front of the knees, so that no forearm held in
-front of the chest is in front of it. The torso's own depth is then measured where only the
-torso can be: the body's pixels between the shoulders, from the top of the spine to its
-middle; their median is the chest's surface (a forearm across it covers less than half).
+camera with the thighs and shins: the shins are the body's largest flat part, 0.4 m nearer
+than the chest (the matrix's desk cells: dominant depth 0.87 m, chest 1.26 m), and the split
+lies in front of the knees, so that no forearm held in front of the chest is in front of it:
+the arm followed from its elbow (``arm_following``) ended on the chest behind a hand raised
+to the chin (12-27 cm off). Where both knees lie well nearer than their hips (``sitting``)
+and the chest lies well behind the dominant depth, the chest's depth is measured where only
+the torso can be: the body's pixels between the shoulders, from the top of the spine to its
+middle, their 75th percentile (a forearm across them is nearer). The arm's points nearer
+than the chest are then in front of the body (``ArmSplit.front_m``); there the knees lie
+within the arm's reach too, so an arm followed to a thigh is followed again off the thighs.
+Such an end is still only an end beside the body (the paper's search is kept where it finds
+a hand), but its wrist is the arm's, and a searched hand on the chest behind it, or off it
+and off the hand's track, gives way to it (``misplaced_search.end_over_search_behind``).
+Matrix: desk_face INFERRED hands 169 -> 183 of 199, wrist 41 -> 27 mm; desk_cross 184 -> 187
+of 210; desk_chest 173 -> 175 of 180. A standing or bending body (real depth: a lunge in
+bowling puts a knee forward, and it is the dominant depth) keeps the split as it is.
 """
 
 from dataclasses import replace
@@ -14,13 +25,13 @@ from typing import Optional
 
 import numpy as np
 
+from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry
 from kinhand_ros.core.arm_segmentation import ArmSplit
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.capsules import inside_table
-from kinhand_ros.core.arm_following import ArmEnd, ArmGeometry
 from kinhand_ros.core.hand_cut import ArmPoints
-from kinhand_ros.core.other_arm import follow_without_other
 from kinhand_ros.core.joints import Joint
+from kinhand_ros.core.other_arm import follow_without_other
 from kinhand_ros.core.types import BodySkeleton, Intrinsics
 
 # The torso's box: this share of the shoulders' span on each side of their middle.
@@ -43,7 +54,7 @@ _BOX_JOINTS = (Joint.SHOULDER_LEFT, Joint.SHOULDER_RIGHT, Joint.SPINE_SHOULDER,
 
 def chest_depth(region: BodyRegion, intrinsics: Intrinsics, skeleton: BodySkeleton,
                 usable: np.ndarray) -> Optional[float]:
-    """The median depth of the body's pixels in the chest's box, metres (None: unknown).
+    """The _CHEST_QUANTILE depth of the body's pixels in the chest's box, metres (None: none).
 
     Args:
         region: the body's region (``depth`` median-filtered, metres, 0 off the body).
