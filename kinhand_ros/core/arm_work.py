@@ -46,6 +46,7 @@ class ArmWork:
     trackless_end: Optional[Callable[[], Optional['DepthHand']]] = None   # ... without the track
     agreed_hand: Optional[JointEstimate] = None
     view: Optional[tuple] = None       # the region, its intrinsics, the excluded body parts
+    chest_front_m: Optional[float] = None    # ``ArmSplit.front_m``
 
 
 @dataclass(frozen=True)
