@@ -35,6 +35,7 @@ from kinhand_ros.core.hand_centroid import HandSegment
 from kinhand_ros.core.hand_cut import ArmPoints, HandCut, cut_hand
 from kinhand_ros.core.hand_fusion import touches
 from kinhand_ros.core.joints import ArmChain, TrackingState
+from kinhand_ros.core.narrow_hand import guess_on_narrow_hand
 from kinhand_ros.core.occlusion import depth_around
 from kinhand_ros.core.pulled_wrist import UNPULLED
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
@@ -261,18 +262,27 @@ def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
 
     def touching() -> bool:
         return centre_like and touches(segment, region, intrinsics, elbow, wrist)
+
+    # Where the window is blind (a narrow hand), only a moving guess of a tracker shown to
+    # report the visible centre is borne out by the hand's own pixels.
+    def on_narrow_hand() -> bool:
+        return (moved and centre_like
+                and guess_on_narrow_hand(segment, intrinsics, guess, elbow, wrist))
     found = segment.position
     # A frozen guess is not on the hand's track, however near its prediction it lies.
-    predicted = state.track.predict(stamp_s) if state.track.guess_moved(guess) else None
+    moved = state.track.guess_moved(guess)
+    predicted = state.track.predict(stamp_s) if moved else None
     agreed = agreed_hand(region, intrinsics, guess, found, wrist, wrist_fits_arm,
-                         predicted, touching)
+                         predicted, touching, on_narrow_hand)
     return None if agreed is None else estimate(agreed[0], Method.DEPTH_REFINED, agreed[1])
 
 
 def agreed_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
                 found: np.ndarray, wrist: np.ndarray, wrist_fits_arm: Callable[[], bool],
                 predicted: Optional[np.ndarray] = None,
-                touching: Callable[[], bool] = lambda: False) -> Optional[tuple[np.ndarray, str]]:
+                touching: Callable[[], bool] = lambda: False,
+                on_narrow_hand: Callable[[], bool] = lambda: False
+                ) -> Optional[tuple[np.ndarray, str]]:
     """The tracker's INFERRED hand (or its mean with the depth's), where the depth bears it out.
 
     Args:
@@ -288,6 +298,9 @@ def agreed_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
             tracker shown to report the visible hand centre (called only for an agreeing,
             borne-out guess): the segment may hold part of that surface, and the guess is
             kept as it is.
+        on_narrow_hand: whether the guess lies on the depth's hand where that hand is
+            narrower than ``guess_on_hand``'s window (``narrow_hand``; called only where
+            the window does not bear the guess out).
 
     Returns:
         The hand and its reason (``tracker_hand_agrees``: the mean of the two, or the guess
@@ -302,7 +315,9 @@ def agreed_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
         hand, reason = None, 'tracker_hand_agrees'
     else:
         return None
-    if not guess_on_hand(region, intrinsics, guess, wrist) or not wrist_fits_arm():
+    if not (guess_on_hand(region, intrinsics, guess, wrist) or on_narrow_hand()):
+        return None
+    if not wrist_fits_arm():
         return None
     if hand is None:
         hand = (guess.copy() if kept_as_is(guess, found, predicted, touching)
