@@ -54,6 +54,18 @@ def test_guess_on_a_one_pixel_hand_is_borne_out():
     assert guess_on_narrow_hand(segment(1), INTRINSICS, guess(behind_m=-0.01), ELBOW, WRIST)
 
 
+def test_the_reach_beside_the_hand_is_in_metres():
+    # 2 cm beside the hand: 2 pixels at 3.5 m (not 3), 5 at 1.4 m (not 6).
+    for depth_m, inside, outside in ((3.5, 2, 3), (1.4, 5, 6)):
+        scale = depth_m / DEPTH_M
+        hand = segment(1)
+        hand = HandSegment(hand.rows, hand.cols, hand.depth * scale, hand.centroid,
+                           hand.position * scale)
+        for offset, expected in ((inside, True), (outside, False)):
+            assert guess_on_narrow_hand(hand, INTRINSICS, guess(column=COLUMN + offset) * scale,
+                                        ELBOW * scale, WRIST * scale) == expected
+
+
 def test_guess_off_the_hand_or_at_another_depth_is_not():
     hand = segment(1)
     assert not guess_on_narrow_hand(hand, INTRINSICS, guess(column=COLUMN + 3), ELBOW, WRIST)
