@@ -21,6 +21,7 @@ import numpy as np
 
 from kinhand_ros.core.hand_cut import ArmPoints
 from kinhand_ros.core.medians import quantile_linear
+from kinhand_ros.core.vector3 import norm as vector_norm
 
 # The elbow's own points are not the arm's end.
 _ELBOW_CLEARANCE_M = 0.08
@@ -312,14 +313,14 @@ def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool,
             tracked: bool) -> Optional[ArmEnd]:
     """The wrist on the line from the elbow to the hand, at the forearm length."""
     toward = hand - geometry.elbow
-    reach = float(np.linalg.norm(toward))
+    reach = vector_norm(toward)
     if reach < 1e-3:
         return None
     along = toward / reach
     # A hand nearer than a forearm (a wrist bent back) still has its wrist before it.
     wrist = geometry.elbow + min(geometry.forearm_m, max(reach - 0.05, 0.5 * reach)) * along
     direction = hand - wrist
-    norm = float(np.linalg.norm(direction))
+    norm = vector_norm(direction)
     direction = direction / norm if norm > 1e-3 else along
     return ArmEnd(hand, wrist, direction, count, in_front, tracked)
 
@@ -331,7 +332,7 @@ def wrist_fits_arm(arm: ArmPoints, elbow: np.ndarray, forearm_m: float,
     It must lie at the forearm length from the elbow and on the arm's own points; a guess
     frozen where the arm was, or drifted toward the hip, does not.
     """
-    if abs(float(np.linalg.norm(wrist - elbow)) - forearm_m) > _WRIST_LENGTH_TOLERANCE_M:
+    if abs(vector_norm(wrist - elbow) - forearm_m) > _WRIST_LENGTH_TOLERANCE_M:
         return False
     return on_arm(arm, wrist)
 

@@ -123,8 +123,10 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
     """
     positions = skeleton.positions
     elbow = positions[chain.elbow]
-    if all(skeleton.states[j] == _TRACKED and usable[j]
-           for j in (chain.elbow, chain.wrist, chain.hand)):
+    states = skeleton.states
+    if (states[chain.elbow] == _TRACKED and usable[chain.elbow]
+            and states[chain.wrist] == _TRACKED and usable[chain.wrist]
+            and states[chain.hand] == _TRACKED and usable[chain.hand]):
         track.bend = bend_of(elbow, positions[chain.wrist], positions[chain.hand],
                              stamp_s) or track.bend
     bend, wrist = track.bend, result.wrist.position

@@ -61,7 +61,7 @@ class HandTrack:
         last bit holds a frozen position. The first guess seen counts as moved.
         """
         guess = np.asarray(guess, dtype=np.float64)
-        moved = self.guess is None or not np.array_equal(guess, self.guess)
+        moved = self.guess is None or not _equal(guess, self.guess)
         self.guess = guess.copy()
         return moved
 
@@ -69,7 +69,7 @@ class HandTrack:
         """Whether the tracker's hand ``guess`` repeats, to the last bit, the one of the last
         call (made once a frame): a frozen guess (False for the first)."""
         guess = np.asarray(guess, dtype=np.float64)
-        held = self.last_guess is not None and np.array_equal(guess, self.last_guess)
+        held = self.last_guess is not None and _equal(guess, self.last_guess)
         self.last_guess = guess.copy()
         return held
 
@@ -118,3 +118,12 @@ class HandTrack:
         self.bend = None
         self.last_guess = None
         self.coasted = 0
+
+
+def _equal(first: np.ndarray, second: np.ndarray) -> bool:
+    """``np.array_equal(first, second)``; for two 3-vectors, their Python floats compared
+    (``tolist`` makes new float objects, so a NaN equals nothing, as in numpy), without the
+    ufunc and the reduction."""
+    if first.shape == (3,) and second.shape == (3,):
+        return first.tolist() == second.tolist()
+    return bool(np.array_equal(first, second))

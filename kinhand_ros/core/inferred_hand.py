@@ -38,7 +38,7 @@ from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.occlusion import depth_around
 from kinhand_ros.core.pulled_wrist import UNPULLED
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, largest_difference, norm
 
 # The visible surface lies this far in front of the hand joint at most (a hand is 3-5 cm
 # thick) and not behind it by more than the depth noise.
@@ -196,17 +196,17 @@ def hand_beside_wrist(wrist: JointEstimate, hand: np.ndarray, elbow: np.ndarray,
             all_finite(position) and all_finite(hand)
             and all_finite(elbow) and all_finite(search_wrist)):
         return False
-    if float(np.linalg.norm(position - search_wrist)) >= _MAX_TAKEN_BACK_M:
+    if norm(position - search_wrist) >= _MAX_TAKEN_BACK_M:
         return False
     forearm = position - elbow
-    length = float(np.linalg.norm(forearm))
+    length = norm(forearm)
     if length < 1e-6:
         return False
-    if length - float(np.linalg.norm(search_wrist - elbow)) > _SHORT_M:
+    if length - norm(search_wrist - elbow) > _SHORT_M:
         return True
     offset = hand - position
     along = float(offset @ forearm) / length
-    across = float(np.linalg.norm(offset - along * forearm / length))
+    across = norm(offset - along * forearm / length)
     return along < _BEYOND_M and across > _BESIDE_M
 
 
@@ -298,7 +298,7 @@ def agreed_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
         return None
     if on_track(guess, found, predicted):
         hand, reason = guess.copy(), 'tracker_hand_on_track'
-    elif np.abs(found - guess).max() <= _AGREE_M:
+    elif largest_difference(found, guess) <= _AGREE_M:
         hand, reason = None, 'tracker_hand_agrees'
     else:
         return None
@@ -318,9 +318,9 @@ def kept_as_is(guess: np.ndarray, found: np.ndarray, predicted: Optional[np.ndar
     hand (_KEEP_AGREE_M), on the hand's track (within _KEEP_ON_TRACK_M of its prediction),
     and the depth's hand touches another surface (``touching``, measured last).
     """
-    if predicted is None or np.abs(guess - found).max() > _KEEP_AGREE_M:
+    if predicted is None or largest_difference(guess, found) > _KEEP_AGREE_M:
         return False
-    return bool(np.abs(guess - predicted).max() <= _KEEP_ON_TRACK_M) and touching()
+    return (largest_difference(guess, predicted) <= _KEEP_ON_TRACK_M) and touching()
 
 
 def on_track(guess: np.ndarray, found: np.ndarray, predicted: Optional[np.ndarray]) -> bool:
@@ -333,8 +333,8 @@ def on_track(guess: np.ndarray, found: np.ndarray, predicted: Optional[np.ndarra
     """
     if predicted is None or not all_finite(predicted):
         return False
-    return bool(np.abs(guess - predicted).max() <= _ON_TRACK_M
-                and np.abs(found - predicted).max() > _OFF_TRACK_M)
+    return (largest_difference(guess, predicted) <= _ON_TRACK_M
+            and largest_difference(found, predicted) > _OFF_TRACK_M)
 
 
 def tracker_centre_like(count: int, median_gap: Optional[np.ndarray]) -> bool:
@@ -370,7 +370,7 @@ def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
     """
     if not (all_finite(guess) and all_finite(wrist)) or guess[2] <= 0:
         return False
-    if float(np.linalg.norm(guess - wrist)) > _HAND_REACH_M:
+    if norm(guess - wrist) > _HAND_REACH_M:
         return False
     window = depth_around(region, intrinsics, guess)
     if window is None:

@@ -65,11 +65,15 @@ class ArmChain:
     thumb: int
 
 
+# The chains hold plain ints: the core indexes its arrays with them many times per arm and
+# frame, and numpy takes an int faster than an IntEnum member (about 20 ns an index).
 ARMS = {
-    Side.LEFT: ArmChain(Side.LEFT, Joint.SHOULDER_LEFT, Joint.ELBOW_LEFT, Joint.WRIST_LEFT,
-                        Joint.HAND_LEFT, Joint.HAND_TIP_LEFT, Joint.THUMB_LEFT),
-    Side.RIGHT: ArmChain(Side.RIGHT, Joint.SHOULDER_RIGHT, Joint.ELBOW_RIGHT, Joint.WRIST_RIGHT,
-                         Joint.HAND_RIGHT, Joint.HAND_TIP_RIGHT, Joint.THUMB_RIGHT),
+    Side.LEFT: ArmChain(Side.LEFT, *map(int, (
+        Joint.SHOULDER_LEFT, Joint.ELBOW_LEFT, Joint.WRIST_LEFT, Joint.HAND_LEFT,
+        Joint.HAND_TIP_LEFT, Joint.THUMB_LEFT))),
+    Side.RIGHT: ArmChain(Side.RIGHT, *map(int, (
+        Joint.SHOULDER_RIGHT, Joint.ELBOW_RIGHT, Joint.WRIST_RIGHT, Joint.HAND_RIGHT,
+        Joint.HAND_TIP_RIGHT, Joint.THUMB_RIGHT))),
 }
 
 # The torso joints: their depth is the body's dominant depth (the paper's eq. 1).

@@ -23,7 +23,7 @@ from kinhand_ros.core.arm_state import estimate
 from kinhand_ros.core.capsules import in_capsules
 from kinhand_ros.core.hand_track import HandTrack
 from kinhand_ros.core.types import ArmResult, Method
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, largest_difference
 
 # The track predicts only from a hand taken this recently (two frames at 30 Hz): one that
 # went on without a hand drifts with its last velocity (the two_bodies scene: 46 cm off
@@ -73,7 +73,7 @@ def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
             or not all_finite(predicted)):
         return result
     if (not inside_any(result.hand.position, capsules)
-            or np.abs(result.hand.position - predicted).max() <= OFF_TRACK_M
+            or largest_difference(result.hand.position, predicted) <= OFF_TRACK_M
             or inside_any(predicted, capsules)):
         return result
     hand = predicted if resting is None else resting

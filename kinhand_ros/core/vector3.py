@@ -33,6 +33,19 @@ def norm(vector: np.ndarray) -> float:
     return math.sqrt(float(vector.dot(vector)))
 
 
+def largest_difference(first: np.ndarray, second: np.ndarray) -> float:
+    """``np.abs(first - second).max()`` of two float64 vectors; for 3-vectors in Python floats
+    (the same differences; NaN where any is NaN, as numpy's maximum gives it)."""
+    if first.shape == (3,) and second.shape == (3,):
+        x, y, z = first.tolist()
+        other_x, other_y, other_z = second.tolist()
+        dx, dy, dz = abs(x - other_x), abs(y - other_y), abs(z - other_z)
+        if dx != dx or dy != dy or dz != dz:
+            return math.nan
+        return max(dx, dy, dz)
+    return float(np.abs(first - second).max())
+
+
 def blend(first: np.ndarray, second: np.ndarray, weight: float) -> np.ndarray:
     """``weight * first + (1.0 - weight) * second`` of two 3-vectors, in Python floats
     (numpy's elementwise products and sum, rounded alike, without three ufunc calls)."""
