@@ -131,3 +131,16 @@ def test_coasting_counts_the_track_s_own_predictions_until_a_hand_is_taken():
     track.coast(START, 1.6)
     track.reset()
     assert track.coasted == 0
+
+
+def test_guess_held_is_array_equal_to_the_last_bit():
+    track = HandTrack()
+    guess = np.array([0.1, 0.2, 1.5])
+    assert not track.guess_held(guess)
+    assert track.guess_held(guess.copy())
+    assert not track.guess_held(np.nextafter(guess, 2.0))
+    frozen_nan = np.array([np.nan, 0.2, 1.5])
+    track.guess_held(frozen_nan)
+    assert not track.guess_held(frozen_nan.copy())      # NaN equals nothing, as in numpy
+    assert track.guess_moved(guess)                     # the first guess counts as moved
+    assert not track.guess_moved(guess.copy())

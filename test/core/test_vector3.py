@@ -62,3 +62,18 @@ def test_norm_and_blend_are_numpys_bit_for_bit():
         # The products may be summed in either order (swing_table's interpolation).
         assert blended.tobytes() == ((1 - weight) * second + weight * first).tobytes()
     assert np.isnan(vector3.norm(np.array([np.nan, 0.0, 0.0])))
+
+
+def test_largest_difference_is_numpys_abs_max():
+    rng = np.random.default_rng(5)
+    cases = [(rng.normal(size=3), rng.normal(size=3)) for _ in range(500)]
+    cases += [(np.array([np.nan, 0.0, 0.0]), np.zeros(3)), (np.zeros(3), np.array([0, np.inf, 0])),
+              (np.array([np.inf, 0.0, 0.0]), np.array([np.inf, 0.0, 0.0])),
+              (np.array([-0.0, 1.0, 2.0]), np.array([0.0, 1.0, 2.0])),
+              (np.zeros(4), np.ones(4))]
+    for first, second in cases:
+        with np.errstate(invalid='ignore'):
+            expected = np.abs(first - second).max()
+        found = vector3.largest_difference(first, second)
+        assert found == expected or (np.isnan(found) and np.isnan(expected))
+        assert (found <= 0.1) == (expected <= 0.1) and (found > 0.1) == (expected > 0.1)
