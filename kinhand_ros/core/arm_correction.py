@@ -8,7 +8,6 @@ body; beside the body it places the hidden wrist, and its end is the hand only w
 paper's search finds none (or another body part). ``ArmState`` is what the arm remembers.
 """
 
-from dataclasses import replace
 from functools import partial
 from typing import Optional
 
@@ -241,7 +240,9 @@ class ArmCorrector:
         (region, intrinsics, _), skeleton, chain = work.view, work.skeleton, work.chain
         wrist = final_wrist(result.wrist, skeleton, chain, work.usable, work.state,
                             work.upper_frame, result.hand, region, intrinsics, work.stamp_s)
-        result = result if wrist is result.wrist else replace(result, wrist=wrist)
+        if wrist is not result.wrist:     # replace(result, wrist=wrist), built directly
+            result = ArmResult(result.side, wrist, result.hand, result.swing_table_size,
+                               result.hand_pixel_count)
         cut_along = partial(self.cut_at, skeleton, chain, *work.view)
         return review_lost_hand(
             result, work, cut_along,

@@ -27,7 +27,6 @@ full-resolution pixels (each sample stands for ``pixel_area(stride)`` of them), 
 holds when the body's stride changes.
 """
 
-import dataclasses
 import math
 import sys
 from typing import Optional
@@ -123,9 +122,8 @@ def decimate_frame(frame: Frame, stride: int) -> Frame:
     body_index = frame.body_index
     if body_index is not None:
         body_index = body_index[::stride, ::stride]
-    return dataclasses.replace(frame, depth=frame.depth[::stride, ::stride],
-                               body_index=body_index,
-                               intrinsics=decimate_intrinsics(frame.intrinsics, stride))
+    return _with_images(frame, frame.depth[::stride, ::stride], body_index,
+                        decimate_intrinsics(frame.intrinsics, stride))
 
 
 def pixel_area(stride: int) -> int:
@@ -168,12 +166,19 @@ def shared_decimation(frame: Frame, stride: int) -> Frame:
     crop only vectorize on contiguous rows: the copy (once a frame, shared by every body
     at that stride) costs less than the strided passes of the bodies that read it.
     """
-    decimated = decimate_frame(frame, stride)
     body_index = frame.body_index
     if body_index is not None:
         body_index = decimated_copy(body_index, stride)
-    return dataclasses.replace(decimated, depth=decimated_copy(frame.depth, stride),
-                               body_index=body_index)
+    return _with_images(frame, decimated_copy(frame.depth, stride), body_index,
+                        decimate_intrinsics(frame.intrinsics, stride))
+
+
+def _with_images(frame: Frame, depth: np.ndarray, body_index: Optional[np.ndarray],
+                 intrinsics: Intrinsics) -> Frame:
+    """``dataclasses.replace(frame, depth=..., body_index=..., intrinsics=...)``, built
+    directly (replace looks the fields up on every call, a few microseconds)."""
+    return Frame(frame.stamp_ns, depth, frame.depth_unit_m, intrinsics, frame.skeletons,
+                 body_index, frame.body_index_ids)
 
 
 def decimated_copy(image: np.ndarray, stride: int) -> np.ndarray:
