@@ -8,7 +8,7 @@ matters: a later step sees what the earlier ones made.
 1. ``hand_at_wrist``: a lost hand beside a TRACKED or trusted wrist is cut there.
 2. ``end_over_search_behind``: the followed arm's end over a search hand behind the arm.
 3. ``guess_over_misplaced_search``: the tracker's guess over a misplaced search.
-4. ``end_on_track``: the hand's track over a search hand inside a thigh.
+4. ``end_on_track``: the hand's track over a search hand inside a thigh or a shank.
 5. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
 6. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
 7. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
@@ -26,7 +26,7 @@ from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.inferred_hand import hand_at_wrist
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
-from kinhand_ros.core.thigh_search import end_on_track
+from kinhand_ros.core.thigh_search import end_on_track, shank_capsules
 from kinhand_ros.core.types import ArmResult
 
 CutAlong = Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
@@ -55,7 +55,8 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
     result = end_over_search_behind(result, skeleton, chain, work.lost_end)
     result = guess_over_misplaced_search(result, work.wrist, skeleton, chain, usable, region,
                                          intrinsics, guess_wrist_fits)
-    result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude)
+    result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude,
+                          lambda: shank_capsules(skeleton.positions, usable))
     result = hand_at_bend(work.state.track, skeleton, usable, chain, result, work.stamp_s,
                           cut_along, intrinsics)
     result = hand_beyond_search_wrist(result, skeleton, chain, work.wrist, cut_along)

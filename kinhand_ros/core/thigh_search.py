@@ -15,13 +15,14 @@ rim 4-12 cm off; 12-13 of 16 INFERRED hands right become 14-15 (the prediction a
 """
 
 from dataclasses import replace
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
 from kinhand_ros.core.arm_state import estimate
-from kinhand_ros.core.capsules import in_capsules
+from kinhand_ros.core.capsules import in_capsules, joint_capsule_table
 from kinhand_ros.core.hand_track import HandTrack
+from kinhand_ros.core.joints import Joint
 from kinhand_ros.core.types import ArmResult, Method
 from kinhand_ros.core.vector3 import all_finite
 
@@ -41,6 +42,19 @@ REASON = 'hand_on_track_at_thigh'
 # inside a thigh that were right lie within 1.8 cm of the prediction (desk_reach, desk_face),
 # the thigh's rims 2.9-11 cm off (desk_wave, desk_face).
 OFF_TRACK_M = 0.03
+# A shin's radius: a search's centroid on the shin lies within it of the knee-ankle line.
+SHANK_RADIUS_M = 0.05
+# The reason of a hand taken so over a searched hand inside a shank.
+SHANK_REASON = 'hand_on_track_at_shank'
+_SHANKS = np.array([[Joint.KNEE_LEFT, Joint.ANKLE_LEFT], [Joint.KNEE_RIGHT, Joint.ANKLE_RIGHT]],
+                   dtype=np.int64)
+# Joints farther than this from the camera on some axis are not taken (``corrector``'s).
+_PLAUSIBLE_RANGE_M = 50.0
+
+
+def shank_capsules(positions: np.ndarray, usable: np.ndarray) -> np.ndarray:
+    """``capsule_table`` of the shanks (knee to ankle) of a skeleton's usable joints."""
+    return joint_capsule_table(positions, usable, _SHANKS, SHANK_RADIUS_M, _PLAUSIBLE_RANGE_M)
 
 
 def inside_any(point: np.ndarray, capsules: np.ndarray) -> bool:
@@ -53,7 +67,8 @@ def inside_any(point: np.ndarray, capsules: np.ndarray) -> bool:
 def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
                                predicted: Optional[np.ndarray],
                                capsules: np.ndarray,
-                               resting: Optional[np.ndarray] = None) -> ArmResult:
+                               resting: Optional[np.ndarray] = None,
+                               reason: str = REASON) -> ArmResult:
     """``result`` with a searched hand inside a thigh, off the track, replaced.
 
     Args:
@@ -63,9 +78,10 @@ def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
         capsules: ``capsule_table`` of the thighs.
         resting: (3,) where the hand is taken to rest (the track's last hand), or None for
             ``predicted``.
+        reason: the reason of a hand so taken.
 
     Returns:
-        ``result``, its hand ``resting`` (KINEMATICS, ``REASON``) where the hand came from
+        ``result``, its hand ``resting`` (KINEMATICS, ``reason``) where the hand came from
         the depth (DEPTH_CENTROID), lies inside a capsule and farther than OFF_TRACK_M from
         the prediction on some axis, and the prediction lies outside every capsule.
     """
@@ -78,17 +94,18 @@ def track_over_search_in_thigh(result: ArmResult, hand_tracked: bool,
         return result
     hand = predicted if resting is None else resting
     return replace(result, hand=estimate(np.asarray(hand, np.float64).copy(),
-                                         Method.KINEMATICS, REASON))
+                                         Method.KINEMATICS, reason))
 
 
 def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_s: float,
-                 capsules: np.ndarray) -> ArmResult:
+                 capsules: np.ndarray,
+                 shanks: Optional[Callable[[], np.ndarray]] = None) -> ArmResult:
     """The arm's result after ``track_over_search_in_thigh``, its hand taken by the track.
 
     The prediction is taken only from a track updated within FRESH_S, and not after
     MAX_COASTED of its own hands in a row. The track takes a hand from the depth or the
-    tracker, and the one it gave at the thigh, its own last hand (``HandTrack.coast``: it
-    then slows down, as a hand that reaches the lap stops there).
+    tracker, and the one it gave at a thigh or a shank, its own last hand
+    (``HandTrack.coast``: it then slows down, as a hand that reaches the lap stops there).
 
     Args:
         result: the arm's result so far.
@@ -96,13 +113,19 @@ def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_
         track: the hand's track (updated).
         stamp_s: this frame's time.
         capsules: ``capsule_table`` of the thighs.
+        shanks: gives ``shank_capsules`` of the body, asked only of a hand the thighs left
+            (None: no shanks).
     """
     fresh = stamp_s - track.stamp_s <= FRESH_S and track.coasted < MAX_COASTED
-    result = track_over_search_in_thigh(result, hand_tracked,
-                                        track.predict(stamp_s) if fresh else None, capsules,
-                                        track.position)
-    if result.hand.reason == REASON:
-        track.coast(result.hand.position, stamp_s)
-    elif result.hand.method in _ON_TRACK:
-        track.update(result.hand.position, stamp_s)
-    return result
+    predicted = track.predict(stamp_s) if fresh else None
+    taken = track_over_search_in_thigh(result, hand_tracked, predicted, capsules,
+                                       track.position)
+    if (taken is result and shanks is not None and predicted is not None
+            and result.hand.method == Method.DEPTH_CENTROID):
+        taken = track_over_search_in_thigh(result, hand_tracked, predicted, shanks(),
+                                           track.position, SHANK_REASON)
+    if taken.hand.reason in (REASON, SHANK_REASON):
+        track.coast(taken.hand.position, stamp_s)
+    elif taken.hand.method in _ON_TRACK:
+        track.update(taken.hand.position, stamp_s)
+    return taken

@@ -1,12 +1,15 @@
 """Tests of core/thigh_search.py: a searched hand inside a thigh, the track's prediction."""
 
+import functools
+
 import numpy as np
 
 from kinhand_ros.core.capsules import Capsule, capsule_table
 from kinhand_ros.core.hand_track import HandTrack
-from kinhand_ros.core.joints import Side
+from kinhand_ros.core.joints import Joint, Side
 from kinhand_ros.core.thigh_search import (FRESH_S, MAX_COASTED, OFF_TRACK_M, REASON,
-                                           end_on_track, inside_any,
+                                           SHANK_RADIUS_M, SHANK_REASON, end_on_track,
+                                           inside_any, shank_capsules,
                                            track_over_search_in_thigh)
 from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
@@ -100,3 +103,42 @@ def test_the_track_coasts_on_its_own_predictions_a_few_frames_at_most():
     assert track.coasted == 0
     assert end_on_track(result(RIM), False, track, stamp + 2 / 30, THIGHS).hand.reason == REASON
     assert track.coasted == 1
+
+
+# The shin below that knee, pointing down to the floor.
+ANKLE = np.array([-0.09, 0.75, 0.92])
+# The search's centroid on the shin, 18 cm below the hand resting on the knee.
+ON_SHIN = np.array([-0.09, 0.40, 0.90])
+
+
+def test_shank_capsules_run_knee_to_ankle_of_usable_joints():
+    positions = np.zeros((25, 3))
+    positions[Joint.KNEE_RIGHT], positions[Joint.ANKLE_RIGHT] = KNEE, ANKLE
+    usable = np.zeros(25, np.bool_)
+    usable[[Joint.KNEE_RIGHT, Joint.ANKLE_RIGHT]] = True
+    shanks = shank_capsules(positions, usable)
+    assert shanks.shape[0] == 1
+    assert inside_any(ON_SHIN, shanks) and not inside_any(ON_KNEE, shanks)
+    assert not inside_any(ON_SHIN + [SHANK_RADIUS_M + 0.01, 0.0, 0.0], shanks)
+    usable[Joint.ANKLE_RIGHT] = False
+    assert shank_capsules(positions, usable).shape[0] == 0
+
+
+def test_a_searched_hand_on_the_shin_off_the_track_rests_where_the_track_had_it():
+    positions = np.zeros((25, 3))
+    positions[Joint.KNEE_RIGHT], positions[Joint.ANKLE_RIGHT] = KNEE, ANKLE
+    shanks = functools.partial(shank_capsules, positions, np.ones(25, np.bool_))
+    track = HandTrack()
+    track.update(ON_KNEE, 1.0)
+    track.update(ON_KNEE, 1.0 + 1 / 30)
+    # Outside the thighs, inside a shank: only the shanks take it.
+    assert not inside_any(ON_SHIN, THIGHS)
+    kept = end_on_track(result(ON_SHIN), False, HandTrack(), 1.0, THIGHS, shanks)
+    assert kept.hand.method == Method.DEPTH_CENTROID
+    taken = end_on_track(result(ON_SHIN), False, track, 1.0 + 2 / 30, THIGHS, shanks)
+    assert taken.hand.reason == SHANK_REASON and taken.hand.method == Method.KINEMATICS
+    np.testing.assert_array_equal(taken.hand.position, ON_KNEE)
+    # Without the shanks the searched hand stays.
+    track.update(ON_KNEE, 1.0 + 3 / 30)
+    kept = end_on_track(result(ON_SHIN), False, track, 1.0 + 4 / 30, THIGHS)
+    assert kept.hand.method == Method.DEPTH_CENTROID
