@@ -8,7 +8,8 @@ from kinhand_ros.core.joints import ARMS, Side
 from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
 STEPS = ('hand_at_wrist', 'end_over_search_behind', 'guess_over_misplaced_search',
-         'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist', 'within_reach')
+         'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist', 'within_reach',
+         'hand_clipped_by_thigh')
 
 
 def _result(reason: str) -> ArmResult:
@@ -40,7 +41,7 @@ def test_each_step_sees_the_one_before_it_and_the_last_one_decides(monkeypatch):
                                             lambda: True, 0.5, None)
     assert [name for name, _ in seen] == list(STEPS)
     assert [given for _, given in seen] == ['search', *STEPS[:-1]]
-    assert out.hand.reason == 'within_reach'
+    assert out.hand.reason == 'hand_clipped_by_thigh'
 
 
 def test_the_reach_step_gets_the_kinematic_hand_offset(monkeypatch):
@@ -50,7 +51,7 @@ def test_the_reach_step_gets_the_kinematic_hand_offset(monkeypatch):
         offsets.append((reach_m, hand_offset_m))
         return result
 
-    for name in STEPS[:-1]:
+    for name in STEPS:
         monkeypatch.setattr(lost_hand_review, name, lambda *args: next(
             arg for arg in args if isinstance(arg, ArmResult)))
     monkeypatch.setattr(lost_hand_review, 'within_reach', reach)

@@ -1,0 +1,133 @@
+"""A lost hand clipped by a thigh's capsule: its depth taken where its centroid's ray meets it.
+
+The paper's search never takes a pixel inside a thigh's capsule (``capsules``). A hand resting
+on the lap lies partly inside that capsule: the search keeps only the part of the hand away
+from the thigh. Seen from the camera that part still spans most of the hand in the image
+(a hand pointing at the camera is foreshortened: its centroid in the image moves little), but
+its depths are those of its far end, so the hand's depth, their robust mean, lies behind the
+hand (the matrix's desk_reach: 2-3 cm deeper than the hand's visible centre; across it 1 cm).
+Where the search's own cylinder around the hand (beyond the wrist, along the forearm, at the
+hand's depth) loses ``CLIPPED_SHARE`` or more of its pixels to a thigh's capsule, the hand is
+moved along its centroid's ray to the depth of the body's surface on that ray: the median
+depth of the pixels within ``RAY_RADIUS_M`` of the ray (and ``RAY_BAND_M`` of the hand's
+depth), by at most ``MAX_SHIFT_M``.
+
+Measured (matrix, after ``thigh_search``'s shanks): desk_reach/default 100 -> 113 of 126
+INFERRED hands, palm 83 -> 103, knuckles 88 -> 111, freeze 85 -> 108; desk_face +1. Without
+the ray's depth band and the shift's bound the ray of two hands held over the lap ran
+between them onto the body behind (desk_cross -4).
+"""
+
+from dataclasses import replace
+from typing import Callable, Optional
+
+import numpy as np
+
+from kinhand_ros.core.config import CorrectorConfig
+from kinhand_ros.core.joints import TrackingState
+from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.vector3 import all_finite
+
+# The share of the search's cylinder inside a thigh's capsule (against the pixels outside
+# it) from which the hand is clipped by the thigh.
+CLIPPED_SHARE = 0.1
+# The pixels within this distance of the centroid's ray give the hand's depth...
+RAY_RADIUS_M = 0.015
+# ...those within this depth of the searched hand's (not the body behind a gap)...
+RAY_BAND_M = 0.05
+# ...and the hand moves along its ray by at most this.
+MAX_SHIFT_M = 0.04
+# At least this many pixels on the ray.
+MIN_RAY_PIXELS = 3
+REASON = 'hand_depth_on_ray'
+# The search's hands taken: its own centroid, or its hand cut again beyond its wrist.
+_SEARCH_REASONS = ('', 'hand_beyond_search_wrist')
+_TRACKED = int(TrackingState.TRACKED)
+
+
+def inside_capsules(points: np.ndarray, capsules: np.ndarray) -> np.ndarray:
+    """(n,) bool: the points (n, 3) inside a row of ``capsule_table`` (``in_capsules``)."""
+    inside = np.zeros(points.shape[0], dtype=bool)
+    for row in capsules:
+        relative = points - row[0:3]
+        fraction = np.clip(relative @ row[3:6] / row[6], 0.0, 1.0)
+        offset = relative - fraction[:, None] * row[3:6]
+        inside |= np.einsum('ij,ij->i', offset, offset) <= row[7]
+    return inside
+
+
+def clipped_share(points: np.ndarray, wrist: np.ndarray, axis: np.ndarray,
+                  hand: np.ndarray, hand_depth_m: float, config: CorrectorConfig,
+                  capsules: np.ndarray) -> float:
+    """The share of the search's cylinder around ``hand`` inside ``capsules``.
+
+    The cylinder is the search's: beyond the wrist's cut up to the hand's length along the
+    forearm, within the grown hand's radius of the line through ``hand`` along it, within the
+    grown hand's depth of ``hand_depth_m``. Returns the count inside over the count outside
+    (at least one).
+    """
+    relative = points - wrist
+    along = relative @ axis
+    across = relative - np.outer(along, axis)
+    centre = hand - wrist
+    centre_across = centre - (centre @ axis) * axis
+    gap = across - centre_across
+    kept = ((along > config.wrist_cut_m) & (along <= config.hand_length_m)
+            & (np.einsum('ij,ij->i', gap, gap) <= config.hand_refine_radius_m ** 2)
+            & (np.abs(points[:, 2] - hand_depth_m) <= config.hand_depth_m))
+    inside = inside_capsules(points[kept], capsules)
+    return float(inside.sum()) / max(int((~inside).sum()), 1)
+
+
+def depth_on_ray(points: np.ndarray, hand: np.ndarray) -> Optional[np.ndarray]:
+    """``hand`` moved along its ray to the body's surface there (None: no surface near it)."""
+    ray = hand / np.linalg.norm(hand)
+    across = points - np.outer(points @ ray, ray)
+    near = ((np.einsum('ij,ij->i', across, across) <= RAY_RADIUS_M ** 2)
+            & (np.abs(points[:, 2] - hand[2]) <= RAY_BAND_M))
+    if int(near.sum()) < MIN_RAY_PIXELS:
+        return None
+    depth = float(np.median(points[near, 2]))
+    if abs(depth - hand[2]) > MAX_SHIFT_M:
+        return None
+    return ray * (depth / ray[2])
+
+
+def hand_clipped_by_thigh(result: ArmResult, skeleton: BodySkeleton, hand_joint: int,
+                          points: Callable[[], Optional[np.ndarray]], wrist: np.ndarray,
+                          axis: Optional[np.ndarray],
+                          search_depth_m: float, config: CorrectorConfig,
+                          capsules: np.ndarray) -> ArmResult:
+    """The arm's result, a lost search hand clipped by a thigh moved onto its ray's depth.
+
+    Args:
+        result: the arm's result so far.
+        skeleton: the body's skeleton.
+        hand_joint: the arm's hand joint.
+        points: gives the body's points (n, 3) around the arm (None: none), asked only of a
+            lost search hand.
+        wrist: (3,) the wrist the search used.
+        axis: (3,) the forearm's unit direction the search used (None: none).
+        search_depth_m: the median depth of the search's hand pixels.
+        config: the search's settings (its cut, length, grown radius and depth).
+        capsules: ``capsule_table`` of the thighs.
+
+    Returns:
+        ``result``, its hand on its ray (DEPTH_CENTROID, ``REASON``) where the tracker lost
+        the hand, the search's hand was taken, its cylinder loses ``CLIPPED_SHARE`` or more
+        to a thigh and the ray meets the body near the hand.
+    """
+    hand = result.hand
+    if (hand.method != Method.DEPTH_CENTROID or hand.reason not in _SEARCH_REASONS
+            or skeleton.states[hand_joint] == _TRACKED or axis is None
+            or capsules.shape[0] == 0 or not all_finite(hand.position)
+            or not np.isfinite(search_depth_m) or not hand.position[2] > 0):
+        return result
+    arm_points = points()
+    if arm_points is None or clipped_share(arm_points, wrist, axis, hand.position,
+                                           search_depth_m, config, capsules) < CLIPPED_SHARE:
+        return result
+    moved = depth_on_ray(arm_points, hand.position)
+    if moved is None:
+        return result
+    return replace(result, hand=JointEstimate(moved, Method.DEPTH_CENTROID, REASON))
