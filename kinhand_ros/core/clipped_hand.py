@@ -12,10 +12,13 @@ moved along its centroid's ray to the depth of the body's surface on that ray: t
 depth of the pixels within ``RAY_RADIUS_M`` of the ray (and ``RAY_BAND_M`` of the hand's
 depth), by at most ``MAX_SHIFT_M``.
 
-Measured (matrix, after ``thigh_search``'s shanks): desk_reach/default 100 -> 113 of 126
-INFERRED hands, palm 83 -> 103, knuckles 88 -> 111, freeze 85 -> 108; desk_face +1. Without
-the ray's depth band and the shift's bound the ray of two hands held over the lap ran
-between them onto the body behind (desk_cross -4).
+Measured (run.sh, after ``thigh_search``'s shanks): matrix desk_reach/default 100 -> 116 of
+126 INFERRED hands, palm 83 -> 106, knuckles 88 -> 114, freeze 85 -> 111; desk_face +1;
+real depth s1-4 identical in every figure; the four sim scenes identical. Without the ray's
+depth band and the shift's bound the ray of two hands held over the lap ran between them onto
+the body behind (desk_cross -4); at a share of 0.1, 3 fewer a desk_reach cell (0.03: walk/
+mixed_near -1); without ``ON_TOP_COS`` the step moved walkers' hands hanging beside a thigh
+toward the camera by 0.1-1.4 cm (two_bodies -1, the paper scene's INFERRED Z 3.3 -> 3.7 mm).
 """
 
 from dataclasses import replace
@@ -23,6 +26,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from kinhand_ros.core import kinematics
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.joints import TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
@@ -30,7 +34,7 @@ from kinhand_ros.core.vector3 import all_finite
 
 # The share of the search's cylinder inside a thigh's capsule (against the pixels outside
 # it) from which the hand is clipped by the thigh.
-CLIPPED_SHARE = 0.1
+CLIPPED_SHARE = 0.05
 # The pixels within this distance of the centroid's ray give the hand's depth...
 RAY_RADIUS_M = 0.015
 # ...those within this depth of the searched hand's (not the body behind a gap)...
@@ -39,6 +43,9 @@ RAY_BAND_M = 0.05
 MAX_SHIFT_M = 0.04
 # At least this many pixels on the ray.
 MIN_RAY_PIXELS = 3
+# The hand rests on the thigh: it lies within 45 degrees of the body's up from the nearest
+# thigh's axis (a hand hanging beside the thigh, a walker's, lies beside it).
+ON_TOP_COS = 0.7
 REASON = 'hand_depth_on_ray'
 # The search's hands taken: its own centroid, or its hand cut again beyond its wrist.
 _SEARCH_REASONS = ('', 'hand_beyond_search_wrist')
@@ -79,6 +86,18 @@ def clipped_share(points: np.ndarray, wrist: np.ndarray, axis: np.ndarray,
     return float(inside.sum()) / max(int((~inside).sum()), 1)
 
 
+def on_top_of(hand: np.ndarray, up: np.ndarray, capsules: np.ndarray) -> bool:
+    """Whether ``hand`` lies on top of the nearest capsule's axis, along ``up``."""
+    nearest, offset = np.inf, np.zeros(3)
+    for row in capsules:
+        fraction = min(max(float((hand - row[0:3]) @ row[3:6]) / row[6], 0.0), 1.0)
+        gap = hand - (row[0:3] + fraction * row[3:6])
+        distance = float(np.sqrt(gap @ gap))
+        if distance < nearest:
+            nearest, offset = distance, gap
+    return bool(np.isfinite(nearest) and float(offset @ up) >= ON_TOP_COS * nearest)
+
+
 def depth_on_ray(points: np.ndarray, hand: np.ndarray) -> Optional[np.ndarray]:
     """``hand`` moved along its ray to the body's surface there (None: no surface near it)."""
     ray = hand / np.linalg.norm(hand)
@@ -114,14 +133,17 @@ def hand_clipped_by_thigh(result: ArmResult, skeleton: BodySkeleton, hand_joint:
 
     Returns:
         ``result``, its hand on its ray (DEPTH_CENTROID, ``REASON``) where the tracker lost
-        the hand, the search's hand was taken, its cylinder loses ``CLIPPED_SHARE`` or more
-        to a thigh and the ray meets the body near the hand.
+        the hand, the search's hand was taken, lies on top of a thigh (``ON_TOP_COS``), its
+        cylinder loses ``CLIPPED_SHARE`` or more to a thigh and the ray meets the body near
+        the hand.
     """
     hand = result.hand
     if (hand.method != Method.DEPTH_CENTROID or hand.reason not in _SEARCH_REASONS
             or skeleton.states[hand_joint] == _TRACKED or axis is None
             or capsules.shape[0] == 0 or not all_finite(hand.position)
             or not np.isfinite(search_depth_m) or not hand.position[2] > 0):
+        return result
+    if not on_top_of(hand.position, -kinematics.body_axes(skeleton.positions)[1], capsules):
         return result
     arm_points = points()
     if arm_points is None or clipped_share(arm_points, wrist, axis, hand.position,

@@ -5,7 +5,7 @@ import numpy as np
 from kinhand_ros.core.capsules import Capsule, capsule_table, in_capsules
 from kinhand_ros.core.clipped_hand import (CLIPPED_SHARE, MAX_SHIFT_M, REASON, clipped_share,
                                            depth_on_ray, hand_clipped_by_thigh,
-                                           inside_capsules)
+                                           inside_capsules, on_top_of)
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.joints import Joint, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
@@ -92,3 +92,16 @@ def test_other_hands_are_kept():
     away = capsule_table((Capsule(np.array([0.5, 0.3, 1.3]), np.array([0.5, 0.3, 0.9]),
                                   0.075),))
     assert run(tracked, capsules=away) is tracked
+
+
+def test_only_a_hand_on_top_of_the_thigh_is_moved():
+    up = np.array([0.0, -1.0, 0.0])
+    assert on_top_of(np.array([0.0, 0.22, 1.0]), up, THIGH)
+    # Beside the thigh (a hanging hand), or under it.
+    assert not on_top_of(np.array([0.08, 0.3, 1.0]), up, THIGH)
+    assert not on_top_of(np.array([0.0, 0.38, 1.0]), up, THIGH)
+    assert not on_top_of(np.array([0.0, 0.22, 1.0]), up, np.zeros((0, 8)))
+    beside = np.array([0.07, 0.3, 0.96])
+    kept = _result(beside)
+    assert hand_clipped_by_thigh(kept, _skeleton(), Joint.HAND_RIGHT, lambda: HAND, WRIST,
+                                 AXIS, 0.96, CONFIG, THIGH) is kept
