@@ -12,9 +12,10 @@ moved along its centroid's ray to the depth of the body's surface on that ray: t
 depth of the pixels within ``RAY_RADIUS_M`` of the ray (and ``RAY_BAND_M`` of the hand's
 depth), by at most ``MAX_SHIFT_M``.
 
-Measured (run.sh, after ``thigh_search``'s shanks): matrix desk_reach/default 100 -> 116 of
-126 INFERRED hands, palm 83 -> 106, knuckles 88 -> 114, freeze 85 -> 111; desk_face +1;
-real depth s1-4 identical in every figure; the four sim scenes identical. Without the ray's
+Measured (run.sh, after ``thigh_search``'s shanks): matrix desk_reach/default 100 -> 117 of
+126 INFERRED hands, palm 83 -> 110, knuckles 88 -> 116, freeze 85 -> 113; desk_wave/mixed_wide
+14 -> 15 of 16, desk_face +2 (the guesses on the track and the hands resting on it: +1 to +4
+a cell); real depth s1-4 identical in every figure; the four sim scenes identical. Without the ray's
 depth band and the shift's bound the ray of two hands held over the lap ran between them onto
 the body behind (desk_cross -4); at a share of 0.1, 3 fewer a desk_reach cell (0.03: walk/
 mixed_near -1); without ``ON_TOP_COS`` the step moved walkers' hands hanging beside a thigh
@@ -47,8 +48,14 @@ MIN_RAY_PIXELS = 3
 # thigh's axis (a hand hanging beside the thigh, a walker's, lies beside it).
 ON_TOP_COS = 0.7
 REASON = 'hand_depth_on_ray'
-# The search's hands taken: its own centroid, or its hand cut again beyond its wrist.
-_SEARCH_REASONS = ('', 'hand_beyond_search_wrist')
+# The lost hands taken, by reason, with the method each comes with: the search's own centroid,
+# its hand cut again beyond its wrist, the tracker's guess kept on the hand's track, and the
+# hand resting where its track last had it at a thigh or a shank (whose depth band is its own:
+# the search took the thigh or the shin).
+_TAKEN = {'': Method.DEPTH_CENTROID, 'hand_beyond_search_wrist': Method.DEPTH_CENTROID,
+          'tracker_hand_on_track': Method.DEPTH_REFINED,
+          'hand_on_track_at_thigh': Method.KINEMATICS,
+          'hand_on_track_at_shank': Method.KINEMATICS}
 _TRACKED = int(TrackingState.TRACKED)
 
 
@@ -127,18 +134,21 @@ def hand_clipped_by_thigh(result: ArmResult, skeleton: BodySkeleton, hand_joint:
             lost search hand.
         wrist: (3,) the wrist the search used.
         axis: (3,) the forearm's unit direction the search used (None: none).
-        search_depth_m: the median depth of the search's hand pixels.
+        search_depth_m: the median depth of the search's hand pixels (a hand resting on its
+            track takes its own).
         config: the search's settings (its cut, length, grown radius and depth).
         capsules: ``capsule_table`` of the thighs.
 
     Returns:
         ``result``, its hand on its ray (DEPTH_CENTROID, ``REASON``) where the tracker lost
-        the hand, the search's hand was taken, lies on top of a thigh (``ON_TOP_COS``), its
+        the hand, a hand of ``_TAKEN`` was taken, lies on top of a thigh (``ON_TOP_COS``), its
         cylinder loses ``CLIPPED_SHARE`` or more to a thigh and the ray meets the body near
         the hand.
     """
     hand = result.hand
-    if (hand.method != Method.DEPTH_CENTROID or hand.reason not in _SEARCH_REASONS
+    if hand.method == Method.KINEMATICS and _TAKEN.get(hand.reason) == hand.method:
+        search_depth_m = float(hand.position[2])
+    if (_TAKEN.get(hand.reason) != hand.method
             or skeleton.states[hand_joint] == _TRACKED or axis is None
             or capsules.shape[0] == 0 or not all_finite(hand.position)
             or not np.isfinite(search_depth_m) or not hand.position[2] > 0):

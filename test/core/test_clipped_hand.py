@@ -105,3 +105,24 @@ def test_only_a_hand_on_top_of_the_thigh_is_moved():
     kept = _result(beside)
     assert hand_clipped_by_thigh(kept, _skeleton(), Joint.HAND_RIGHT, lambda: HAND, WRIST,
                                  AXIS, 0.96, CONFIG, THIGH) is kept
+
+
+def test_a_guess_on_the_track_and_a_hand_resting_on_its_track_move_too():
+    behind = np.array([0.0, 0.2 + 0.3 * 0.08, 1.0 - 0.08 + 0.025])
+    guess = ArmResult(Side.RIGHT, _result(behind).wrist, JointEstimate(
+        behind, Method.DEPTH_REFINED, 'tracker_hand_on_track'))
+    moved = hand_clipped_by_thigh(guess, _skeleton(), Joint.HAND_RIGHT, lambda: HAND, WRIST,
+                                  AXIS, float(behind[2]), CONFIG, THIGH)
+    assert moved.hand.reason == REASON and moved.hand.method == Method.DEPTH_CENTROID
+    # A hand resting on its track: its own depth, not the search's (here the shin's, 9 cm
+    # nearer), sets the cylinder's depth band.
+    resting = ArmResult(Side.RIGHT, guess.wrist, JointEstimate(
+        behind, Method.KINEMATICS, 'hand_on_track_at_shank'))
+    moved = hand_clipped_by_thigh(resting, _skeleton(), Joint.HAND_RIGHT, lambda: HAND, WRIST,
+                                  AXIS, float(behind[2]) - 0.09, CONFIG, THIGH)
+    assert moved.hand.reason == REASON
+    # A reason with another method than its own is not taken.
+    other = ArmResult(Side.RIGHT, guess.wrist, JointEstimate(
+        behind, Method.KINEMATICS, 'tracker_hand_on_track'))
+    assert hand_clipped_by_thigh(other, _skeleton(), Joint.HAND_RIGHT, lambda: HAND, WRIST,
+                                 AXIS, float(behind[2]), CONFIG, THIGH) is other
