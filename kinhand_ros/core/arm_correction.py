@@ -246,7 +246,7 @@ class ArmCorrector:
         return review_lost_hand(
             result, work, cut_along,
             partial(self._guess_wrist_fits, work, region, intrinsics, forearm),
-            forearm + self._config.hand_length_m, predicted, self._config)
+            forearm + self._config.hand_length_m, predicted)
 
     def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
                intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,

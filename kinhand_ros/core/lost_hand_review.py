@@ -12,7 +12,6 @@ matters: a later step sees what the earlier ones made.
 5. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
 6. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
 7. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
-8. ``hand_clipped_by_thigh``: a search hand clipped by a thigh moved onto its ray's depth.
 """
 
 from typing import Callable, Optional
@@ -22,10 +21,8 @@ import numpy as np
 from kinhand_ros.core.arm_reach import within_reach
 from kinhand_ros.core.arm_state import norm
 from kinhand_ros.core.arm_work import ArmWork
-from kinhand_ros.core.clipped_hand import hand_clipped_by_thigh
-from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.hand_bend import hand_at_bend
-from kinhand_ros.core.hand_cut import HandCut, points_around_arm
+from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.inferred_hand import hand_at_wrist
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
@@ -37,8 +34,7 @@ CutAlong = Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
 
 def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
                      guess_wrist_fits: Callable[[], bool], reach_m: float,
-                     predicted: Optional[np.ndarray],
-                     config: Optional[CorrectorConfig] = None) -> ArmResult:
+                     predicted: Optional[np.ndarray]) -> ArmResult:
     """``result`` after each step of the module's list has had its say.
 
     Args:
@@ -49,7 +45,6 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
         guess_wrist_fits: whether the tracker's own wrist lies on the arm.
         reach_m: the arm's reach from the elbow (the forearm and the hand's length).
         predicted: the hand's track prediction, taken before the track saw this frame.
-        config: the search's settings (None: the defaults).
 
     Returns:
         The arm's result, its hand replaced where a step had better evidence.
@@ -65,27 +60,5 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
     result = hand_at_bend(work.state.track, skeleton, usable, chain, result, work.stamp_s,
                           cut_along, intrinsics)
     result = hand_beyond_search_wrist(result, skeleton, chain, work.wrist, cut_along)
-    result = within_reach(result, skeleton, chain, usable, reach_m,
-                          norm(work.kinematic_hand - work.wrist), predicted)
-    return hand_clipped_by_thigh(result, skeleton, chain.hand, lambda: _arm_points(work),
-                                 work.wrist, work.axis, _search_depth(work),
-                                 config or _DEFAULT_CONFIG, exclude)
-
-
-_DEFAULT_CONFIG = CorrectorConfig()
-
-
-def _arm_points(work: ArmWork) -> Optional[np.ndarray]:
-    """The body's points around the arm, as the hand cut at the wrist takes them."""
-    if work.segment is None or work.segment.count == 0:
-        return None
-    region, intrinsics, _ = work.view
-    elbow = work.skeleton.positions[work.chain.elbow]
-    return points_around_arm(region, intrinsics, elbow, norm(work.wrist - elbow)).points
-
-
-def _search_depth(work: ArmWork) -> float:
-    """The median depth of the search's hand pixels (NaN without any)."""
-    if work.segment is None or work.segment.count == 0:
-        return float('nan')
-    return float(np.median(work.segment.depth))
+    return within_reach(result, skeleton, chain, usable, reach_m,
+                        norm(work.kinematic_hand - work.wrist), predicted)

@@ -8,8 +8,7 @@ from kinhand_ros.core.joints import ARMS, Side
 from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
 STEPS = ('hand_at_wrist', 'end_over_search_behind', 'guess_over_misplaced_search',
-         'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist', 'within_reach',
-         'hand_clipped_by_thigh')
+         'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist', 'within_reach')
 
 
 def _result(reason: str) -> ArmResult:
@@ -41,7 +40,7 @@ def test_each_step_sees_the_one_before_it_and_the_last_one_decides(monkeypatch):
                                             lambda: True, 0.5, None)
     assert [name for name, _ in seen] == list(STEPS)
     assert [given for _, given in seen] == ['search', *STEPS[:-1]]
-    assert out.hand.reason == 'hand_clipped_by_thigh'
+    assert out.hand.reason == 'within_reach'
 
 
 def test_the_reach_step_gets_the_kinematic_hand_offset(monkeypatch):
@@ -51,7 +50,7 @@ def test_the_reach_step_gets_the_kinematic_hand_offset(monkeypatch):
         offsets.append((reach_m, hand_offset_m))
         return result
 
-    for name in STEPS:
+    for name in STEPS[:-1]:
         monkeypatch.setattr(lost_hand_review, name, lambda *args: next(
             arg for arg in args if isinstance(arg, ArmResult)))
     monkeypatch.setattr(lost_hand_review, 'within_reach', reach)
