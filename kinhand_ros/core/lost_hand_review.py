@@ -9,7 +9,7 @@ matters: a later step sees what the earlier ones made.
 2. ``hand_toward_camera``: such a hand at a TRACKED wrist, bent toward the camera, cut so.
 3. ``end_over_search_behind``: the followed arm's end over a search hand behind the arm.
 4. ``guess_over_misplaced_search``: the tracker's guess over a misplaced search.
-5. ``end_on_track``: the hand's track over a search hand inside a thigh.
+5. ``end_on_track``: the hand's track over a search hand inside a thigh or a shank.
 6. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
 7. ``hand_beyond_search_wrist``: a search hand on the wrist cut again beyond it.
 8. ``hand_slid_past``: a search hand slid past the hand, onto the body, cut at the wrist.
@@ -33,7 +33,7 @@ from kinhand_ros.core.inferred_hand import hand_at_wrist
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
 from kinhand_ros.core.slid_search import hand_slid_past, hanging_hand_at_bend
-from kinhand_ros.core.thigh_search import end_on_track
+from kinhand_ros.core.thigh_search import end_on_track, shank_capsules
 from kinhand_ros.core.types import ArmResult
 
 CutAlong = Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
@@ -64,7 +64,8 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
                                     predicted)
     result = guess_over_misplaced_search(result, work.wrist, skeleton, chain, usable, region,
                                          intrinsics, guess_wrist_fits)
-    result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude)
+    result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude,
+                          lambda: shank_capsules(skeleton.positions, usable))
     result = hand_at_bend(work.state.track, skeleton, usable, chain, result, work.stamp_s,
                           cut_along, intrinsics)
     result = hand_beyond_search_wrist(result, skeleton, chain, work.wrist, cut_along)
