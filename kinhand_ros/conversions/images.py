@@ -1,5 +1,6 @@
 """Depth and body index images to and from numpy arrays, and their size checks."""
 
+import sys
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,10 @@ DEPTH_ENCODINGS = {'16UC1': (np.uint16, 0.001), 'mono16': (np.uint16, 0.001),
 BODY_INDEX_ENCODINGS = {'mono8': (np.uint8, 1.0), '8UC1': (np.uint8, 1.0)}
 # Every this many rows and columns, the pixels first looked at for a reading.
 _ZERO_TEST_STRIDE = 16
+# Every this many bytes of an integer depth image, the bytes first looked at for a reading.
+_ZERO_TEST_BYTES = 4093
+# Images whose byte order is the machine's: is_bigendian's value.
+_NATIVE_BIGENDIAN = int(sys.byteorder == 'big')
 
 
 def image_to_array(msg: Any, encodings: dict[str, tuple[type, float]]) -> tuple[np.ndarray,
@@ -55,6 +60,10 @@ def image_to_array(msg: Any, encodings: dict[str, tuple[type, float]]) -> tuple[
     if data.size != step * height:
         raise ConversionError('size_mismatch', f'data has {data.size} bytes, step x height '
                               f'is {step * height}')
+    if step == row_bytes and int(msg.is_bigendian) == _NATIVE_BIGENDIAN:
+        # Unpadded rows in the machine's byte order, as cameras send them: one copy of the
+        # pixels as they are (the same array as below, with fewer numpy calls per frame).
+        return data.view(dtype).reshape(height, width).copy(), unit
     rows = data.reshape(height, step)[:, :row_bytes]
     order = '>' if msg.is_bigendian else '<'
     image = rows.view(np.dtype(dtype).newbyteorder(order)).astype(dtype, copy=True)
@@ -90,11 +99,16 @@ def depth_with_problems(msg: Any) -> tuple[np.ndarray, float, list[str]]:
         if invalid.any():
             problems.append('depth_nonfinite')
             depth[invalid] = 0.0
-    # A reading among a sparse grid of pixels settles it for nearly every image; only when
-    # the grid is all zero does the whole image decide: its largest value (a SIMD max, a
+    # A reading among a sparse sample settles it for nearly every image; only when the
+    # sample is all zero does the whole image decide: its largest value (a SIMD max, a
     # quarter of ``any``'s time) is 0 only when every pixel is, none being negative or NaN
-    # any more.
-    if not depth[::_ZERO_TEST_STRIDE, ::_ZERO_TEST_STRIDE].any() and not depth.max():
+    # any more. An integer image's sample is every few thousandth byte (any byte not 0 is a
+    # pixel not 0), read without a numpy call; a float's (-0.0 has a byte not 0) a grid.
+    if depth.dtype == np.float32:
+        sampled = depth[::_ZERO_TEST_STRIDE, ::_ZERO_TEST_STRIDE].any()
+    else:
+        sampled = any(memoryview(depth).cast('B')[::_ZERO_TEST_BYTES])
+    if not sampled and not depth.max():
         problems.append('depth_all_zero')
     return depth, unit, problems
 

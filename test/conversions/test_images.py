@@ -105,6 +105,23 @@ def test_one_reading_off_the_first_looked_at_pixels_is_not_all_zero(encoding, dt
                                                  encoding))[2] == ['depth_all_zero']
 
 
+def test_an_unpadded_native_image_decodes_to_a_writable_copy_of_its_own():
+    # Cameras' usual layout takes the shortest path: its array must be what the core gets
+    # from any other (aligned, C order, writable, not a view of the message's bytes).
+    expected = depth_mm()
+    msg = image(expected, '16UC1')
+    depth, _ = conversions.depth_to_array(msg)
+    assert depth.flags.writeable and depth.flags.c_contiguous and depth.flags.aligned
+    assert not np.shares_memory(depth, np.frombuffer(msg.data, np.uint8))
+    np.testing.assert_array_equal(depth, expected)
+
+
+def test_negative_zero_32fc1_depth_is_all_zero():
+    # -0.0 has a byte that is not 0: a float image is not sampled by its bytes.
+    depth = np.full((424, 512), -0.0, np.float32)
+    assert conversions.depth_with_problems(image(depth, '32FC1'))[2] == ['depth_all_zero']
+
+
 # Property-based: any header, any data.
 
 @st.composite
