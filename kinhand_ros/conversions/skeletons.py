@@ -73,12 +73,19 @@ def _clean_body(msg: CdrSkeleton) -> Optional[BodySkeleton]:
     """The body of a skeleton that needs no repair (every joint sane, every state known,
     no tracked joint at or behind the camera, one tracked at least), else None: the same
     body ``skeleton_to_body`` builds, found with fewer array operations."""
-    positions, states = msg.positions, msg.states
-    # A NaN makes the largest magnitude NaN, which fails the comparison.
-    if (not np.abs(positions).max() <= MAX_JOINT_COORDINATE_M or states.max() > _TRACKED
-            or not states.any() or (positions[:, 2][states != _NOT_TRACKED] <= 0.0).any()):
+    limit, any_tracked = MAX_JOINT_COORDINATE_M, False
+    # 25 joints in Python floats: each numpy call costs more than the whole loop at 30 Hz,
+    # when every frame starts on cold caches. A NaN fails every comparison.
+    for (x, y, z), state in zip(msg.positions.tolist(), msg.states.tolist()):
+        if not (abs(x) <= limit and abs(y) <= limit and abs(z) <= limit) or state > _TRACKED:
+            return None
+        if state != _NOT_TRACKED:
+            if not z > 0.0:
+                return None
+            any_tracked = True
+    if not any_tracked:
         return None
-    return BodySkeleton(int(msg.body_id), positions.copy(), states.copy())
+    return BodySkeleton(int(msg.body_id), msg.positions.copy(), msg.states.copy())
 
 
 def body_to_skeleton_message(body: BodySkeleton, header: Header) -> Skeleton:
