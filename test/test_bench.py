@@ -20,6 +20,7 @@ from kinhand_ros.node_io import POINT_TOPICS
 from kinhand_ros.bench.report import markdown, range_rows, rows
 from kinhand_ros.bench.run import BODY_COUNTS, PIXEL_SIZES, QUICK, TRANSPORTS
 from kinhand_ros.bench.share import OVERRIDDEN_TOPICS, override_params, pooled, round_frames
+from kinhand_ros.bench.transport import stay_private
 from kinhand_ros.core.joints import Joint
 from kinhand_ros.core.types import Intrinsics
 from kinhand_ros.evaluation.replay import input_publishers
@@ -311,3 +312,14 @@ def test_process_accounting_reads_this_process():
     summary = stats.summarize([0.001, 0.002, 0.003])
     assert summary['median_ms'] == pytest.approx(2.0) and summary['n'] == 3
     assert math.isnan(stats.summarize([])['median_ms'])
+
+
+def test_a_benchmark_keeps_to_a_domain_of_its_own_unless_given_one(monkeypatch):
+    monkeypatch.delenv('ROS_DOMAIN_ID', raising=False)
+    monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
+    stay_private()
+    assert 1 <= int(os.environ['ROS_DOMAIN_ID']) <= 100
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    monkeypatch.setenv('ROS_DOMAIN_ID', '0')
+    stay_private()
+    assert os.environ['ROS_DOMAIN_ID'] == '0', "the caller's domain is kept"

@@ -13,6 +13,7 @@ from typing import Optional, Sequence
 
 from kinhand_ros.bench.report import markdown, write_json
 from kinhand_ros.bench.run import QUICK, SECTIONS, Plan, run
+from kinhand_ros.bench.transport import stay_private
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -29,8 +30,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     unknown = set(sections) - set(SECTIONS)
     if unknown:
         parser.error(f'unknown sections: {", ".join(sorted(unknown))}')
-    # The node runs stay on this machine whatever the caller's environment says.
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    stay_private()  # the node runs: on this machine and a domain of their own
     figures = run(QUICK if args.quick else Plan(), sections)
     write_json(figures, args.json)
     print(markdown(figures))

@@ -39,7 +39,7 @@ from kinhand_ros.bench.frames import LOOP_FRAMES, standing_frames
 from kinhand_ros.bench.harness import NodeHarness, paced_run
 from kinhand_ros.bench.messages import SerializedFrame, serialize_frame
 from kinhand_ros.bench.node import SHARE_CAMERA
-from kinhand_ros.bench.transport import PROFILE_ENV, large_shm_profile
+from kinhand_ros.bench.transport import PROFILE_ENV, large_shm_profile, stay_private
 
 RATE_HZ = 30.0
 BOUNDARIES = ('published', 'input', 'complete', 'core_start', 'core_end', 'points',
@@ -199,7 +199,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     # Before the first DDS participant: Fast DDS reads its profile once per process.
     os.environ.setdefault(PROFILE_ENV, str(large_shm_profile()))
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    stay_private()
     clips = {f'{float(d):g}': [serialize_frame(frame) for frame in standing_frames(
         float(d), SHARE_CAMERA, LOOP_FRAMES)] for d in args.distances.split(',') if d}
     nodes = (*NODES, REPLAYED) if args.replay_core else NODES

@@ -8,12 +8,22 @@ sees them. The benchmark measures both: the defaults, and a profile with a 16 MB
 """
 
 import os
+import random
 from pathlib import Path
 from typing import Optional
 
 PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 # The profile the package ships: a 16 MB shared-memory segment, UDP kept on loopback.
 SHIPPED_PROFILE = Path(__file__).resolve().parents[2] / 'params' / 'fastdds_kinect.xml'
+
+
+def stay_private() -> None:
+    """Keep this run's nodes on this machine and on a ROS domain of this process's own
+    (unless the caller set one), as the tests do: two benchmarks on one host, on one
+    domain, would feed each other's nodes and take each other's outputs, whose stamps are
+    the same (every run counts from ``harness.START_STAMP_NS``)."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(1, 100)))
 
 
 def large_shm_profile() -> Path:
