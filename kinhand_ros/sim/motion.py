@@ -56,8 +56,10 @@ class Motion:
         return self.left if side is Side.LEFT else self.right
 
 
-# Forearms forward onto a desk or the lap, palms down.
-REST = ArmKey(0.0, (12.0, 5.0), (70.0, -15.0))
+# Forearms forward onto a desk or the lap, palms down. Sitting, the hands rest on the thighs:
+# at 77 degrees the hand's centre lies its half-thickness above the thigh's surface (at 70 it
+# lay 1.7 cm inside the thigh, the hand sunk 4 cm into the leg, a pose no one can take).
+REST = ArmKey(0.0, (12.0, 5.0), (77.0, -15.0))
 
 
 def _at(key: ArmKey, time_s: float) -> ArmKey:

@@ -6,9 +6,9 @@ import pytest
 from kinhand_ros.core.joints import ARMS, Joint, Side, TrackingState
 from kinhand_ros.core.types import Intrinsics
 from kinhand_ros.sim import generate
-from kinhand_ros.sim.motion import (DESK_PLACE, MOTIONS, WRIST_BEND_MAX_DEG, arm_key,
+from kinhand_ros.sim.motion import (DESK_PLACE, MOTIONS, REST, WRIST_BEND_MAX_DEG, arm_key,
                                     desk_scene, motion_pose)
-from kinhand_ros.sim.person import FOREARM, HAND, UPPER_ARM, HAND_PART, BodyPlan
+from kinhand_ros.sim.person import FOREARM, HAND, HAND_PART, UPPER_ARM, BodyPlan, Part
 from kinhand_ros.sim.scene import part_label
 from kinhand_ros.sim.tracker import ENTER_OVERLAP
 
@@ -145,3 +145,24 @@ def test_the_visible_hand_centre_of_a_moving_hand_lies_on_its_pixels(desk_frames
                     assert abs(np.median(depth) - hand.visible_centre[2]) < 0.03
     # A hand seen on both sides of its forearm has its centre between the two parts.
     assert checked > 100 and inside / checked > 0.9
+
+
+def _segment_distance(point, start, end):
+    segment = end - start
+    along = np.clip((point - start) @ segment / (segment @ segment), 0.0, 1.0)
+    return float(np.linalg.norm(point - (start + along * segment)))
+
+
+@pytest.mark.parametrize('motion', sorted(name for name, motion in MOTIONS.items()
+                                          if REST in (motion.left[0], motion.right[0])))
+def test_a_sitting_persons_hands_at_rest_lie_on_the_thighs_not_in_them(motion):
+    # At rest the palm faces down onto the thigh: the hand's centre lies at least its
+    # half-thickness (its smallest semi-axis) above the thigh's surface, within 1 cm of it.
+    config = desk_scene(motion, 'sitting')
+    pose = motion_pose(_plan('sitting'), config, 0.0)
+    for side, thigh_part in ((Side.LEFT, Part.THIGH_LEFT), (Side.RIGHT, Part.THIGH_RIGHT)):
+        if MOTIONS[motion].arm(side)[0] != REST:
+            continue
+        hand, thigh = pose.parts[HAND_PART[side]], pose.parts[thigh_part]
+        above = _segment_distance(hand.centre, thigh.start, thigh.end) - thigh.radius
+        assert hand.semi.min() - 0.002 <= above <= hand.semi.min() + 0.01, (side, above)
