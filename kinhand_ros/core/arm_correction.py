@@ -28,12 +28,13 @@ from kinhand_ros.core.hand_centroid import (ArmHand, find_arm_hand, search_setti
 from kinhand_ros.core.hand_cut import (DOUBTED_TABLE_WRIST_M, ArmPoints, HandCut, cut_hand,
                                        cut_reach, near_guess, points_around_arm)
 from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre, wants_cut
+from kinhand_ros.core.hanging_end import follow_beside_hip
 from kinhand_ros.core.inferred_hand import borne_out_guess, hand_at_tracked_wrist
 from kinhand_ros.core.inferred_wrist import final_wrist
-from kinhand_ros.core.joints import ARMS, ArmChain, Side, TrackingState
+from kinhand_ros.core.joints import ARMS, ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.lost_hand_review import review_lost_hand
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
-from kinhand_ros.core.other_arm import other_forearm
+from kinhand_ros.core.other_arm import follow_without_other, other_forearm
 from kinhand_ros.core.swing_wrist import (choose_wrist, kinematic_wrist_off_arm, learn_swing,
                                           table_trusted)
 from kinhand_ros.core.torso_front import follow_off_thighs
@@ -224,10 +225,16 @@ class ArmCorrector:
         geometry = ArmGeometry(positions[chain.shoulder], elbow, forearm_length, front,
                                other_upper)
         points = points_around_arm(region, intrinsics, elbow, forearm_length)
-        end, points = follow_off_thighs(
-            points, geometry, other_forearm(skeleton, usable, other),
-            None if trackless else state.track.predict(stamp_s), state.track.gate(stamp_s),
-            config.min_hand_pixels, None if split.front_m is None else exclude)
+        forearm = other_forearm(skeleton, usable, other)
+        prediction = None if trackless else state.track.predict(stamp_s)
+        gate, least = state.track.gate(stamp_s), config.min_hand_pixels
+        end, points = follow_off_thighs(points, geometry, forearm, prediction, gate, least,
+                                        None if split.front_m is None else exclude)
+        end, points = follow_beside_hip(
+            end, points, positions[chain.shoulder], elbow, positions[Joint.SPINE_BASE],
+            kinematics.body_axes(positions), partial(
+                follow_without_other, geometry=geometry, forearm=forearm,
+                prediction=prediction, gate_m=gate, min_pixels=least))
         if end is None:
             return None
         cut = cut_hand(points, end.wrist, end.direction, end.hand, *settings)
