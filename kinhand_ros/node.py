@@ -24,7 +24,7 @@ import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -362,21 +362,23 @@ def main(args: Optional[list[str]] = None) -> int:
     code = 0
     try:
         node = CorrectorNode()
-        executor = node_io.make_executor()
+        wake = node.create_guard_condition(lambda: None)
 
         def request_stop(signum: int, frame: Any) -> None:
             stop.set()
-            executor.wake()
+            wake.trigger()
 
         signal.signal(signal.SIGINT, request_stop)
         signal.signal(signal.SIGTERM, request_stop)
         # Everything built so far lives as long as the node: keep it out of the cyclic
         # collector, whose full passes over it stalled a frame for about 30 ms.
         gc.freeze()
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set():
-            # The poll timer (20 ms) and wake() end each wait sooner.
-            executor.spin_once(timeout_sec=node_io.SPIN_TIMEOUT_S)
+            # No timeout: rclpy would make a timer for it in every wait. The poll timer
+            # (20 ms) and the wake guard condition end each wait soon enough.
+            executor.spin_once()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as error:

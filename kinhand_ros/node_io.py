@@ -27,7 +27,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from geometry_msgs.msg import PointStamped
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
@@ -248,25 +247,6 @@ def publish_extras(outputs: Outputs, settings: NodeConfig, count: Callable[[str]
     if settings.publish_markers and outputs.markers.get_subscription_count() > 0:
         outputs.markers.publish(conversions.marker_array(header, result, raws, style))
         count('markers')
-
-
-# The longest wait of one spin of the executor (EventsExecutor.spin_once without one does
-# not return).
-SPIN_TIMEOUT_S = 0.1
-
-
-def make_executor() -> Executor:
-    """rclpy's EventsExecutor, or its SingleThreadedExecutor where this rclpy has none.
-
-    The EventsExecutor dispatches in C++: the Python executor rebuilds and scans its wait
-    set in Python for every input, on the way from a frame's messages to its points. It
-    takes no guard conditions (``wake()`` ends a wait) and hands callbacks the message only.
-    """
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:
-        return SingleThreadedExecutor()
-    return EventsExecutor()
 
 
 def unused_qos_overrides(node: Node) -> list[str]:

@@ -1,11 +1,9 @@
 """node_io: the QoS profiles, the settings read from parameters, the transport advice."""
 
 import pathlib
-import sys
 
 import rclpy
 from rclpy.event_handler import EventHandler
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
@@ -152,18 +150,3 @@ def test_only_a_reliable_input_waits_for_incompatible_publishers():
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
-
-
-
-def test_make_executor_takes_the_events_executor_and_falls_back_without_it(monkeypatch):
-    rclpy.init()
-    try:
-        executor = node_io.make_executor()
-        assert type(executor).__name__ == 'EventsExecutor'
-        executor.shutdown()
-        monkeypatch.setitem(sys.modules, 'rclpy.experimental', None)  # an rclpy without it
-        fallback = node_io.make_executor()
-        assert isinstance(fallback, SingleThreadedExecutor)
-        fallback.shutdown()
-    finally:
-        rclpy.try_shutdown()

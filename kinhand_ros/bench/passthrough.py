@@ -5,9 +5,8 @@
 A benchmark tool, not a shipped node. It subscribes to the corrector's inputs with the same
 QoS (sensor data, the same queue depths), decodes them with the same ``conversions`` CDR
 readers, pairs them with the same ``StampSynchronizer`` (the same settings, the same 20 ms
-poll of its bounded waits and of whether the body index has a publisher), runs on the same
-executor (``node_io.make_executor``), and, as soon as a frame is complete, publishes the
-raw tracker's hands and wrists of the frame's first body on
+poll of its bounded waits and of whether the body index has a publisher), and, as soon as a
+frame is complete, publishes the raw tracker's hands and wrists of the frame's first body on
 ``hand_*``/``wrist_*`` (PointStamped, serialized as the corrector's are) and every raw
 skeleton on ``skeleton_corrected``. No core, no correction. The corrector's end-to-end
 latency less this node's, measured in the same run over the same transport, is what the
@@ -30,8 +29,7 @@ from kinhand_msgs.msg import Skeleton
 from kinhand_ros import conversions
 from kinhand_ros.core.joints import ARMS, Side
 from kinhand_ros.node import SYNC_POLL_PERIOD_S
-from kinhand_ros.node_io import (POINT_TOPICS, SPIN_TIMEOUT_S, make_executor, output_qos,
-                                 sensor_qos)
+from kinhand_ros.node_io import POINT_TOPICS, output_qos, sensor_qos
 from kinhand_ros.node_config import NodeConfig
 from kinhand_ros.sync import StampSynchronizer, SyncedFrame
 
@@ -126,12 +124,8 @@ def main(args: Optional[list[str]] = None) -> int:
     rclpy.init(args=args)
     node = PassThroughNode()
     gc.freeze()  # as the corrector does: its start-up objects out of the full collections
-    # The corrector's executor, waiting as long at a time: the floor is what it gives.
-    executor = make_executor()
-    executor.add_node(node)
     try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -5,7 +5,8 @@
 
 A benchmark tool, run by ``bench.stages`` in the node's own process. It runs the shipped
 node's ``main`` unchanged, with recorders wrapped around what a frame goes through: each
-input callback, the frame's release by the synchronizer, ``HandCorrector.process``
+input callback (with the DDS receive time rclpy hands a two-argument callback), the frame's
+release by the synchronizer, ``HandCorrector.process``
 and every ``Publisher.publish`` (the stamp read from the payload's header). Each record is
 the monotonic time and the thread's CPU time (``time.thread_time_ns``: the node's callbacks
 all run on the main thread), keyed by the frame's stamp. Cyclic garbage collections inside
@@ -55,10 +56,12 @@ def record(stamp_ns: Optional[int], stage: str, at_ns: Optional[int] = None,
 
 
 def _input_recorder(kind: str, callback: Callable[[Any, bytes], None]) -> Callable:
-    # One argument, as the node's own callbacks: rclpy's EventsExecutor, which the corrector
-    # spins, cannot hand a callback the message info (DDS's receive time).
-    def on_input(node: Any, raw: bytes) -> None:
-        record(stamp_of(raw), f'{kind}_callback')
+    def on_input(node: Any, raw: bytes, info: dict) -> None:
+        now = time.monotonic_ns()
+        stamp = stamp_of(raw)
+        # DDS's receive timestamp is on the system clock: moved onto the monotonic one.
+        record(stamp, f'{kind}_received', now - (time.time_ns() - info['received_timestamp']))
+        record(stamp, f'{kind}_callback', now)
         callback(node, raw)
     return on_input
 
