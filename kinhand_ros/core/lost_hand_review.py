@@ -15,7 +15,8 @@ matters: a later step sees what the earlier ones made.
 8. ``hand_slid_past``: a search hand slid past the hand, onto the body, cut at the wrist.
 9. ``hanging_hand_at_bend``: a lost hand hanging beside the thigh cut along its carried bend.
 10. ``end_over_frozen_guess``: a frozen guess's hand replaced by the arm's end reaching forward.
-11. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
+11. ``raised_end``: a hand left below a frozen guess replaced by the arm's end raised to the elbow.
+12. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
 """
 
 from typing import Callable, Optional
@@ -32,6 +33,7 @@ from kinhand_ros.core.hand_toward_camera import hand_toward_camera
 from kinhand_ros.core.inferred_hand import hand_at_wrist
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
+from kinhand_ros.core.raised_hand_end import raised_end
 from kinhand_ros.core.slid_search import hand_slid_past, hanging_hand_at_bend
 from kinhand_ros.core.thigh_search import end_on_track
 from kinhand_ros.core.types import ArmResult
@@ -72,5 +74,6 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
     result = hanging_hand_at_bend(result, skeleton, usable, chain, work.state.track.bend,
                                   work.stamp_s, cut_along)
     result = end_over_frozen_guess(result, skeleton, chain, work.trackless_end)
+    result = raised_end(result, skeleton, chain, work.trackless_end)
     return within_reach(result, skeleton, chain, usable, reach_m,
                         norm(work.kinematic_hand - work.wrist), predicted)

@@ -1,0 +1,91 @@
+"""Tests of kinhand_ros.core.raised_hand_end: a hand left below a frozen guess, a raised arm."""
+
+import numpy as np
+import pytest
+
+from kinhand_ros.core.arm_following import ArmEnd
+from kinhand_ros.core.arm_work import DepthHand
+from kinhand_ros.core.hand_cut import HandCut
+from kinhand_ros.core.joints import ARMS, Side, TrackingState
+from kinhand_ros.core.raised_hand_end import (AHEAD_M, BELOW_ELBOW_M, DROP_M, OUTWARD_M, REASON,
+                                              raised_end)
+from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+
+CHAIN = ARMS[Side.LEFT]
+ELBOW = np.array([0.2, 0.1, 2.8])             # optical frame: y points down
+FROZEN = np.array([0.25, 0.35, 2.8])          # the guess, frozen at the hip
+
+
+def skeleton(elbow_state: TrackingState = TrackingState.TRACKED,
+             hand_state: TrackingState = TrackingState.INFERRED) -> BodySkeleton:
+    positions = np.zeros((25, 3))
+    positions[:, 2] = 2.9
+    positions[CHAIN.elbow], positions[CHAIN.wrist], positions[CHAIN.hand] = (
+        ELBOW, FROZEN - [0.0, 0.05, 0.0], FROZEN)
+    states = np.full(25, int(TrackingState.TRACKED), np.uint8)
+    states[CHAIN.wrist] = int(TrackingState.INFERRED)
+    states[CHAIN.hand] = int(hand_state)
+    states[CHAIN.elbow] = int(elbow_state)
+    return BodySkeleton(1, positions, states)
+
+
+def result(wrist_reason: str = 'frozen_guess', hand_reason: str = 'hanging_hand_at_bend',
+           hand: np.ndarray = FROZEN) -> ArmResult:
+    return ArmResult(Side.LEFT, JointEstimate(FROZEN - [0.0, 0.05, 0.0], Method.KINEMATICS,
+                                              wrist_reason),
+                     JointEstimate(hand, Method.DEPTH_CENTROID, hand_reason), 4, 30)
+
+
+def end(below_elbow_m: float, outward_m: float = 0.2, ahead_m: float = 0.15) -> DepthHand:
+    """An arm end beside the body whose hand lies ``below_elbow_m`` below the elbow, outward
+    of it and ahead of it (toward the camera) by the given lengths."""
+    hand = ELBOW + np.array([outward_m, below_elbow_m, -ahead_m])
+    arm_end = ArmEnd(hand, hand - [0.07, 0.0, 0.0], np.array([1.0, 0.0, 0.0]), 40, False)
+    return DepthHand(HandCut(hand, 40, 0.06), arm_end, None, False)
+
+
+class Follow:
+    """A stand-in for the trackless follow: counts its calls, answers ``answer``."""
+
+    def __init__(self, answer):
+        self.answer, self.calls = answer, 0
+
+    def __call__(self):
+        self.calls += 1
+        return self.answer
+
+
+def test_a_hand_left_below_a_frozen_guess_gives_way_to_a_raised_arm_end():
+    follow = Follow(end(0.0))
+    out = raised_end(result(), skeleton(), CHAIN, follow)
+    assert out.hand.reason == REASON and out.hand.method == Method.DEPTH_CENTROID
+    np.testing.assert_array_equal(out.hand.position, follow.answer.cut.position)
+    assert out.hand_pixel_count == 40 and out.wrist.reason == 'frozen_guess'
+
+
+@pytest.mark.parametrize('answer, before', [
+    (None, result()),
+    (end(BELOW_ELBOW_M + 0.03), result()),                   # the end hangs: thigh or hand
+    (end(0.0, outward_m=OUTWARD_M - 0.03), result()),        # inward of the elbow: the chest
+    (end(0.0, ahead_m=AHEAD_M - 0.03), result()),            # not ahead of the elbow
+    (end(0.0), result(hand=ELBOW + [0.3, DROP_M - 0.02, 0.0])),   # the hand is near the end
+])
+def test_an_end_not_raised_above_the_hand_leaves_it(answer, before):
+    assert raised_end(before, skeleton(), CHAIN, Follow(answer)) is before
+
+
+@pytest.mark.parametrize('before, body', [
+    (result('tracker_wrist_unpulled'), skeleton()),           # the guess is not frozen
+    (result(hand_reason='arm_end_in_front'), skeleton()),     # already the arm's end
+    (result(), skeleton(elbow_state=TrackingState.INFERRED)),
+    (result(), skeleton(hand_state=TrackingState.TRACKED)),
+])
+def test_only_a_lost_hand_beside_a_frozen_guess_and_a_tracked_elbow_is_looked_at(before, body):
+    follow = Follow(end(0.0))
+    assert raised_end(before, body, CHAIN, follow) is before
+    assert follow.calls == 0
+
+
+def test_no_follow_leaves_the_hand():
+    before = result()
+    assert raised_end(before, skeleton(), CHAIN, None) is before
