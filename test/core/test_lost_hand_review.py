@@ -9,7 +9,8 @@ from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
 STEPS = ('hand_at_wrist', 'hand_toward_camera', 'end_over_search_behind',
          'guess_over_misplaced_search', 'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist',
-         'hand_slid_past', 'hanging_hand_at_bend', 'end_over_frozen_guess', 'within_reach')
+         'hand_slid_past', 'hanging_hand_at_bend', 'end_over_frozen_guess', 'raised_end',
+         'within_reach')
 
 
 def _result(reason: str) -> ArmResult:
