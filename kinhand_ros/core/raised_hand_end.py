@@ -26,8 +26,10 @@ from kinhand_ros.core.kinematics import body_axes
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 
 REASON = 'raised_arm_end'
+# A lost wrist is put on the followed arm, at the forearm length from the elbow.
+WRIST_REASON = 'wrist_on_arm'
 # The end lies no lower than this below the TRACKED elbow (along the body's up axis).
-BELOW_ELBOW_M = 0.05
+BELOW_ELBOW_M = 0.15
 # The hand so far lies at least this much lower than the end.
 DROP_M = 0.10
 # The end lies at least this far outward of the elbow (away from the body's midline) ...
@@ -85,6 +87,9 @@ def raised_end(result: ArmResult, skeleton: BodySkeleton, chain: ArmChain,
                                         result.hand.position, chain.side,
                                         body_axes(positions)):
         return result
-    cut = end.cut.position
-    return replace(result, hand=JointEstimate(cut, Method.DEPTH_CENTROID, REASON),
+    wrist = result.wrist
+    if states[chain.wrist] != _TRACKED:
+        wrist = JointEstimate(end.end.wrist, Method.DEPTH_REFINED, WRIST_REASON)
+    return replace(result, wrist=wrist,
+                   hand=JointEstimate(end.cut.position, Method.DEPTH_CENTROID, REASON),
                    hand_pixel_count=end.cut.count)

@@ -8,7 +8,7 @@ from kinhand_ros.core.arm_work import DepthHand
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.raised_hand_end import (AHEAD_M, BELOW_ELBOW_M, DROP_M, OUTWARD_M, REASON,
-                                              raised_end)
+                                              WRIST_REASON, raised_end)
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 
 CHAIN = ARMS[Side.LEFT]
@@ -60,7 +60,17 @@ def test_a_hand_left_below_a_frozen_guess_gives_way_to_a_raised_arm_end():
     out = raised_end(result(), skeleton(), CHAIN, follow)
     assert out.hand.reason == REASON and out.hand.method == Method.DEPTH_CENTROID
     np.testing.assert_array_equal(out.hand.position, follow.answer.cut.position)
-    assert out.hand_pixel_count == 40 and out.wrist.reason == 'frozen_guess'
+    assert out.hand_pixel_count == 40
+    assert out.wrist.reason == WRIST_REASON and out.wrist.method == Method.DEPTH_REFINED
+    np.testing.assert_array_equal(out.wrist.position, follow.answer.end.wrist)
+
+
+def test_a_tracked_wrist_is_kept():
+    body = skeleton()
+    body.states[CHAIN.wrist] = int(TrackingState.TRACKED)
+    before = result()
+    out = raised_end(before, body, CHAIN, Follow(end(0.0)))
+    assert out.hand.reason == REASON and out.wrist is before.wrist
 
 
 @pytest.mark.parametrize('answer, before', [
