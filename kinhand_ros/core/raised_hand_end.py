@@ -4,15 +4,18 @@ Where the tracker loses a hand while the forearm swings up (the start of a clap,
 its frozen guess holds the wrist where the arm hung, beside the hip, and the searches built on
 that wrist (the carried bend, the hanging hand, the slid search) find the hand there too,
 while the hand has risen to the elbow's height beside the body. The arm followed from its
-TRACKED elbow without the hand's track (``trackless_end``) then ends at the hand: its end at
-or above the elbow's height is no thigh or hip (those lie far below the elbow), lying outward
-of the elbow and ahead of it it is not the chest either, and the hand so far lies well below
-that end. The end's cut then is the hand. Along the body's own axes (``body_axes``), in
-metres: the same at any camera and distance.
+TRACKED elbow without the hand's track (``trackless_end``) then ends at the hand: its end no
+more than ``BELOW_ELBOW_M`` below the elbow is no thigh or hip (those lie far below it), lying
+outward of the elbow and ahead of it it is not the chest either, and the hand so far lies
+well below that end. The end's cut then is the hand, and a lost wrist is put on the followed
+arm. Along the body's own axes (``body_axes``), in metres: the same at any camera and distance.
 
-Real depth, subjects 1-4: without the outward and ahead conditions the end is taken for 167
-hands, 103 of them right before and wrong after (ends on the chest, inward of the elbow);
-with them 4 clap hands (s1 and s2 left, 20-42 cm off) move, all four to within 2 cm.
+Real depth, subjects 1-4: without the outward and ahead conditions (end at most 5 cm below the
+elbow) the end is taken for 167 hands, 103 of them right before and wrong after (ends on the
+chest, inward of the elbow). With them, and the end down to 15 cm below the elbow, 8 clap
+hands move (s1 and s2 left, as the forearm swings up), 16-43 cm off before, 7 of them within
+2 cm after (INFERRED 801 -> 808 of 1244); their wrists' mean error 25.7 -> 7.6 cm (one 8.4 ->
+10.8 cm); no other sample changes; the matrix and the four sim scenes unchanged.
 """
 
 from dataclasses import replace
