@@ -16,7 +16,7 @@ import numpy as np
 
 from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body_region,
                               capsules, density, hand_assignment, hand_centroid, hand_contact,
-                              hand_cut, kinematics, medians, other_arm,
+                              hand_cut, kinematics, medians, other_arm, other_forearm,
                               paired_hand_direction, point_buffers, pulled_wrist, swing_table,
                               torso_front)
 from kinhand_ros.core.arm_correction import ArmCorrector
@@ -301,6 +301,8 @@ class HandCorrector:
         cut_at = {side: functools.partial(self._arm.cut_at, skeleton, chain, region,
                                           frame.intrinsics) for side, chain in ARMS.items()}
         arms = hand_assignment.assign(arms, skeleton, cut_at, thighs)
+        arms = other_forearm.off_other_forearm(arms, skeleton.positions, skeleton.states,
+                                               cut_at, thighs)
         arms = paired_hand_direction.paired_hands(
             arms, skeleton, cut_at, thighs, lambda side: paired_hand_direction.bent_direction(
                 body.arms[side].track, skeleton.positions[ARMS[side].elbow],
