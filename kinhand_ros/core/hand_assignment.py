@@ -18,7 +18,10 @@ over the lap, both corrected hands within 1-3 cm of each other and 4-8 cm off, t
 corrected wrists 1-4 cm off): each hand is then cut beyond its own corrected wrist, the
 other hand's line (``PAIR_LINE_M`` beyond the other wrist along its forearm, within
 ``PAIR_LINE_RADIUS_M``) left out (matrix: desk_cross INFERRED hands +7 samples, desk_chest
-+4; the cut alone, without leaving out the line, +2 in desk_cross).
++4; the cut alone, without leaving out the line, +2 in desk_cross). The two cuts still lean
+2-4 cm toward each other; each is then cut once more without what lies on the other hand's
+side of a plane between them (``SPLIT_PLANE_M``; desk_cross +5, desk_chest +1, real depth
+unchanged).
 """
 
 from dataclasses import replace
@@ -46,6 +49,13 @@ TAKEN_REASON = 'hand_of_other_arm'
 # radius 2 cm 183, 3 cm 184, 4 cm 181, 5 cm 178; 3 cm and 10 or 20 cm long 183-184).
 PAIR_LINE_M = 0.15
 PAIR_LINE_RADIUS_M = 0.03
+# Both hands so cut, each is cut again without the other hand's side: what lies beyond a plane
+# this far beyond the two first cuts' midpoint, toward the other, square to the line between
+# them (the first cuts still lean 2-4 cm toward each other). Matrix desk_cross INFERRED hands
+# of 210: at the midpoint 190, 1 cm beyond 191, 2-3 cm 192, 4 cm 193, 5 cm 188, 7 cm 184;
+# desk_chest 175 -> 176 from 0 to 4 cm. The plane is a ball's surface, its radius this large.
+SPLIT_PLANE_M = 0.03
+SPLIT_BALL_M = 0.5
 SPLIT_REASON = 'hands_split'
 
 _TRACKED = int(TrackingState.TRACKED)
@@ -160,7 +170,35 @@ def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,
         if cut is not None:
             result[side] = replace(arms[side], hand=JointEstimate(
                 cut.position, Method.DEPTH_CENTROID, SPLIT_REASON), hand_pixel_count=cut.count)
+    if all(result[side].hand.reason == SPLIT_REASON for side in (Side.LEFT, Side.RIGHT)):
+        first = {side: result[side].hand.position for side in (Side.LEFT, Side.RIGHT)}
+        result = {side: _halved(result, side, first, cut_at[side], exclude)
+                  for side in (Side.LEFT, Side.RIGHT)}
     return result
+
+
+def _halved(arms: dict[Side, ArmResult], side: Side, first: dict[Side, np.ndarray],
+            cut_at: Callable[[np.ndarray, np.ndarray], Optional[HandCut]],
+            exclude: np.ndarray) -> ArmResult:
+    """The arm of ``side`` cut again without the other hand's side of the two first cuts.
+
+    What lies beyond a plane square to the line from this hand's first cut to the other's,
+    ``SPLIT_PLANE_M`` beyond their midpoint toward the other, is left out (a ball of
+    ``SPLIT_BALL_M`` radius whose surface passes through that point).
+    """
+    other = Side.RIGHT if side == Side.LEFT else Side.LEFT
+    gap = first[other] - first[side]
+    length = float(np.sqrt(gap @ gap))
+    if not np.isfinite(length) or length < 1e-6:
+        return arms[side]
+    toward = gap / length
+    centre = 0.5 * (first[side] + first[other]) + (SPLIT_PLANE_M + SPLIT_BALL_M) * toward
+    cut = cut_at(with_capsule(exclude, Capsule(centre, centre, SPLIT_BALL_M)),
+                 arms[side].wrist.position)
+    if cut is None:
+        return arms[side]
+    return replace(arms[side], hand=JointEstimate(cut.position, Method.DEPTH_CENTROID,
+                                                  SPLIT_REASON), hand_pixel_count=cut.count)
 
 
 def assign(arms: dict[Side, ArmResult], skeleton: BodySkeleton,

@@ -4,9 +4,9 @@ import numpy as np
 
 from kinhand_ros.core.capsules import Capsule, capsule_table, in_capsules
 from kinhand_ros.core.hand_assignment import (OWNER_HAND_RADIUS_M, PAIR_LINE_RADIUS_M,
-                                              SPLIT_REASON, TAKEN_REASON, assign, reassigned,
-                                              shared_pair, split_pair, taken_hand,
-                                              without_hand)
+                                              SPLIT_PLANE_M, SPLIT_REASON, TAKEN_REASON,
+                                              assign, reassigned, shared_pair, split_pair,
+                                              taken_hand, without_hand)
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
@@ -132,7 +132,7 @@ def test_split_pair_cuts_each_hand_at_its_own_wrist_without_the_other_line():
 
     def cutter(side):
         def cut_at(exclude, wrist):
-            calls[side] = (exclude, wrist)
+            calls.setdefault(side, []).append((exclude, wrist))
             return HandCut(OWN_HAND[side], 60, 0.1)
         return cut_at
 
@@ -140,7 +140,7 @@ def test_split_pair_cuts_each_hand_at_its_own_wrist_without_the_other_line():
                       np.zeros((0, 8)))
     for side in Side:
         other = Side.RIGHT if side == Side.LEFT else Side.LEFT
-        exclude, wrist = calls[side]
+        exclude, wrist = calls[side][0]
         assert np.allclose(wrist, CROSS_WRIST[side])
         # The other hand's line runs on from its wrist away from its elbow.
         forearm = CROSS_WRIST[other] - CROSS_ELBOW[other]
@@ -149,6 +149,45 @@ def test_split_pair_cuts_each_hand_at_its_own_wrist_without_the_other_line():
         assert not in_capsules(*(beyond + [0, PAIR_LINE_RADIUS_M * 1.5, 0]), exclude)
         assert np.allclose(arms[side].hand.position, OWN_HAND[side])
         assert arms[side].hand.reason == SPLIT_REASON
+
+
+def test_split_pair_cuts_both_again_without_the_other_hands_side():
+    calls = {}
+
+    def cutter(side):
+        def cut_at(exclude, wrist):
+            calls.setdefault(side, []).append(exclude)
+            return HandCut(OWN_HAND[side], 60, 0.1)
+        return cut_at
+
+    split_pair(_crossed(), _positions(), {side: cutter(side) for side in Side},
+               np.zeros((0, 8)))
+    # The first cuts lie at x = -0.03 (left) and +0.03 (right), their midpoint at x = 0.
+    toward = {Side.LEFT: np.array([1.0, 0, 0]), Side.RIGHT: np.array([-1.0, 0, 0])}
+    for side in Side:
+        assert len(calls[side]) == 2
+        second = calls[side][1]
+        middle = 0.5 * (OWN_HAND[Side.LEFT] + OWN_HAND[Side.RIGHT])
+        assert in_capsules(*(middle + (SPLIT_PLANE_M + 0.01) * toward[side]), second)
+        assert in_capsules(*(middle + (SPLIT_PLANE_M + 0.01) * toward[side] + [0, 0.08, 0]),
+                           second)
+        assert not in_capsules(*(middle + (SPLIT_PLANE_M - 0.01) * toward[side]), second)
+        assert not in_capsules(*OWN_HAND[side], second)
+
+
+def test_split_pair_with_one_cut_only_cuts_no_second_time():
+    calls = []
+
+    def cut_left(exclude, wrist):
+        calls.append(exclude)
+        return HandCut(OWN_HAND[Side.LEFT], 60, 0.1)
+
+    arms = split_pair(_crossed(), _positions(),
+                      {Side.LEFT: cut_left, Side.RIGHT: lambda exclude, wrist: None},
+                      np.zeros((0, 8)))
+    assert len(calls) == 1
+    assert arms[Side.LEFT].hand.reason == SPLIT_REASON
+    assert np.allclose(arms[Side.RIGHT].hand.position, _crossed()[Side.RIGHT].hand.position)
 
 
 def test_assign_leaves_apart_hands_alone_and_reassigns_a_taken_one():
