@@ -49,6 +49,11 @@ TAKEN_REASON = 'hand_of_other_arm'
 # radius 2 cm 183, 3 cm 184, 4 cm 181, 5 cm 178; 3 cm and 10 or 20 cm long 183-184).
 PAIR_LINE_M = 0.15
 PAIR_LINE_RADIUS_M = 0.03
+# Two lost hands nearer each other than this are one blob taken by both searches (matrix
+# desk_cross: arms unfolding, the two searches 5.9 cm apart, each on the other's hand;
+# INFERRED hands of 210: 5 cm 192, 6 cm 194, desk_chest 176 either way; 7 cm, with
+# SHARED_HAND_M raised alike, 193 and desk_chest 175; real depth s1-4 the same at 6 cm).
+PAIR_HAND_M = 0.06
 # Both hands so cut, each is cut again without the other hand's side: what lies beyond a plane
 # this far beyond the two first cuts' midpoint, toward the other, square to the line between
 # them (the first cuts still lean 2-4 cm toward each other). Matrix desk_cross INFERRED hands
@@ -128,7 +133,7 @@ def near(a: np.ndarray, b: np.ndarray, limit_m: float) -> bool:
 
 def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
     """Whether both hands are not TRACKED, were found in the depth and lie within
-    ``SHARED_HAND_M`` of each other.
+    ``PAIR_HAND_M`` of each other.
 
     Args:
         arms: both arms' results.
@@ -138,7 +143,7 @@ def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
                              or int(states[ARMS[side].hand]) == _TRACKED
                              for side, arm in arms.items()):
         return False
-    return near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position, SHARED_HAND_M)
+    return near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position, PAIR_HAND_M)
 
 
 def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,

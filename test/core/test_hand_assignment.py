@@ -125,6 +125,12 @@ def test_shared_pair_needs_two_lost_found_hands_together():
     apart = _crossed()
     apart[Side.LEFT] = _arm(Side.LEFT, CROSS_WRIST[Side.LEFT], OWN_HAND[Side.LEFT] - [0.1, 0, 0])
     assert not shared_pair(apart, both_lost)
+    # Two searches 5.5 cm apart are one blob; 6.5 cm apart, two hands.
+    for gap, shared in ((0.055, True), (0.065, False)):
+        pair = _crossed()
+        pair[Side.LEFT] = _arm(Side.LEFT, CROSS_WRIST[Side.LEFT],
+                               pair[Side.RIGHT].hand.position + [gap, 0, 0])
+        assert shared_pair(pair, both_lost) == shared
 
 
 def test_split_pair_cuts_each_hand_at_its_own_wrist_without_the_other_line():
