@@ -42,13 +42,12 @@ def test_palm_and_knuckle_hands_lie_on_the_hand_axis_behind_the_visible_surface(
         behind.append(np.linalg.norm(raw) - np.linalg.norm(hand.visible_centre))
     assert len(behind) > 20
     # Farther from the camera than the visible surface: the palm always; the knuckles on
-    # a hanging hand, not on a hand that reaches toward the camera (they come first there).
+    # most hands, hanging or reaching toward the camera (its fingers come nearer than its
+    # knuckles). Only a hand sunk into the thigh, showing its top alone, had them in front.
     if model == 'palm':
         assert min(behind) > 0.0 and np.median(behind) > 0.01
-    elif base is WALK:
-        assert np.median(behind) > 0.01
     else:
-        assert np.median(behind) < 0.0
+        assert np.median(behind) > 0.01
     # The palm is toward the wrist, the knuckles toward the fingers, of the hand's centre.
     assert HAND_AXIS_SHARE['palm'] < 0.5 < HAND_AXIS_SHARE['knuckles']
 
