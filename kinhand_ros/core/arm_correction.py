@@ -47,6 +47,10 @@ _KERNEL_REACH = 3.5
 _CUT_LENGTH_M = 0.20
 _CUT_RADIUS_M = 0.10
 _CUT_DEPTH_BAND_M = 0.06
+# In front of a sitting body's chest, a tracker's wrist this much deeper than the wrist on the
+# followed arm lies behind the forearm (on the chest); a nearer one may be kept where it fits
+# the arm (the matrix's desk_face/sitting: 88 such wrists, 16 -> 11 mm).
+_WRIST_BEHIND_END_M = 0.02
 # A hand direction shorter than this (wrist and hand joints on top of each other) is unknown.
 _MIN_HAND_DIRECTION_M = 0.015
 
@@ -291,7 +295,9 @@ class ArmCorrector:
         if work.skeleton.states[work.chain.wrist] == _TRACKED or not depth_hand.end.tracked:
             return None
         on_arm = estimate(depth_hand.end.wrist, Method.DEPTH_REFINED, 'wrist_on_arm')
-        if work.chest_front_m is not None and depth_hand.end.in_front:
+        if (work.chest_front_m is not None and depth_hand.end.in_front
+                and work.skeleton.positions[work.chain.wrist][2]
+                > depth_hand.end.wrist[2] + _WRIST_BEHIND_END_M):
             return on_arm     # the forearm in front of the chest: a guess behind it is not
         forearm = norm(work.wrist - work.skeleton.positions[work.chain.elbow])
         return ((depth_hand.wrist_hidden and hidden_guess(work.skeleton, work.chain, forearm))

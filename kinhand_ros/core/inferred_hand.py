@@ -370,7 +370,7 @@ def tracker_centre_like(count: int, median_gap: Optional[np.ndarray]) -> bool:
 
 
 def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
-                  wrist: np.ndarray) -> bool:
+                  wrist: np.ndarray, in_front_m: float = _SURFACE_IN_FRONT_M) -> bool:
     """True where the tracker's hand ``guess`` sits just behind the body's own surface.
 
     Args:
@@ -378,6 +378,7 @@ def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
         intrinsics: the intrinsics of the grid ``region`` lies on.
         guess: (3,) the tracker's INFERRED hand, camera frame, metres.
         wrist: (3,) the wrist used for this arm.
+        in_front_m: how far in front of the guess the surface may lie at most.
 
     Returns:
         Whether most of the window around the guess's pixel is this body's surface, at most
@@ -390,6 +391,6 @@ def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
     window = depth_around(region, intrinsics, guess)
     if window is None:
         return False
-    surface = ((window > 0) & (window >= guess[2] - _SURFACE_IN_FRONT_M)
+    surface = ((window > 0) & (window >= guess[2] - in_front_m)
                & (window <= guess[2] + _SURFACE_BEHIND_M))
     return bool(np.count_nonzero(surface) >= _SURFACE_SHARE * window.size)

@@ -7,7 +7,9 @@ matters: a later step sees what the earlier ones made.
 
 1. ``hand_at_wrist``: a lost hand beside a TRACKED or trusted wrist is cut there.
 2. ``hand_toward_camera``: such a hand at a TRACKED wrist, bent toward the camera, cut so.
-3. ``end_over_search_behind``: the followed arm's end over a search hand behind the arm.
+3. ``end_over_search_behind``: the followed arm's end over a search hand behind the arm (a
+   wrist taken back for the searched hand is the tracker's again: ``pull_unshown``).
+3b. ``guess_over_arm_end``: the tracker's guess the depth bears out over an arm's end on a thigh.
 4. ``guess_over_misplaced_search``: the tracker's guess over a misplaced search.
 5. ``end_on_track``: the hand's track over a search hand inside a thigh or a shank.
 6. ``hand_at_bend``: a lost hand cut along the arm's carried bend.
@@ -26,12 +28,14 @@ from kinhand_ros.core.arm_reach import within_reach
 from kinhand_ros.core.arm_state import norm
 from kinhand_ros.core.arm_work import ArmWork
 from kinhand_ros.core.frozen_guess_end import end_over_frozen_guess
+from kinhand_ros.core.guess_over_arm_end import guess_over_arm_end
 from kinhand_ros.core.hand_bend import hand_at_bend
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_toward_camera import hand_toward_camera
 from kinhand_ros.core.inferred_hand import hand_at_wrist
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
+from kinhand_ros.core.pulled_wrist import pull_unshown
 from kinhand_ros.core.slid_search import hand_slid_past, hanging_hand_at_bend
 from kinhand_ros.core.thigh_search import end_on_track, shank_capsules
 from kinhand_ros.core.types import ArmResult
@@ -60,8 +64,13 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
     skeleton, chain, usable = work.skeleton, work.chain, work.usable
     result = hand_at_wrist(skeleton, usable, chain, work.wrist, result, cut_along)
     result = hand_toward_camera(result, skeleton, chain, cut_along)
+    searched = result
     result = end_over_search_behind(result, skeleton, chain, work.lost_end, work.chest_front_m,
                                     predicted)
+    if result is not searched:     # a wrist taken back for the searched hand may not be
+        result = pull_unshown(result, skeleton, chain, guess_wrist_fits)
+    result = guess_over_arm_end(result, skeleton, chain, usable, region, intrinsics,
+                                guess_wrist_fits, exclude)
     result = guess_over_misplaced_search(result, work.wrist, skeleton, chain, usable, region,
                                          intrinsics, guess_wrist_fits)
     result = end_on_track(result, work.hand_tracked, work.state.track, work.stamp_s, exclude,

@@ -18,7 +18,8 @@ A frozen guess (``inferred_wrist.WristMemory``) was not pulled, and is left to
 """
 
 import math
-from typing import Optional
+from dataclasses import replace
+from typing import Callable, Optional
 
 import numba
 import numpy as np
@@ -26,7 +27,7 @@ import numpy as np
 from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.joints import ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.kinematics import ForearmLengthEstimator
-from kinhand_ros.core.types import BodySkeleton, Intrinsics, JointEstimate, Method
+from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 from kinhand_ros.core.vector3 import all_finite, norm
 
 UNPULLED = 'tracker_wrist_unpulled'
@@ -271,3 +272,30 @@ def _shows_pull(wrist: JointEstimate, skeleton: BodySkeleton, chain: ArmChain,
     if hand.reason == _AGREED:
         gap *= 2.0
     return gap > (_ON_ARM_HAND_GAP_M if wrist.reason == _ON_ARM else _HAND_GAP_M)
+
+
+def pull_unshown(result: ArmResult, skeleton: BodySkeleton, chain: ArmChain,
+                 wrist_fits_arm: Callable[[], bool]) -> ArmResult:
+    """``result`` with a wrist taken back for a hand since replaced put back on the tracker's.
+
+    A wrist is taken back where the tracker's hand guess lies away from the corrected hand
+    (``_shows_pull``). Where a later step replaced that hand (the followed arm's end over a
+    search hand behind the arm, ``misplaced_search``) and the guess lies near the new one
+    (within _ON_ARM_HAND_GAP_M), nothing shows a pull any more: the tracker's own wrist is
+    the wrist where it lies on the arm. The matrix's desk_face/sitting: 3 such wrists, 17-23
+    mm -> 3-8 mm off.
+
+    Args:
+        result: the arm's result, its hand replaced by such a step.
+        skeleton: the body as the tracker reported it.
+        chain: the arm's joints.
+        wrist_fits_arm: whether the tracker's own wrist lies on the arm at the forearm
+            length (called last).
+    """
+    guess = skeleton.positions[chain.hand]
+    if (result.wrist.reason != UNPULLED or not all_finite(guess)
+            or not norm(guess - result.hand.position) <= _ON_ARM_HAND_GAP_M
+            or not wrist_fits_arm()):
+        return result
+    return replace(result, wrist=JointEstimate(skeleton.positions[chain.wrist].copy(),
+                                               Method.TRACKER_FALLBACK, _ON_ARM))

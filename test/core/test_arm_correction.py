@@ -156,3 +156,27 @@ def test_a_trusted_swing_table_far_from_the_trackers_wrist_is_of_another_pose():
     assert result.hand.method == Method.DEPTH_CENTROID
     assert result.hand.reason == 'arm_end'
     assert np.all(np.abs(result.hand.position - visible) <= 0.02)
+
+
+def test_in_front_of_a_sitting_chest_only_a_trackers_wrist_behind_the_arm_is_refused():
+    from types import SimpleNamespace
+    from kinhand_ros.core.types import JointEstimate
+    chain = ARMS[Side.LEFT]
+    positions = np.zeros((JOINT_COUNT, 3))
+    positions[chain.elbow] = [0.0, 0.0, 1.2]
+    states = np.full(JOINT_COUNT, TrackingState.TRACKED, dtype=np.uint8)
+    states[chain.wrist] = TrackingState.INFERRED
+    end = SimpleNamespace(tracked=True, in_front=True, wrist=np.array([0.0, 0.25, 1.0]))
+    depth_hand = SimpleNamespace(end=end, points=object(), wrist_hidden=False)
+    corrector = ArmCorrector(CorrectorConfig())
+    kept = JointEstimate(np.zeros(3), Method.TRACKER_FALLBACK, 'tracker_wrist_on_arm')
+    corrector._wrist_kept = lambda work, points: kept
+
+    def wrist(tracker_depth_m: float) -> str:
+        positions[chain.wrist] = [0.0, 0.25, tracker_depth_m]
+        work = SimpleNamespace(skeleton=BodySkeleton(1, positions.copy(), states), chain=chain,
+                               chest_front_m=1.3, wrist=positions[chain.wrist])
+        return corrector._arm_end_wrist(work, depth_hand).reason
+
+    assert wrist(1.01) == 'tracker_wrist_on_arm'      # on the forearm: kept where it fits
+    assert wrist(1.10) == 'wrist_on_arm'              # on the chest behind it

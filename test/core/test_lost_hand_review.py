@@ -7,8 +7,8 @@ from kinhand_ros.core.arm_work import ArmWork
 from kinhand_ros.core.joints import ARMS, Side
 from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 
-STEPS = ('hand_at_wrist', 'hand_toward_camera', 'end_over_search_behind',
-         'guess_over_misplaced_search', 'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist',
+STEPS = ('hand_at_wrist', 'hand_toward_camera', 'end_over_search_behind', 'pull_unshown',
+         'guess_over_arm_end', 'guess_over_misplaced_search', 'end_on_track', 'hand_at_bend', 'hand_beyond_search_wrist',
          'hand_slid_past', 'hanging_hand_at_bend', 'end_over_frozen_guess', 'within_reach')
 
 
@@ -58,3 +58,20 @@ def test_the_reach_step_gets_the_kinematic_hand_offset(monkeypatch):
     lost_hand_review.review_lost_hand(_result('search'), _work(), lambda *a: None,
                                       lambda: True, 0.5, None)
     assert offsets == [(0.5, 0.1)]
+
+
+def test_a_wrist_is_rechecked_only_where_the_end_replaced_the_searched_hand(monkeypatch):
+    calls = []
+    for name in STEPS:
+        monkeypatch.setattr(lost_hand_review, name, lambda *args: next(
+            arg for arg in args if isinstance(arg, ArmResult)))
+    monkeypatch.setattr(lost_hand_review, 'pull_unshown',
+                        lambda result, *args: calls.append(result.hand.reason) or result)
+    lost_hand_review.review_lost_hand(_result('search'), _work(), lambda *a: None,
+                                      lambda: True, 0.5, None)
+    assert calls == []
+    monkeypatch.setattr(lost_hand_review, 'end_over_search_behind',
+                        lambda *args: _result('arm_end_behind_search'))
+    lost_hand_review.review_lost_hand(_result('search'), _work(), lambda *a: None,
+                                      lambda: True, 0.5, None)
+    assert calls == ['arm_end_behind_search']

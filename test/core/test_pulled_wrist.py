@@ -269,3 +269,26 @@ def test_a_segment_running_past_the_arm_or_the_region_is_partly_off():
     cut = segment_off_share(small, INTRINSICS, ELBOW, TRUE_WRIST)
     assert 0.3 < cut < 1.0
     assert segment_off_share(region, INTRINSICS, ELBOW, np.array([0.0, 0.0, -1.0])) == 1.0
+
+
+def test_a_wrist_taken_back_for_a_replaced_hand_near_the_guess_is_the_trackers_again():
+    from kinhand_ros.core.pulled_wrist import pull_unshown
+    from kinhand_ros.core.types import ArmResult
+    guess = pulled(0.3)
+    hand_guess = guess + [-0.08, 0.0, 0.0]
+    skeleton = body(guess, hand_guess)
+    taken = JointEstimate(TRUE_WRIST.copy(), Method.KINEMATICS, UNPULLED)
+
+    def result(hand):
+        return ArmResult(Side.LEFT, taken, JointEstimate(hand, Method.DEPTH_CENTROID,
+                                                         'arm_end_behind_search'), 0, 50)
+    near = result(hand_guess + [0.0, 0.02, -0.01])
+    out = pull_unshown(near, skeleton, ARM, lambda: True)
+    np.testing.assert_array_equal(out.wrist.position, guess)
+    assert out.wrist.reason == 'tracker_wrist_on_arm' and out.hand is near.hand
+    assert pull_unshown(near, skeleton, ARM, lambda: False) is near       # off the arm
+    far = result(hand_guess + [0.0, 0.05, 0.0])
+    assert pull_unshown(far, skeleton, ARM, lambda: True) is far
+    kept = ArmResult(Side.LEFT, JointEstimate(guess, Method.TRACKER_FALLBACK, 'x'),
+                     near.hand, 0, 50)
+    assert pull_unshown(kept, skeleton, ARM, lambda: True) is kept
