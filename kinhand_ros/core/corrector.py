@@ -22,11 +22,12 @@ from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
-from kinhand_ros.core.body_region import body_roi, extract_body_region, usable_joints
+from kinhand_ros.core.body_region import BodyRegion, body_roi, extract_body_region, usable_joints
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Joint, Side
 from kinhand_ros.core.swing_table import SwingTable
-from kinhand_ros.core.types import ArmResult, BodyResult, BodySkeleton, Frame, FrameResult, Method
+from kinhand_ros.core.types import (ArmResult, BodyResult, BodySkeleton, Frame, FrameResult,
+                                    Intrinsics, Method)
 
 STATE_VERSION = 1
 # Joints farther than this from the camera (any axis) are tracking garbage, not a thigh.
@@ -298,15 +299,8 @@ class HandCorrector:
         for side, chain in ARMS.items():
             arms[side] = self._arm.process(body.arms[side], chain, skeleton, usable, axes,
                                            region, split, frame.intrinsics, stamp_s, thighs)
-        cut_at = {side: functools.partial(self._arm.cut_at, skeleton, chain, region,
-                                          frame.intrinsics) for side, chain in ARMS.items()}
-        arms = hand_assignment.assign(arms, skeleton, cut_at, thighs)
-        arms = other_forearm.off_other_forearm(arms, skeleton.positions, skeleton.states,
-                                               cut_at, thighs)
-        arms = paired_hand_direction.paired_hands(
-            arms, skeleton, cut_at, thighs, lambda side: paired_hand_direction.bent_direction(
-                body.arms[side].track, skeleton.positions[ARMS[side].elbow],
-                arms[side].wrist.position, stamp_s))
+        arms = self._assign_hands(arms, body, skeleton, region, frame.intrinsics, thighs,
+                                  stamp_s)
         for side, chain in ARMS.items():
             result = arms[side]
             for joint, estimate in ((chain.wrist, result.wrist), (chain.hand, result.hand)):
@@ -319,6 +313,20 @@ class HandCorrector:
         self._timings['arms'] += done - arms_started
         return BodyResult(skeleton.body_id, positions, skeleton.states.copy(), methods, arms)
 
+
+    def _assign_hands(self, arms: dict[Side, ArmResult], body: BodyState,
+                      skeleton: BodySkeleton, region: BodyRegion, intrinsics: Intrinsics,
+                      thighs: np.ndarray, stamp_s: float) -> dict[Side, ArmResult]:
+        """Both arms' results after the steps that look at the two hands together."""
+        cut_at = {side: functools.partial(self._arm.cut_at, skeleton, chain, region,
+                                          intrinsics) for side, chain in ARMS.items()}
+        arms = hand_assignment.assign(arms, skeleton, cut_at, thighs)
+        arms = other_forearm.off_other_forearm(arms, skeleton.positions, skeleton.states,
+                                               cut_at, thighs)
+        return paired_hand_direction.paired_hands(
+            arms, skeleton, cut_at, thighs, lambda side: paired_hand_direction.bent_direction(
+                body.arms[side].track, skeleton.positions[ARMS[side].elbow],
+                arms[side].wrist.position, stamp_s))
 
 def _frame_problem(frame: Frame) -> str:
     """Why a frame cannot be processed at all, or ''."""
