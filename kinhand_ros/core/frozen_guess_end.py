@@ -31,7 +31,7 @@ REASON = 'frozen_guess_arm_end'
 # toward the camera.
 AHEAD_M = 0.08
 # The wrist step's reasons for a wrist whose tracker's guess is frozen start so.
-_FROZEN_WRIST = 'frozen_guess'
+FROZEN_WRIST = 'frozen_guess'
 _TRACKED = int(TrackingState.TRACKED)
 
 
@@ -53,15 +53,29 @@ def end_over_frozen_guess(result: ArmResult, skeleton: BodySkeleton, chain: ArmC
         beside a frozen guess's wrist, and the end lies in front of the body at least
         ``AHEAD_M`` nearer the camera than the elbow.
     """
-    states = skeleton.states
-    if (trackless_end is None or states[chain.hand] == _TRACKED
-            or states[chain.elbow] != _TRACKED
-            or result.hand.method != Method.TRACKER_FALLBACK
-            or not result.wrist.reason.startswith(_FROZEN_WRIST)):
+    if (result.hand.method != Method.TRACKER_FALLBACK
+            or not lost_at_frozen_wrist(result, skeleton, chain, trackless_end)):
         return result
     end = trackless_end()
     if (end is None or not end.end.in_front
             or float(skeleton.positions[chain.elbow][2]) - float(end.cut.position[2]) < AHEAD_M):
         return result
-    return replace(result, hand=JointEstimate(end.cut.position, Method.DEPTH_CENTROID, REASON),
+    return with_end_hand(result, end, REASON)
+
+
+def lost_at_frozen_wrist(result: ArmResult, skeleton: BodySkeleton, chain: ArmChain,
+                         trackless_end: Optional[Callable[[], Optional[DepthHand]]]) -> bool:
+    """Whether the arm's hand is lost (not TRACKED) beside a TRACKED elbow and a wrist built
+    from a frozen guess, and the arm can be followed without the hand's track."""
+    states = skeleton.states
+    return (trackless_end is not None and states[chain.hand] != _TRACKED
+            and states[chain.elbow] == _TRACKED and result.wrist.reason.startswith(FROZEN_WRIST))
+
+
+def with_end_hand(result: ArmResult, end: DepthHand, reason: str,
+                  wrist: Optional[JointEstimate] = None) -> ArmResult:
+    """``result`` with its hand the cut at the followed arm's ``end`` (DEPTH_CENTROID,
+    ``reason``), and its wrist ``wrist`` where one is given."""
+    return replace(result, wrist=result.wrist if wrist is None else wrist,
+                   hand=JointEstimate(end.cut.position, Method.DEPTH_CENTROID, reason),
                    hand_pixel_count=end.cut.count)

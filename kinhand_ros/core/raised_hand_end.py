@@ -18,12 +18,12 @@ hands move (s1 and s2 left, as the forearm swings up), 16-43 cm off before, 7 of
 10.8 cm); no other sample changes; the matrix and the four sim scenes unchanged.
 """
 
-from dataclasses import replace
 from typing import Callable, Optional
 
 import numpy as np
 
 from kinhand_ros.core.arm_work import DepthHand
+from kinhand_ros.core.frozen_guess_end import lost_at_frozen_wrist, with_end_hand
 from kinhand_ros.core.joints import ArmChain, Side, TrackingState
 from kinhand_ros.core.kinematics import body_axes
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
@@ -39,8 +39,6 @@ DROP_M = 0.10
 OUTWARD_M = 0.05
 # ... and at least this far ahead of it (out of the chest).
 AHEAD_M = 0.05
-# The wrist step's reasons for a wrist whose tracker's guess is frozen start so.
-_FROZEN_WRIST = 'frozen_guess'
 # Hands already at a followed arm's end.
 _AT_END = ('arm_end', 'arm_end_in_front', 'frozen_guess_arm_end')
 _TRACKED = int(TrackingState.TRACKED)
@@ -81,18 +79,15 @@ def raised_end(result: ArmResult, skeleton: BodySkeleton, chain: ArmChain,
         raised beside the elbow above the hand so far (``raised_beside``).
     """
     states, positions = skeleton.states, skeleton.positions
-    if (trackless_end is None or states[chain.hand] == _TRACKED
-            or states[chain.elbow] != _TRACKED or result.hand.reason in _AT_END
-            or not result.wrist.reason.startswith(_FROZEN_WRIST)):
+    if (result.hand.reason in _AT_END
+            or not lost_at_frozen_wrist(result, skeleton, chain, trackless_end)):
         return result
     end = trackless_end()
     if end is None or not raised_beside(end.cut.position, positions[chain.elbow],
                                         result.hand.position, chain.side,
                                         body_axes(positions)):
         return result
-    wrist = result.wrist
+    wrist = None
     if states[chain.wrist] != _TRACKED:
         wrist = JointEstimate(end.end.wrist, Method.DEPTH_REFINED, WRIST_REASON)
-    return replace(result, wrist=wrist,
-                   hand=JointEstimate(end.cut.position, Method.DEPTH_CENTROID, REASON),
-                   hand_pixel_count=end.cut.count)
+    return with_end_hand(result, end, REASON, wrist)
