@@ -266,13 +266,15 @@ class ArmCorrector:
 
     def cut_at(self, skeleton: BodySkeleton, chain: ArmChain, region: BodyRegion,
                intrinsics: Intrinsics, exclude: np.ndarray, wrist: np.ndarray,
-               direction: Optional[np.ndarray] = None) -> Optional[HandCut]:
-        """The paper's hand cut beyond ``wrist`` along ``direction`` (None: the forearm)."""
+               direction: Optional[np.ndarray] = None,
+               behind_m: Optional[float] = None) -> Optional[HandCut]:
+        """The paper's hand cut beyond ``wrist`` along ``direction`` (None: the forearm),
+        keeping points up to ``behind_m`` behind the hand's depth (None: the even band)."""
         config, elbow = self._config, skeleton.positions[chain.elbow]
         return hand_at_tracked_wrist(
             points_around_arm(region, intrinsics, elbow, norm(wrist - elbow)), elbow, wrist,
             (_CUT_LENGTH_M, TRACKED_CUT_RADIUS_M, _CUT_DEPTH_BAND_M, config.wrist_cut_m,
-             exclude, config.min_hand_pixels), direction)
+             exclude, config.min_hand_pixels, behind_m), direction)
 
     def _end_depth_arm(self, work: ArmWork) -> ArmResult:
         """The hand (and a hidden wrist) at the end of the followed arm."""

@@ -21,7 +21,8 @@ other hand's line (``PAIR_LINE_M`` beyond the other wrist along its forearm, wit
 +4; the cut alone, without leaving out the line, +2 in desk_cross). The two cuts still lean
 2-4 cm toward each other; each is then cut once more without what lies on the other hand's
 side of a plane between them (``SPLIT_PLANE_M``; desk_cross +5, desk_chest +1, real depth
-unchanged).
+unchanged). The second cut keeps only a thin layer behind the hand's depth
+(``SPLIT_BEHIND_M``): the body the hands lie on is left out (desk_cross +5, real unchanged).
 """
 
 from dataclasses import replace
@@ -61,6 +62,12 @@ PAIR_HAND_M = 0.06
 # desk_chest 175 -> 176 from 0 to 4 cm. The plane is a ball's surface, its radius this large.
 SPLIT_PLANE_M = 0.03
 SPLIT_BALL_M = 0.5
+# Two hands lying together lie on the body (crossed on the chest, on the other arm): the
+# seed's depth beyond the wrist is often the body's under the hand (3-4 cm behind the hand's
+# surface), and the band's rear half takes the body. The second cut keeps points at most this
+# far behind the seed's depth (the band's front half stays). Matrix desk_cross INFERRED hands
+# of 210: even band (6 cm) 189, 3 cm 194, 2 cm 195 but a real clap hand (s1 right) lost.
+SPLIT_BEHIND_M = 0.03
 SPLIT_REASON = 'hands_split'
 
 _TRACKED = int(TrackingState.TRACKED)
@@ -199,7 +206,7 @@ def _halved(arms: dict[Side, ArmResult], side: Side, first: dict[Side, np.ndarra
     toward = gap / length
     centre = 0.5 * (first[side] + first[other]) + (SPLIT_PLANE_M + SPLIT_BALL_M) * toward
     cut = cut_at(with_capsule(exclude, Capsule(centre, centre, SPLIT_BALL_M)),
-                 arms[side].wrist.position)
+                 arms[side].wrist.position, behind_m=SPLIT_BEHIND_M)
     if cut is None:
         return arms[side]
     return replace(arms[side], hand=JointEstimate(cut.position, Method.DEPTH_CENTROID,

@@ -256,7 +256,8 @@ def near_guess(position: np.ndarray, guess: np.ndarray,
 
 def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.ndarray,
              length_m: float, radius_m: float, depth_band_m: float, cut_m: float,
-             exclude: np.ndarray, min_pixels: int) -> Optional[HandCut]:
+             exclude: np.ndarray, min_pixels: int,
+             behind_m: Optional[float] = None) -> Optional[HandCut]:
     """The paper's hand: the arm's points beyond the wrist along the hand, at its depth.
 
     Args:
@@ -270,6 +271,9 @@ def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.
         cut_m: the cut lies this far beyond the wrist (the forearm's rounded end).
         exclude: ``capsule_table`` of the body parts whose points are never hand.
         min_pixels: fewer hand points than this give None.
+        behind_m: points at most this far behind the hand's depth are kept (None:
+            ``depth_band_m``, the band then even; a hand lying on the body has the body
+            right behind it).
 
     Returns:
         The hand, or None when too few points are left.
@@ -281,7 +285,8 @@ def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.
         return None
     result = _cut_kernel(arm.points, vectors[0], vectors[1], vectors[2],
                          np.array([length_m, radius_m, depth_band_m, cut_m, _SEED_RADIUS_M,
-                                   float(_MIN_SEED_PIXELS)]), exclude)
+                                   float(_MIN_SEED_PIXELS),
+                                   depth_band_m if behind_m is None else behind_m]), exclude)
     count, position, extent = result
     if count < min_pixels:
         return None
@@ -293,7 +298,7 @@ def _cut_kernel(points: np.ndarray, wrist: np.ndarray, direction: np.ndarray,
                 seed: np.ndarray, settings: np.ndarray, exclude: np.ndarray):
     """``cut_hand`` compiled: (count, mean position, extent along the hand)."""
     length, radius, band, cut = settings[0], settings[1], settings[2], settings[3]
-    seed_radius, min_seed = settings[4], settings[5]
+    seed_radius, min_seed, behind = settings[4], settings[5], settings[6]
     n = points.shape[0]
     # The points beyond the wrist (in their order) and how far along the hand each lies.
     beyond = np.empty(n, np.int64)
@@ -326,7 +331,7 @@ def _cut_kernel(points: np.ndarray, wrist: np.ndarray, direction: np.ndarray,
     kept_along = np.empty(found)
     for position in range(found):
         index = beyond[position]
-        if abs(points[index, 2] - hand_depth) <= band:
+        if -band <= points[index, 2] - hand_depth <= behind:
             total_x += points[index, 0]
             total_y += points[index, 1]
             total_z += points[index, 2]

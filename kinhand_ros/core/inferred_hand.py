@@ -221,7 +221,7 @@ def hand_at_tracked_wrist(points: ArmPoints, elbow: np.ndarray, wrist: np.ndarra
         elbow: (3,) the elbow.
         wrist: (3,) the TRACKED wrist.
         settings: ``cut_hand``'s length, radius, depth band, cut, exclusion and minimum
-            pixel count, in that order.
+            pixel count, in that order (and optionally its ``behind_m``).
         direction: (3,) the unit direction to cut along instead of the forearm, or None.
 
     Returns:

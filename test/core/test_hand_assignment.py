@@ -4,7 +4,8 @@ import numpy as np
 
 from kinhand_ros.core.capsules import Capsule, capsule_table, in_capsules
 from kinhand_ros.core.hand_assignment import (OWNER_HAND_RADIUS_M, PAIR_LINE_RADIUS_M,
-                                              SPLIT_PLANE_M, SPLIT_REASON, TAKEN_REASON,
+                                              SPLIT_BEHIND_M, SPLIT_PLANE_M, SPLIT_REASON,
+                                              TAKEN_REASON,
                                               assign, reassigned, shared_pair, split_pair,
                                               taken_hand, without_hand)
 from kinhand_ros.core.hand_cut import HandCut
@@ -137,7 +138,7 @@ def test_split_pair_cuts_each_hand_at_its_own_wrist_without_the_other_line():
     calls = {}
 
     def cutter(side):
-        def cut_at(exclude, wrist):
+        def cut_at(exclude, wrist, behind_m=None):
             calls.setdefault(side, []).append((exclude, wrist))
             return HandCut(OWN_HAND[side], 60, 0.1)
         return cut_at
@@ -161,10 +162,13 @@ def test_split_pair_cuts_both_again_without_the_other_hands_side():
     calls = {}
 
     def cutter(side):
-        def cut_at(exclude, wrist):
+        def cut_at(exclude, wrist, behind_m=None):
             calls.setdefault(side, []).append(exclude)
+            behinds.setdefault(side, []).append(behind_m)
             return HandCut(OWN_HAND[side], 60, 0.1)
         return cut_at
+
+    behinds = {}
 
     split_pair(_crossed(), _positions(), {side: cutter(side) for side in Side},
                np.zeros((0, 8)))
@@ -179,6 +183,8 @@ def test_split_pair_cuts_both_again_without_the_other_hands_side():
                            second)
         assert not in_capsules(*(middle + (SPLIT_PLANE_M - 0.01) * toward[side]), second)
         assert not in_capsules(*OWN_HAND[side], second)
+        # The first cut keeps the even band; the second only a thin layer behind the hand.
+        assert behinds[side] == [None, SPLIT_BEHIND_M]
 
 
 def test_split_pair_with_one_cut_only_cuts_no_second_time():

@@ -58,6 +58,24 @@ def test_cut_is_the_hand_blob_not_the_torso_behind_it():
     assert wide.position[2] > HAND_DEPTH_M + 0.05
 
 
+def test_a_thin_rear_band_leaves_out_the_body_right_behind_the_hand():
+    # A hand lying on the body: the body 4 cm behind it, within the even 6 cm band.
+    body_depth = HAND_DEPTH_M + 0.04
+    arm = _points_of(render((plane(body_depth), bar(ELBOW, WRIST, 0.03),
+                             disc(HAND_CENTRE, HAND_RADIUS_M))))
+    even = cut_hand(arm, WRIST, FOREARM_DIRECTION, HAND_CENTRE, LENGTH_M, RADIUS_M, BAND_M,
+                    CUT_M, NO_CAPSULES, 20)
+    assert even.position[2] > HAND_DEPTH_M + 0.02
+    thin = cut_hand(arm, WRIST, FOREARM_DIRECTION, HAND_CENTRE, LENGTH_M, RADIUS_M, BAND_M,
+                    CUT_M, NO_CAPSULES, 20, behind_m=0.03)
+    np.testing.assert_allclose(thin.position, HAND_CENTRE, atol=0.003)
+    # The front half of the band stays: a rear band as wide as the band is the even cut.
+    same = cut_hand(arm, WRIST, FOREARM_DIRECTION, HAND_CENTRE, LENGTH_M, RADIUS_M, BAND_M,
+                    CUT_M, NO_CAPSULES, 20, behind_m=BAND_M)
+    np.testing.assert_allclose(same.position, even.position)
+    assert same.count == even.count
+
+
 def test_the_seed_gives_the_depth_of_what_is_cut():
     arm = _points_of(_straight_scene())
     behind = np.array([HAND_CENTRE[0] + 0.07, HAND_CENTRE[1], TORSO_DEPTH_M])
