@@ -23,6 +23,9 @@ other hand's line (``PAIR_LINE_M`` beyond the other wrist along its forearm, wit
 side of a plane between them (``SPLIT_PLANE_M``; desk_cross +5, desk_chest +1, real depth
 unchanged). The second cut keeps only a thin layer behind the hand's depth
 (``SPLIT_BEHIND_M``): the body the hands lie on is left out (desk_cross +5, real unchanged).
+Two searches that crossed over, each 15 cm or more beyond its own wrist and nearer the other
+wrist (desk_cross: forearms toward the camera, the searches 8 cm apart), are split alike
+(desk_cross +2; without the 15 cm, a real clap hand of s1 is lost).
 """
 
 from dataclasses import replace
@@ -140,7 +143,7 @@ def near(a: np.ndarray, b: np.ndarray, limit_m: float) -> bool:
 
 def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
     """Whether both hands are not TRACKED, were found in the depth and lie within
-    ``PAIR_HAND_M`` of each other.
+    ``PAIR_HAND_M`` of each other, or the two searches crossed over (``swapped``).
 
     Args:
         arms: both arms' results.
@@ -150,7 +153,25 @@ def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
                              or int(states[ARMS[side].hand]) == _TRACKED
                              for side, arm in arms.items()):
         return False
-    return near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position, PAIR_HAND_M)
+    left, right = arms[Side.LEFT], arms[Side.RIGHT]
+    return (near(left.hand.position, right.hand.position, PAIR_HAND_M)
+            or swapped(left.hand.position, right.hand.position, left.wrist.position,
+                       right.wrist.position))
+
+
+def swapped(left_hand: np.ndarray, right_hand: np.ndarray, left_wrist: np.ndarray,
+            right_wrist: np.ndarray) -> bool:
+    """Whether each hand lies ``LOSER_FROM_WRIST_M`` or more from its own wrist and nearer
+    the other arm's wrist (the two searches crossed over, each on the other's hand); False
+    where any point is not finite."""
+    points = [np.asarray(p, np.float64) for p in (left_hand, right_hand, left_wrist,
+                                                    right_wrist)]
+    if not all(all_finite(p) for p in points):
+        return False
+    lh, rh, lw, rw = points
+    own = (float(np.linalg.norm(lh - lw)), float(np.linalg.norm(rh - rw)))
+    return bool(min(own) >= LOSER_FROM_WRIST_M and np.linalg.norm(lh - rw) < own[0]
+                and np.linalg.norm(rh - lw) < own[1])
 
 
 def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,

@@ -3,11 +3,11 @@
 import numpy as np
 
 from kinhand_ros.core.capsules import Capsule, capsule_table, in_capsules
-from kinhand_ros.core.hand_assignment import (OWNER_HAND_RADIUS_M, PAIR_LINE_RADIUS_M,
-                                              SPLIT_BEHIND_M, SPLIT_PLANE_M, SPLIT_REASON,
-                                              TAKEN_REASON,
-                                              assign, reassigned, shared_pair, split_pair,
-                                              taken_hand, without_hand)
+from kinhand_ros.core.hand_assignment import (LOSER_FROM_WRIST_M, OWNER_HAND_RADIUS_M,
+                                              PAIR_LINE_RADIUS_M, SPLIT_BEHIND_M, SPLIT_PLANE_M,
+                                              SPLIT_REASON, TAKEN_REASON, assign, reassigned,
+                                              shared_pair, split_pair, swapped, taken_hand,
+                                              without_hand)
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
@@ -132,6 +132,27 @@ def test_shared_pair_needs_two_lost_found_hands_together():
         pair[Side.LEFT] = _arm(Side.LEFT, CROSS_WRIST[Side.LEFT],
                                pair[Side.RIGHT].hand.position + [gap, 0, 0])
         assert shared_pair(pair, both_lost) == shared
+
+
+def test_two_searches_crossed_over_far_from_their_wrists_are_one_pair():
+    # Folded arms, forearms toward the camera (matrix desk_cross): the wrists 14 cm apart, each
+    # search 19 cm beyond its own wrist and 15-16 cm from the other's, 8 cm from each other.
+    wrists = {Side.LEFT: np.array([0.07, 0.16, 1.04]), Side.RIGHT: np.array([-0.08, 0.18, 1.03])}
+    hands = {Side.LEFT: np.array([-0.04, 0.21, 0.89]), Side.RIGHT: np.array([0.04, 0.21, 0.89])}
+    assert swapped(hands[Side.LEFT], hands[Side.RIGHT], wrists[Side.LEFT], wrists[Side.RIGHT])
+    arms = {side: _arm(side, wrists[side], hands[side]) for side in Side}
+    assert shared_pair(arms, _states(right=TrackingState.INFERRED))
+    assert not shared_pair(arms, _states())                 # the right hand TRACKED
+    # Each on its own side: not crossed over.
+    assert not swapped(hands[Side.RIGHT], hands[Side.LEFT], wrists[Side.LEFT],
+                       wrists[Side.RIGHT])
+    # Crossed over but near their own wrists (a clap): not taken for crossed searches.
+    mid = 0.5 * (wrists[Side.LEFT] + wrists[Side.RIGHT])
+    near_left, near_right = mid + [-0.02, 0, -0.05], mid + [0.02, 0, -0.05]
+    assert np.linalg.norm(near_left - wrists[Side.LEFT]) < LOSER_FROM_WRIST_M
+    assert not swapped(near_left, near_right, wrists[Side.LEFT], wrists[Side.RIGHT])
+    assert not swapped(np.full(3, np.nan), hands[Side.RIGHT], wrists[Side.LEFT],
+                       wrists[Side.RIGHT])
 
 
 def test_split_pair_cuts_each_hand_at_its_own_wrist_without_the_other_line():
