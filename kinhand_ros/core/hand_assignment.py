@@ -21,7 +21,11 @@ other hand's line (``PAIR_LINE_M`` beyond the other wrist along its forearm, wit
 +4; the cut alone, without leaving out the line, +2 in desk_cross). The two cuts still lean
 2-4 cm toward each other; each is then cut once more without what lies on the other hand's
 side of a plane between them (``SPLIT_PLANE_M``; desk_cross +5, desk_chest +1, real depth
-unchanged).
+unchanged). The second cut keeps only a thin layer behind the hand's depth
+(``SPLIT_BEHIND_M``): the body the hands lie on is left out (desk_cross +5, real unchanged).
+Two searches that crossed over, each 15 cm or more beyond its own wrist and nearer the other
+wrist (desk_cross: forearms toward the camera, the searches 8 cm apart), are split alike
+(desk_cross +2; without the 15 cm, a real clap hand of s1 is lost).
 """
 
 from dataclasses import replace
@@ -61,6 +65,12 @@ PAIR_HAND_M = 0.06
 # desk_chest 175 -> 176 from 0 to 4 cm. The plane is a ball's surface, its radius this large.
 SPLIT_PLANE_M = 0.03
 SPLIT_BALL_M = 0.5
+# Two hands lying together lie on the body (crossed on the chest, on the other arm): the
+# seed's depth beyond the wrist is often the body's under the hand (3-4 cm behind the hand's
+# surface), and the band's rear half takes the body. The second cut keeps points at most this
+# far behind the seed's depth (the band's front half stays). Matrix desk_cross INFERRED hands
+# of 210: even band (6 cm) 189, 3 cm 194, 2 cm 195 but a real clap hand (s1 right) lost.
+SPLIT_BEHIND_M = 0.03
 SPLIT_REASON = 'hands_split'
 
 _TRACKED = int(TrackingState.TRACKED)
@@ -133,7 +143,7 @@ def near(a: np.ndarray, b: np.ndarray, limit_m: float) -> bool:
 
 def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
     """Whether both hands are not TRACKED, were found in the depth and lie within
-    ``PAIR_HAND_M`` of each other.
+    ``PAIR_HAND_M`` of each other, or the two searches crossed over (``swapped``).
 
     Args:
         arms: both arms' results.
@@ -143,7 +153,25 @@ def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
                              or int(states[ARMS[side].hand]) == _TRACKED
                              for side, arm in arms.items()):
         return False
-    return near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position, PAIR_HAND_M)
+    left, right = arms[Side.LEFT], arms[Side.RIGHT]
+    return (near(left.hand.position, right.hand.position, PAIR_HAND_M)
+            or swapped(left.hand.position, right.hand.position, left.wrist.position,
+                       right.wrist.position))
+
+
+def swapped(left_hand: np.ndarray, right_hand: np.ndarray, left_wrist: np.ndarray,
+            right_wrist: np.ndarray) -> bool:
+    """Whether each hand lies ``LOSER_FROM_WRIST_M`` or more from its own wrist and nearer
+    the other arm's wrist (the two searches crossed over, each on the other's hand); False
+    where any point is not finite."""
+    points = [np.asarray(p, np.float64) for p in (left_hand, right_hand, left_wrist,
+                                                    right_wrist)]
+    if not all(all_finite(p) for p in points):
+        return False
+    lh, rh, lw, rw = points
+    own = (float(np.linalg.norm(lh - lw)), float(np.linalg.norm(rh - rw)))
+    return bool(min(own) >= LOSER_FROM_WRIST_M and np.linalg.norm(lh - rw) < own[0]
+                and np.linalg.norm(rh - lw) < own[1])
 
 
 def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,
@@ -199,7 +227,7 @@ def _halved(arms: dict[Side, ArmResult], side: Side, first: dict[Side, np.ndarra
     toward = gap / length
     centre = 0.5 * (first[side] + first[other]) + (SPLIT_PLANE_M + SPLIT_BALL_M) * toward
     cut = cut_at(with_capsule(exclude, Capsule(centre, centre, SPLIT_BALL_M)),
-                 arms[side].wrist.position)
+                 arms[side].wrist.position, behind_m=SPLIT_BEHIND_M)
     if cut is None:
         return arms[side]
     return replace(arms[side], hand=JointEstimate(cut.position, Method.DEPTH_CENTROID,
