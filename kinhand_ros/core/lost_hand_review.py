@@ -17,6 +17,7 @@ matters: a later step sees what the earlier ones made.
 10. ``end_over_frozen_guess``: a frozen guess's hand replaced by the arm's end reaching forward.
 11. ``raised_end``: a hand left below a frozen guess replaced by the arm's end raised to the elbow.
 12. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
+13. ``hand_ahead_of_elbow``: such a hand put back at the wrist, found ahead of the elbow.
 """
 
 from typing import Callable, Optional
@@ -27,6 +28,7 @@ from kinhand_ros.core.arm_reach import within_reach
 from kinhand_ros.core.arm_state import norm
 from kinhand_ros.core.arm_work import ArmWork
 from kinhand_ros.core.frozen_guess_end import end_over_frozen_guess
+from kinhand_ros.core.hand_ahead_of_elbow import hand_ahead_of_elbow
 from kinhand_ros.core.hand_bend import hand_at_bend
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_toward_camera import hand_toward_camera
@@ -76,5 +78,6 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
                                   work.stamp_s, cut_along)
     result = end_over_frozen_guess(result, skeleton, chain, work.trackless_end)
     result = raised_end(result, skeleton, chain, work.trackless_end)
-    return within_reach(result, skeleton, chain, usable, reach_m,
-                        norm(work.kinematic_hand - work.wrist), predicted)
+    result = within_reach(result, skeleton, chain, usable, reach_m,
+                          norm(work.kinematic_hand - work.wrist), predicted)
+    return hand_ahead_of_elbow(result, skeleton, chain, cut_along)
