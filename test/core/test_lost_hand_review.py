@@ -10,7 +10,7 @@ from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 STEPS = ('hand_at_wrist', 'hand_toward_camera', 'end_over_search_behind', 'pull_unshown',
          'guess_over_arm_end', 'guess_over_misplaced_search', 'end_on_track', 'hand_at_bend',
          'hand_beyond_search_wrist', 'hand_slid_past', 'hanging_hand_at_bend',
-         'end_over_frozen_guess', 'raised_end', 'within_reach')
+         'end_over_frozen_guess', 'raised_end', 'within_reach', 'hand_ahead_of_elbow')
 
 
 def _result(reason: str) -> ArmResult:
@@ -42,7 +42,7 @@ def test_each_step_sees_the_one_before_it_and_the_last_one_decides(monkeypatch):
                                             lambda: True, 0.5, None)
     assert [name for name, _ in seen] == list(STEPS)
     assert [given for _, given in seen] == ['search', *STEPS[:-1]]
-    assert out.hand.reason == 'within_reach'
+    assert out.hand.reason == 'hand_ahead_of_elbow'
 
 
 def test_the_reach_step_gets_the_kinematic_hand_offset(monkeypatch):
@@ -52,7 +52,7 @@ def test_the_reach_step_gets_the_kinematic_hand_offset(monkeypatch):
         offsets.append((reach_m, hand_offset_m))
         return result
 
-    for name in STEPS[:-1]:
+    for name in STEPS:
         monkeypatch.setattr(lost_hand_review, name, lambda *args: next(
             arg for arg in args if isinstance(arg, ArmResult)))
     monkeypatch.setattr(lost_hand_review, 'within_reach', reach)
