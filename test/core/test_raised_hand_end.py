@@ -10,6 +10,7 @@ from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.raised_hand_end import (AHEAD_M, BELOW_ELBOW_M, DROP_M, OUTWARD_M, REASON,
                                               WRIST_REASON, raised_end)
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
+from test_frozen_guess_end import Follow
 
 CHAIN = ARMS[Side.LEFT]
 ELBOW = np.array([0.2, 0.1, 2.8])             # optical frame: y points down
@@ -42,17 +43,6 @@ def end(below_elbow_m: float, outward_m: float = 0.2, ahead_m: float = 0.15) -> 
     hand = ELBOW + np.array([outward_m, below_elbow_m, -ahead_m])
     arm_end = ArmEnd(hand, hand - [0.07, 0.0, 0.0], np.array([1.0, 0.0, 0.0]), 40, False)
     return DepthHand(HandCut(hand, 40, 0.06), arm_end, None, False)
-
-
-class Follow:
-    """A stand-in for the trackless follow: counts its calls, answers ``answer``."""
-
-    def __init__(self, answer):
-        self.answer, self.calls = answer, 0
-
-    def __call__(self):
-        self.calls += 1
-        return self.answer
 
 
 def test_a_hand_left_below_a_frozen_guess_gives_way_to_a_raised_arm_end():
