@@ -23,7 +23,7 @@ import numpy as np
 
 from kinhand_ros.core.hand_centroid import HandSegment
 from kinhand_ros.core.types import Intrinsics
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, norm
 
 # inferred_hand.guess_on_hand's bounds: the hand's surface lies at most this far in front of
 # the guess and not behind it by more than the depth noise.
@@ -89,13 +89,14 @@ def guess_on_narrow_hand(segment: HandSegment, intrinsics: Intrinsics, guess: np
     """
     if not (all_finite(guess) and all_finite(wrist)) or guess[2] <= 0:
         return False
-    if float(np.linalg.norm(guess - wrist)) > _HAND_REACH_M:
+    if norm(guess - wrist) > _HAND_REACH_M:
+        return False
+    hand_depth = float(segment.position[2])
+    # The depth test first: it is the cheaper, and either failing gives False.
+    if not hand_depth - _SURFACE_BEHIND_M <= float(guess[2]) <= hand_depth + _SURFACE_IN_FRONT_M:
         return False
     width = hand_width_m(segment, intrinsics, elbow, wrist)
-    hand_depth = float(segment.position[2])
     if not width < _WINDOW_SIDE_PX * hand_depth / intrinsics.fx:
-        return False
-    if not hand_depth - _SURFACE_BEHIND_M <= float(guess[2]) <= hand_depth + _SURFACE_IN_FRONT_M:
         return False
     # The segment's crop offset is what its centroid adds to the mean of its pixels.
     count = segment.count

@@ -120,8 +120,8 @@ def end_on_track(result: ArmResult, hand_tracked: bool, track: HandTrack, stamp_
     predicted = track.predict(stamp_s) if fresh else None
     taken = track_over_search_in_thigh(result, hand_tracked, predicted, capsules,
                                        track.position)
-    if (taken is result and shanks is not None and predicted is not None
-            and result.hand.method == Method.DEPTH_CENTROID):
+    if (taken is result and shanks is not None and predicted is not None and not hand_tracked
+            and result.hand.method == Method.DEPTH_CENTROID and all_finite(predicted)):
         taken = track_over_search_in_thigh(result, hand_tracked, predicted, shanks(),
                                            track.position, SHANK_REASON)
     if taken.hand.reason in (REASON, SHANK_REASON):

@@ -16,6 +16,7 @@ from numba.core import cgutils
 from numba.core.extending import intrinsic
 
 _EPS = 1e-9
+_isfinite = math.isfinite      # a global, not an attribute looked up per call
 
 
 def all_finite(values: np.ndarray) -> bool:
@@ -23,7 +24,7 @@ def all_finite(values: np.ndarray) -> bool:
     a reduction (which cost more than the per-arm arithmetic around them)."""
     if values.shape == (3,):
         x, y, z = values.tolist()
-        return math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+        return _isfinite(x) and _isfinite(y) and _isfinite(z)
     return bool(np.isfinite(values).all())
 
 
