@@ -59,8 +59,8 @@ def hand_width_m(segment: HandSegment, intrinsics: Intrinsics, elbow: np.ndarray
     if segment.count == 0 or not (all_finite(segment.position) and all_finite(elbow)
                                   and all_finite(wrist)) or elbow[2] <= 0 or wrist[2] <= 0:
         return math.nan
-    elbow_u, elbow_v = intrinsics.pixel_of(*(float(value) for value in elbow))
-    wrist_u, wrist_v = intrinsics.pixel_of(*(float(value) for value in wrist))
+    elbow_u, elbow_v = intrinsics.pixel_of(*elbow.tolist())
+    wrist_u, wrist_v = intrinsics.pixel_of(*wrist.tolist())
     length = math.hypot(wrist_u - elbow_u, wrist_v - elbow_v)
     if length < _MIN_IMAGE_LENGTH_PX:
         return math.nan
