@@ -80,7 +80,12 @@ class HandTrack:
         elapsed = stamp_s - self.stamp_s
         if not (0.0 <= elapsed <= MAX_TRACK_AGE_S):
             return None
-        return self.position + _PREDICTION_DAMPING * elapsed * self.velocity
+        # position + (damping * elapsed) * velocity, in Python floats (the same double
+        # operations per element as numpy's, without two ufunc calls).
+        scale = _PREDICTION_DAMPING * elapsed
+        x, y, z = self.position.tolist()
+        velocity_x, velocity_y, velocity_z = self.velocity.tolist()
+        return np.array((x + scale * velocity_x, y + scale * velocity_y, z + scale * velocity_z))
 
     def gate(self, stamp_s: float) -> float:
         """How far from the prediction the hand can be at ``stamp_s``, metres."""
