@@ -62,6 +62,13 @@ class ArmPoints:
         """The number of points."""
         return int(self.points.shape[0])
 
+    def kept(self, keep: np.ndarray) -> 'ArmPoints':
+        """The points where ``keep`` (n,) is True, in order (``self`` where every one is)."""
+        if keep.all():
+            return self
+        return ArmPoints(self.points[keep], self.rows[keep], self.cols[keep],
+                         self.metres_per_pixel)
+
 
 @dataclass(frozen=True)
 class HandCut:

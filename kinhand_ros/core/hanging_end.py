@@ -80,10 +80,7 @@ def beside_body(arm: ArmPoints, elbow: np.ndarray, centre: np.ndarray,
     lateral = axes[0]
     sign = 1.0 if float((elbow - centre) @ lateral) >= 0.0 else -1.0
     limit = float(_outward(elbow, centre, lateral, sign)) - KEEP_M
-    keep = _outward(arm.points, centre, lateral, sign) >= limit
-    if keep.all():
-        return arm
-    return ArmPoints(arm.points[keep], arm.rows[keep], arm.cols[keep], arm.metres_per_pixel)
+    return arm.kept(_outward(arm.points, centre, lateral, sign) >= limit)
 
 
 def follow_beside_hip(end: Optional[ArmEnd], arm: ArmPoints, shoulder: np.ndarray,

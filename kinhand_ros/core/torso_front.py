@@ -130,10 +130,7 @@ def off_thighs(arm: ArmPoints, thighs: np.ndarray) -> ArmPoints:
     """
     if arm.count == 0 or thighs.shape[0] == 0:
         return arm
-    keep = ~inside_table(arm.points, thighs)
-    if keep.all():
-        return arm
-    return ArmPoints(arm.points[keep], arm.rows[keep], arm.cols[keep], arm.metres_per_pixel)
+    return arm.kept(~inside_table(arm.points, thighs))
 
 
 def follow_off_thighs(arm: ArmPoints, geometry: ArmGeometry, forearm: Optional[np.ndarray],

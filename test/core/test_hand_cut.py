@@ -8,8 +8,8 @@ from flat_scene import KINECT, bar, box, disc, pixel_area_m2, plane, render, sha
 
 from kinhand_ros.core.capsules import Capsule, capsule_table
 from kinhand_ros.core.body_region import BodyRegion, Roi
-from kinhand_ros.core.hand_cut import (LOST_HAND_REACH_M, arm_points, cut_hand, near_guess,
-                                       points_around_arm)
+from kinhand_ros.core.hand_cut import (LOST_HAND_REACH_M, ArmPoints, arm_points, cut_hand,
+                                       near_guess, points_around_arm)
 
 HAND_DEPTH_M = 1.8
 TORSO_DEPTH_M = 2.0
@@ -228,3 +228,15 @@ def test_a_hand_found_only_at_the_arm_end_must_lie_near_the_trackers_guess():
     assert near_guess(guess + (LOST_HAND_REACH_M - 1e-6) * offset, guess)
     assert not near_guess(guess + (LOST_HAND_REACH_M + 1e-6) * offset, guess)
     assert not near_guess(guess, np.full(3, np.nan))
+
+
+def test_arm_points_kept_are_the_kept_points_in_order_and_all_kept_is_the_same_object():
+    arm = ArmPoints(np.arange(12, dtype=np.float64).reshape(4, 3), np.array([5, 6, 7, 8]),
+                    np.array([1, 2, 3, 4]), 0.002)
+    kept = arm.kept(np.array([True, False, True, False]))
+    np.testing.assert_array_equal(kept.points, arm.points[[0, 2]])
+    np.testing.assert_array_equal(kept.rows, [5, 7])
+    np.testing.assert_array_equal(kept.cols, [1, 3])
+    assert kept.metres_per_pixel == 0.002 and kept.count == 2
+    assert arm.kept(np.ones(4, dtype=bool)) is arm
+    assert arm.kept(np.zeros(4, dtype=bool)).count == 0
