@@ -29,7 +29,7 @@ from kinhand_ros.core.inferred_hand import guess_on_hand
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.misplaced_search import BEHIND_REASON
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, Method
-from kinhand_ros.core.vector3 import all_finite, largest_difference
+from kinhand_ros.core.vector3 import all_finite, largest_difference, segment_gap
 
 # The reasons of a hand cut at the followed arm's end.
 ARM_END_REASONS = frozenset(('arm_end', 'arm_end_in_front', BEHIND_REASON))
@@ -97,8 +97,6 @@ def thigh_gap(point: np.ndarray, thighs: np.ndarray) -> float:
     """
     gap = math.inf
     for row in np.asarray(thighs, np.float64):
-        start, segment, length_sq = row[0:3], row[3:6], float(row[6])
-        along = 0.0 if length_sq <= 0.0 else float((point - start) @ segment) / length_sq
-        nearest = start + min(max(along, 0.0), 1.0) * segment
-        gap = min(gap, float(np.linalg.norm(point - nearest)) - math.sqrt(float(row[7])))
+        distance = segment_gap(point, row[0:3], row[3:6], float(row[6]))[0]
+        gap = min(gap, distance - math.sqrt(float(row[7])))
     return gap

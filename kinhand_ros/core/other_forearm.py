@@ -24,7 +24,7 @@ from kinhand_ros.core.capsules import Capsule, with_capsule
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, JointEstimate, Method
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, segment_gap
 
 # A hand nearer the other arm's forearm than this lies on it ...
 ON_FOREARM_M = 0.04
@@ -56,9 +56,7 @@ def forearm_gap(point: np.ndarray, elbow: np.ndarray, wrist: np.ndarray
     length2 = float(axis @ axis)
     if not (all_finite(point) and all_finite(axis)) or length2 < 1e-12:
         return float('inf'), 0.0
-    along = float((point - elbow) @ axis) / length2
-    gap = point - elbow - min(1.0, max(0.0, along)) * axis
-    return float(np.sqrt(gap @ gap)), along
+    return segment_gap(point, elbow, axis, length2)
 
 
 def on_other_forearm(arms: dict[Side, ArmResult], positions: np.ndarray,

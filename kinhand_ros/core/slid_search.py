@@ -57,7 +57,7 @@ from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S
 from kinhand_ros.core.joints import ArmChain, Joint, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
-from kinhand_ros.core.vector3 import all_finite, norm
+from kinhand_ros.core.vector3 import all_finite, norm, segment_gap
 
 # A search hand this much farther beyond the wrist than the paper's cut slid past the hand...
 MIN_SLID_M = 0.02
@@ -113,8 +113,7 @@ def beside_thigh(hand: np.ndarray, hip: np.ndarray, knee: np.ndarray) -> bool:
     length2 = float(thigh @ thigh)
     if not np.isfinite(length2) or length2 < _MIN_LENGTH_M ** 2:
         return False
-    share = min(max(float((hand - hip) @ thigh) / length2, 0.0), 1.0)
-    return norm(hand - (hip + share * thigh)) <= MAX_THIGH_M
+    return segment_gap(hand, hip, thigh, length2)[0] <= MAX_THIGH_M
 
 
 def hangs_along_body(elbow: np.ndarray, wrist: np.ndarray, shoulders: np.ndarray,

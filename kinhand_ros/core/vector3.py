@@ -7,6 +7,7 @@ results bit for bit.
 """
 
 import math
+from typing import Optional
 
 import numba
 import numpy as np
@@ -45,6 +46,18 @@ def largest_difference(first: np.ndarray, second: np.ndarray) -> float:
             return math.nan
         return max(dx, dy, dz)
     return float(np.abs(first - second).max())
+
+
+def segment_gap(point: np.ndarray, start: np.ndarray, segment: np.ndarray,
+                length_sq: Optional[float] = None) -> tuple[float, float]:
+    """How far ``point`` lies from the segment running ``segment`` from ``start`` (3-vectors),
+    and where its foot lies along it, unclamped: 0 at ``start``, 1 at its end (0 for a segment
+    of no length, whose distance is from ``start``). ``length_sq``: the segment's squared
+    length where it is already known (a capsule table's row), else ``segment @ segment``."""
+    if length_sq is None:
+        length_sq = float(segment @ segment)
+    along = 0.0 if length_sq <= 0.0 else float((point - start) @ segment) / length_sq
+    return norm(point - (start + min(max(along, 0.0), 1.0) * segment)), along
 
 
 def blend(first: np.ndarray, second: np.ndarray, weight: float) -> np.ndarray:

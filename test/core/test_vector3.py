@@ -3,6 +3,7 @@
 from fractions import Fraction
 
 import numpy as np
+import pytest
 
 from kinhand_ros.core import kinematics, vector3
 
