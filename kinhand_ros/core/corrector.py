@@ -22,7 +22,8 @@ from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body
 from kinhand_ros.core.arm_correction import ArmCorrector
 from kinhand_ros.core.arm_state import ArmState, tracker_estimate
 from kinhand_ros.core.arm_segmentation import split_arm_depth
-from kinhand_ros.core.body_region import BodyRegion, body_roi, extract_body_region, usable_joints
+from kinhand_ros.core.body_region import (MAX_JOINT_M, BodyRegion, body_roi, extract_body_region,
+                                          usable_joints)
 from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Joint, Side
 from kinhand_ros.core.swing_table import SwingTable
@@ -30,8 +31,6 @@ from kinhand_ros.core.types import (ArmResult, BodyResult, BodySkeleton, Frame, 
                                     Intrinsics, Method)
 
 STATE_VERSION = 1
-# Joints farther than this from the camera (any axis) are tracking garbage, not a thigh.
-_PLAUSIBLE_RANGE_M = 50.0
 # The thighs (hip to knee), as capsules: a hand hanging beside one is not the thigh.
 _THIGHS = np.array([[Joint.HIP_LEFT, Joint.KNEE_LEFT], [Joint.HIP_RIGHT, Joint.KNEE_RIGHT]],
                    dtype=np.int64)
@@ -292,7 +291,7 @@ class HandCorrector:
         arms_started = time.perf_counter()
         axes = kinematics.body_axes(skeleton.positions)
         thighs = capsules.joint_capsule_table(skeleton.positions, usable, _THIGHS,
-                                              config.thigh_radius_m, _PLAUSIBLE_RANGE_M)
+                                              config.thigh_radius_m, MAX_JOINT_M)
         positions = skeleton.positions.copy()
         methods = np.zeros(JOINT_COUNT, dtype=np.uint8)      # PASSED_THROUGH
         arms = {}

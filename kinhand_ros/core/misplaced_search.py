@@ -153,7 +153,6 @@ def end_over_search_behind(result: ArmResult, skeleton: BodySkeleton, chain: Arm
                      result.swing_table_size, end.cut.count)
 
 
-
 def off_track(hand: np.ndarray, end: np.ndarray, predicted: Optional[np.ndarray]) -> bool:
     """Whether a searched ``hand`` lies more than _OFF_END_M from the arm's ``end`` and
     farther than it from the hand track's prediction (False without one)."""

@@ -20,6 +20,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from kinhand_ros.core.arm_state import estimate
+from kinhand_ros.core.body_region import MAX_JOINT_M
 from kinhand_ros.core.capsules import in_capsules, joint_capsule_table
 from kinhand_ros.core.hand_track import HandTrack
 from kinhand_ros.core.joints import Joint
@@ -48,13 +49,11 @@ SHANK_RADIUS_M = 0.05
 SHANK_REASON = 'hand_on_track_at_shank'
 _SHANKS = np.array([[Joint.KNEE_LEFT, Joint.ANKLE_LEFT], [Joint.KNEE_RIGHT, Joint.ANKLE_RIGHT]],
                    dtype=np.int64)
-# Joints farther than this from the camera on some axis are not taken (``corrector``'s).
-_PLAUSIBLE_RANGE_M = 50.0
 
 
 def shank_capsules(positions: np.ndarray, usable: np.ndarray) -> np.ndarray:
     """``capsule_table`` of the shanks (knee to ankle) of a skeleton's usable joints."""
-    return joint_capsule_table(positions, usable, _SHANKS, SHANK_RADIUS_M, _PLAUSIBLE_RANGE_M)
+    return joint_capsule_table(positions, usable, _SHANKS, SHANK_RADIUS_M, MAX_JOINT_M)
 
 
 def inside_any(point: np.ndarray, capsules: np.ndarray) -> bool:
