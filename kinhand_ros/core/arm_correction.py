@@ -30,7 +30,7 @@ from kinhand_ros.core.hand_fusion import TRACKED_CUT_RADIUS_M, fuse, off_centre,
 from kinhand_ros.core.hanging_end import follow_beside_hip
 from kinhand_ros.core.inferred_hand import borne_out_guess, hand_at_tracked_wrist
 from kinhand_ros.core.inferred_wrist import final_wrist
-from kinhand_ros.core.joints import ARMS, ArmChain, Joint, Side, TrackingState
+from kinhand_ros.core.joints import ARMS, ArmChain, Joint, TrackingState
 from kinhand_ros.core.lost_hand_review import review_lost_hand
 from kinhand_ros.core.occlusion import behind_body, hidden_guess
 from kinhand_ros.core.other_arm import follow_without_other, other_forearm
@@ -219,7 +219,7 @@ class ArmCorrector:
         if (hand_tracked or states[chain.elbow] != _TRACKED or not usable[chain.shoulder]
                 or (not despite_table and table_trusted(state, self._config))):
             return None
-        other = ARMS[Side.RIGHT if chain.side == Side.LEFT else Side.LEFT]
+        other = ARMS[chain.side.other]
         other_upper = None
         if usable[other.shoulder] and usable[other.elbow]:
             other_upper = positions[[other.shoulder, other.elbow]]

@@ -127,7 +127,7 @@ def reassigned(arms: dict[Side, ArmResult], side: Side,
         there is none or it lies on the other hand again.
     """
     arm = arms[side]
-    owner = arms[Side.RIGHT if side == Side.LEFT else Side.LEFT].hand.position
+    owner = arms[side.other].hand.position
     cut = cut_at(without_hand(exclude, owner), arm.wrist.position)
     if cut is None or near(cut.position, owner, SHARED_HAND_M):
         return arm
@@ -191,7 +191,7 @@ def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,
     """
     result = dict(arms)
     for side in (Side.LEFT, Side.RIGHT):
-        other = Side.RIGHT if side == Side.LEFT else Side.LEFT
+        other = side.other
         wrist = arms[other].wrist.position
         axis = wrist - positions[ARMS[other].elbow]
         length = float(np.sqrt(axis @ axis))
@@ -219,7 +219,7 @@ def _halved(arms: dict[Side, ArmResult], side: Side, first: dict[Side, np.ndarra
     ``SPLIT_PLANE_M`` beyond their midpoint toward the other, is left out (a ball of
     ``SPLIT_BALL_M`` radius whose surface passes through that point).
     """
-    other = Side.RIGHT if side == Side.LEFT else Side.LEFT
+    other = side.other
     gap = first[other] - first[side]
     length = float(np.sqrt(gap @ gap))
     if not np.isfinite(length) or length < 1e-6:

@@ -51,6 +51,11 @@ class Side(str, Enum):
     LEFT = 'left'
     RIGHT = 'right'
 
+    @property
+    def other(self) -> 'Side':
+        """The other side."""
+        return Side.RIGHT if self is Side.LEFT else Side.LEFT
+
 
 @dataclass(frozen=True)
 class ArmChain:

@@ -43,10 +43,6 @@ _TRACKED = int(TrackingState.TRACKED)
 _FOUND = (Method.DEPTH_CENTROID, Method.DEPTH_REFINED)
 
 
-def _other(side: Side) -> Side:
-    return Side.RIGHT if side == Side.LEFT else Side.LEFT
-
-
 def forearm_gap(point: np.ndarray, elbow: np.ndarray, wrist: np.ndarray
                 ) -> tuple[float, float]:
     """The distance of ``point`` from the segment elbow-wrist, and where it lies along the
@@ -70,11 +66,11 @@ def on_other_forearm(arms: dict[Side, ArmResult], positions: np.ndarray,
         states: (25,) the tracker's joint states.
         side: the arm whose hand is asked about.
     """
-    arm, other = arms.get(side), arms.get(_other(side))
+    arm, other = arms.get(side), arms.get(side.other)
     if (arm is None or other is None or other.wrist.method == Method.FAILED
             or arm.hand.method not in _FOUND or int(states[ARMS[side].hand]) == _TRACKED):
         return False
-    gap, along = forearm_gap(arm.hand.position, positions[ARMS[_other(side)].elbow],
+    gap, along = forearm_gap(arm.hand.position, positions[ARMS[side.other].elbow],
                              other.wrist.position)
     return gap < ON_FOREARM_M and WRIST_PART <= along < 1.0
 
@@ -102,7 +98,7 @@ def off_other_forearm(arms: dict[Side, ArmResult], positions: np.ndarray, states
         return arms
     result = dict(arms)
     for side in sides:
-        other = _other(side)
+        other = side.other
         elbow, wrist = positions[ARMS[other].elbow], arms[other].wrist.position
         axis = wrist - elbow
         end = wrist + BEYOND_WRIST_M * axis / float(np.sqrt(axis @ axis))

@@ -167,7 +167,7 @@ def test_split_pair_cuts_each_hand_at_its_own_wrist_without_the_other_line():
     arms = split_pair(_crossed(), _positions(), {side: cutter(side) for side in Side},
                       np.zeros((0, 8)))
     for side in Side:
-        other = Side.RIGHT if side == Side.LEFT else Side.LEFT
+        other = side.other
         exclude, wrist = calls[side][0]
         assert np.allclose(wrist, CROSS_WRIST[side])
         # The other hand's line runs on from its wrist away from its elbow.
