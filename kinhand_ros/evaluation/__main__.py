@@ -21,7 +21,7 @@ from typing import Optional
 import numpy as np
 
 from kinhand_ros.evaluation.outputs import OutputTable
-from kinhand_ros.evaluation.real_depth import DEFAULT_DIR as REAL_DEPTH_DIR
+from kinhand_ros.evaluation.real_depth import DEFAULT_DIR as REAL_DEPTH_DIR, DEFAULT_SEED
 from kinhand_ros.evaluation.report import make_report
 from kinhand_ros.sim.bag import fixture_bag, read_truth
 from kinhand_ros.sim.config import SCENES
@@ -146,7 +146,8 @@ def real_depth_main(args: argparse.Namespace) -> int:
     result, text = real_depth.evaluate_subjects(args.real_depth, args.subjects,
                                                 args.out or DEFAULT_OUT / name,
                                                 offline=args.offline, speed=args.speed,
-                                                perturb=not args.all_tracked)
+                                                perturb=not args.all_tracked,
+                                                seed=args.seed)
     if args.no_actions:
         text = real_depth.report.format_tables(result, per_action=False)
     print(text)
@@ -170,6 +171,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('--all-tracked', action='store_true',
                         help='with --real-depth: make no INFERRED joints (the SDK skeleton as '
                         'it is, every joint TRACKED)')
+    parser.add_argument('--seed', type=int, default=DEFAULT_SEED,
+                        help='with --real-depth: the seed of the INFERRED drop-outs and '
+                        f'episodes ({DEFAULT_SEED}, the default, is the one the figures are '
+                        'of; others draw INFERRED frames the rules were not tuned on)')
     parser.add_argument('--no-actions', action='store_true',
                         help='with --real-depth: leave the per-action table out of stdout')
     source.add_argument('--matrix', action='store_true',

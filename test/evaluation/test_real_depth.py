@@ -156,8 +156,25 @@ def test_report_fields_are_finite_and_written(evaluated):
     assert set(result['by_arm']) == {'left', 'right'}
     written = json.loads(pathlib.Path(result['files']['json']).read_text())
     assert written['lags'] == result['lags']
+    assert written['seed'] == real_depth.DEFAULT_SEED
     assert pathlib.Path(result['files']['plot']).stat().st_size > 10_000
     assert 'by action' in text and 'push' in text
+
+
+def test_the_seed_option_reaches_the_converter(monkeypatch, tmp_path):
+    from kinhand_ros.evaluation.__main__ import main
+    seen = {}
+
+    def evaluate(data_dir, subjects, out_dir, **options):
+        seen.update(options, subjects=subjects)
+        return {'files': {}}, ''
+    monkeypatch.setattr(real_depth, 'evaluate_subjects', evaluate)
+    monkeypatch.setattr(real_depth, 'missing_subjects', lambda data_dir, subjects: [])
+    assert main(['--real-depth', str(tmp_path), '--subjects', '2', '--seed', '21',
+                 '--offline', '--out', str(tmp_path)]) == 0
+    assert seen['seed'] == 21 and seen['subjects'] == [2]
+    assert main(['--real-depth', str(tmp_path), '--offline', '--out', str(tmp_path)]) == 0
+    assert seen['seed'] == real_depth.DEFAULT_SEED
 
 
 def _flat_person(camera, torso_m=2.9):

@@ -15,13 +15,16 @@ from typing import Any, Sequence
 from kinhand_ros.evaluation.real_depth import convert, report, score
 
 DEFAULT_DIR = pathlib.Path(__file__).resolve().parents[3].parent / 'shared' / 'data' / 'utd_mhad'
+# The seed of the INFERRED drop-outs and episodes the project's figures are of. The rules were
+# tuned on its draws; other seeds draw INFERRED frames the project never looked at.
+DEFAULT_SEED = 13
 
 
 def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: pathlib.Path,
                       offline: bool = False, speed: float = 1.0,
                       actions: Sequence[int] = convert.ALL_ACTIONS, plot: bool = True,
-                      node_module: str = 'kinhand_ros.node', perturb: bool = True
-                      ) -> tuple[dict[str, Any], str]:
+                      node_module: str = 'kinhand_ros.node', perturb: bool = True,
+                      seed: int = DEFAULT_SEED) -> tuple[dict[str, Any], str]:
     """Convert, correct and score subjects; write the JSON (and the picture).
 
     Args:
@@ -35,6 +38,8 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
         node_module: the node to evaluate over DDS.
         perturb: make INFERRED hands and wrists (False: every joint as the SDK gave it,
             TRACKED).
+        seed: the seed of the INFERRED drop-outs and episodes (another seed draws other
+            INFERRED frames from the same recordings).
 
     Returns:
         The figures and the text of the tables.
@@ -45,7 +50,7 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
     out_dir.mkdir(parents=True, exist_ok=True)
     for subject in subjects:
         print(f'real depth: subject {subject}', file=sys.stderr)
-        bag = convert.subject_bag(data_dir, subject, actions, perturb=perturb,
+        bag = convert.subject_bag(data_dir, subject, actions, perturb=perturb, seed=seed,
                                   progress=progress_bar(f'converting s{subject}'))
         truth, info = read_truth(bag), convert.read_info(bag)
         bags[f's{subject}'] = str(bag)
@@ -64,7 +69,7 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
     result['targets'] = score.targets(result)
     result.update({'lags': lags, 'subjects': list(subjects), 'actions': list(actions),
                    'mode': 'offline' if offline else 'dds', 'latency': latency, 'node': node,
-                   'inferred_made': perturb, 'bags': bags,
+                   'inferred_made': perturb, 'seed': seed, 'bags': bags,
                    'data': str(data_dir), 'citation': report.CITATION})
     files = {'json': str(out_dir / report.JSON_FILE)}
     if plot:
