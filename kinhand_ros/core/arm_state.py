@@ -123,5 +123,5 @@ def arm_offset_frame(axis: np.ndarray) -> np.ndarray:
     if across[0] ** 2 + across[1] ** 2 < 1e-6:
         across = (z, 0.0, -x)                   # the image's y (0, 1, 0) x axis
     length = math.sqrt(across[0] ** 2 + across[1] ** 2 + across[2] ** 2)
-    a, b, c = (value / length for value in across)
+    a, b, c = across[0] / length, across[1] / length, across[2] / length
     return np.array([[x, y, z], [a, b, c], [y * c - z * b, z * a - x * c, x * b - y * a]])

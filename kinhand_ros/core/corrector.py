@@ -16,7 +16,7 @@ import numpy as np
 
 from kinhand_ros.core import (arm_following, arm_segmentation, body_pixels, body_region,
                               capsules, density, hand_assignment, hand_centroid, hand_contact,
-                              hand_cut, kinematics, medians, other_arm, other_forearm,
+                              hand_cut, kinematics, medians, occlusion, other_arm, other_forearm,
                               paired_hand_direction, point_buffers, pulled_wrist, swing_table,
                               torso_front)
 from kinhand_ros.core.arm_correction import ArmCorrector
@@ -71,6 +71,7 @@ def warm_up() -> None:
     pulled_wrist.warm_up()
     capsules.warm_up()
     density.warm_up()
+    occlusion.warm_up()
 
 
 class HandCorrector:

@@ -37,7 +37,7 @@ from kinhand_ros.core.capsules import Capsule, with_capsule
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.joints import ARMS, Side, TrackingState
 from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, norm
 
 # Two corrected hands nearer each other than this are one hand taken by both arms.
 SHARED_HAND_M = 0.05
@@ -75,6 +75,7 @@ SPLIT_REASON = 'hands_split'
 
 _TRACKED = int(TrackingState.TRACKED)
 _FOUND = (Method.DEPTH_CENTROID, Method.DEPTH_REFINED)
+_FAILED = Method.FAILED
 
 
 def taken_hand(arms: dict[Side, ArmResult], states: np.ndarray) -> Optional[Side]:
@@ -90,8 +91,7 @@ def taken_hand(arms: dict[Side, ArmResult], states: np.ndarray) -> Optional[Side
         its own corrected wrist, while the other hand lies within ``OWNER_FROM_WRIST_M`` of
         the other corrected wrist.
     """
-    if len(arms) != 2 or any(arm.hand.method == Method.FAILED or arm.wrist.method
-                             == Method.FAILED for arm in arms.values()):
+    if not both_placed(arms):
         return None
     left, right = arms[Side.LEFT], arms[Side.RIGHT]
     if not near(left.hand.position, right.hand.position, SHARED_HAND_M):
@@ -135,6 +135,16 @@ def reassigned(arms: dict[Side, ArmResult], side: Side,
                    hand_pixel_count=cut.count)
 
 
+def both_placed(arms: dict[Side, ArmResult]) -> bool:
+    """Whether ``arms`` holds both sides, none of their wrists and hands FAILED."""
+    if len(arms) != 2:
+        return False
+    for arm in arms.values():      # a loop, not any() over a generator: it runs every frame
+        if arm.hand.method == _FAILED or arm.wrist.method == _FAILED:
+            return False
+    return True
+
+
 def near(a: np.ndarray, b: np.ndarray, limit_m: float) -> bool:
     """Whether two points lie within ``limit_m`` of each other (False where not finite)."""
     gap = np.asarray(a, np.float64) - np.asarray(b, np.float64)
@@ -149,10 +159,12 @@ def shared_pair(arms: dict[Side, ArmResult], states: np.ndarray) -> bool:
         arms: both arms' results.
         states: (25,) the tracker's joint states.
     """
-    if len(arms) != 2 or any(arm.hand.method not in _FOUND or arm.wrist.method == Method.FAILED
-                             or int(states[ARMS[side].hand]) == _TRACKED
-                             for side, arm in arms.items()):
+    if len(arms) != 2:
         return False
+    for side, arm in arms.items():
+        if (arm.hand.method not in _FOUND or arm.wrist.method == _FAILED
+                or int(states[ARMS[side].hand]) == _TRACKED):
+            return False
     left, right = arms[Side.LEFT], arms[Side.RIGHT]
     return (near(left.hand.position, right.hand.position, PAIR_HAND_M)
             or swapped(left.hand.position, right.hand.position, left.wrist.position,
@@ -164,14 +176,13 @@ def swapped(left_hand: np.ndarray, right_hand: np.ndarray, left_wrist: np.ndarra
     """Whether each hand lies ``LOSER_FROM_WRIST_M`` or more from its own wrist and nearer
     the other arm's wrist (the two searches crossed over, each on the other's hand); False
     where any point is not finite."""
-    points = [np.asarray(p, np.float64) for p in (left_hand, right_hand, left_wrist,
-                                                    right_wrist)]
-    if not all(all_finite(p) for p in points):
+    lh, rh = np.asarray(left_hand, np.float64), np.asarray(right_hand, np.float64)
+    lw, rw = np.asarray(left_wrist, np.float64), np.asarray(right_wrist, np.float64)
+    if not (all_finite(lh) and all_finite(rh) and all_finite(lw) and all_finite(rw)):
         return False
-    lh, rh, lw, rw = points
-    own = (float(np.linalg.norm(lh - lw)), float(np.linalg.norm(rh - rw)))
-    return bool(min(own) >= LOSER_FROM_WRIST_M and np.linalg.norm(lh - rw) < own[0]
-                and np.linalg.norm(rh - lw) < own[1])
+    own = (norm(lh - lw), norm(rh - rw))      # np.linalg.norm's arithmetic
+    return bool(min(own) >= LOSER_FROM_WRIST_M and norm(lh - rw) < own[0]
+                and norm(rh - lw) < own[1])
 
 
 def split_pair(arms: dict[Side, ArmResult], positions: np.ndarray,

@@ -48,7 +48,7 @@ from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.near_wrist_search import beyond
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
-from kinhand_ros.core.vector3 import all_finite, norm
+from kinhand_ros.core.vector3 import all_finite, cross, norm
 
 # Directions shorter than these (joints on top of each other) are unknown.
 _MIN_HAND_M = 0.01
@@ -193,15 +193,16 @@ def carried_direction(bend: HandBend, elbow: np.ndarray, wrist: np.ndarray
 
 def _turned(vector: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
     """``vector`` under the smallest rotation that takes unit ``start`` onto unit ``end``
-    (Rodrigues' formula)."""
-    axis = np.cross(start, end)
+    (Rodrigues' formula). ``vector3.cross`` is np.cross of 3-vectors (the same products and
+    differences) without its ~20 us of axis handling."""
+    axis = cross(start, end)
     sine = norm(axis)
     cosine = float(start @ end)
     if sine < 1e-9:
         return vector.copy() if cosine > 0 else -vector
     axis = axis / sine
     angle = math.atan2(sine, cosine)
-    turned = (vector * math.cos(angle) + np.cross(axis, vector) * math.sin(angle)
+    turned = (vector * math.cos(angle) + cross(axis, vector) * math.sin(angle)
               + axis * float(axis @ vector) * (1.0 - math.cos(angle)))
     return turned / norm(turned)
 

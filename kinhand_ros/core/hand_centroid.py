@@ -22,7 +22,7 @@ from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_kernels import (HAND_INLIER_M, arm_hand_kernel, basis_of,
                                            hand_kernel, robust_depth_of)
 from kinhand_ros.core.types import Intrinsics
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, norm
 
 
 # The mean shift's radius at each step, as multiples of the final radius: wide enough at
@@ -352,12 +352,10 @@ def segment_problem(segment: HandSegment, kinematic_hand: np.ndarray, config: Co
         return 'hand_too_few_pixels'
     if not all_finite(segment.position):
         return 'hand_no_depth'
-    diff = segment.position - kinematic_hand
-    if float(np.sqrt(diff @ diff)) > max_correction_m:
+    if norm(segment.position - kinematic_hand) > max_correction_m:
         return 'hand_correction_too_large'
     if beside_end is not None:
         # The search took another body part (a torso beside a drifted wrist).
-        gap = segment.position - beside_end.position
-        if float(np.sqrt(gap @ gap)) > BESIDE_END_M:
+        if norm(segment.position - beside_end.position) > BESIDE_END_M:
             return 'hand_off_the_arm_end'
     return ''

@@ -22,7 +22,7 @@ from kinhand_ros.core.body_region import BodyRegion
 from kinhand_ros.core.capsules import in_capsules
 from kinhand_ros.core.point_buffers import BUFFERS
 from kinhand_ros.core.types import Intrinsics
-from kinhand_ros.core.vector3 import all_finite
+from kinhand_ros.core.vector3 import all_finite, norm
 
 # Pixels within this of the hand's seed give the hand's depth.
 _SEED_RADIUS_M = 0.06
@@ -258,7 +258,7 @@ def near_guess(position: np.ndarray, guess: np.ndarray,
     """Whether ``position`` (a hand found only at the arm's end) lies within ``reach_m`` of
     the tracker's guess (False where the guess is not finite)."""
     gap = np.asarray(position, dtype=np.float64) - np.asarray(guess, dtype=np.float64)
-    return bool(np.sqrt(gap @ gap) <= reach_m)
+    return norm(gap) <= reach_m       # np.sqrt(gap @ gap), in Python floats
 
 
 def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.ndarray,
@@ -285,12 +285,13 @@ def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.
     Returns:
         The hand, or None when too few points are left.
     """
-    vectors = [np.asarray(vector, dtype=np.float64).reshape(-1)
-               for vector in (wrist, direction, seed)]
-    if arm.count < min_pixels or not all(v.shape == (3,) and all_finite(v)
-                                         for v in vectors):
+    wrist = np.asarray(wrist, dtype=np.float64).reshape(-1)
+    direction = np.asarray(direction, dtype=np.float64).reshape(-1)
+    seed = np.asarray(seed, dtype=np.float64).reshape(-1)
+    if arm.count < min_pixels or not (_usable_vector(wrist) and _usable_vector(direction)
+                                      and _usable_vector(seed)):
         return None
-    result = _cut_kernel(arm.points, vectors[0], vectors[1], vectors[2],
+    result = _cut_kernel(arm.points, wrist, direction, seed,
                          np.array([length_m, radius_m, depth_band_m, cut_m, _SEED_RADIUS_M,
                                    float(_MIN_SEED_PIXELS),
                                    depth_band_m if behind_m is None else behind_m]), exclude)
@@ -298,6 +299,11 @@ def cut_hand(arm: ArmPoints, wrist: np.ndarray, direction: np.ndarray, seed: np.
     if count < min_pixels:
         return None
     return HandCut(position, int(count), float(extent))
+
+
+def _usable_vector(vector: np.ndarray) -> bool:
+    """Whether a flat float64 ``vector`` is a finite 3-vector."""
+    return vector.shape == (3,) and all_finite(vector)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -99,8 +99,16 @@ class HandTrack:
             return
         elapsed = stamp_s - self.stamp_s
         if self.position is not None and 0.0 < elapsed <= MAX_TRACK_AGE_S:
-            measured = (position - self.position) / elapsed
-            self.velocity = self.velocity + _VELOCITY_GAIN * (measured - self.velocity)
+            # velocity + gain * ((position - last) / elapsed - velocity), in Python floats
+            # (numpy's double operations per element, in its order, without five ufuncs).
+            x, y, z = position.tolist()
+            last_x, last_y, last_z = self.position.tolist()
+            velocity_x, velocity_y, velocity_z = self.velocity.tolist()
+            gain = _VELOCITY_GAIN
+            self.velocity = np.array((
+                velocity_x + gain * ((x - last_x) / elapsed - velocity_x),
+                velocity_y + gain * ((y - last_y) / elapsed - velocity_y),
+                velocity_z + gain * ((z - last_z) / elapsed - velocity_z)))
         else:
             self.velocity = np.zeros(3)
         self.position = position.copy()

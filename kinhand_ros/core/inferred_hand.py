@@ -36,7 +36,7 @@ from kinhand_ros.core.hand_cut import ArmPoints, HandCut, cut_hand
 from kinhand_ros.core.hand_fusion import touches
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.narrow_hand import guess_on_narrow_hand
-from kinhand_ros.core.occlusion import depth_around
+from kinhand_ros.core.occlusion import depth_around, surface_count
 from kinhand_ros.core.pulled_wrist import UNPULLED
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 from kinhand_ros.core.vector3 import all_finite, largest_difference, norm
@@ -391,6 +391,6 @@ def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
     window = depth_around(region, intrinsics, guess)
     if window is None:
         return False
-    surface = ((window > 0) & (window >= guess[2] - in_front_m)
-               & (window <= guess[2] + _SURFACE_BEHIND_M))
-    return bool(np.count_nonzero(surface) >= _SURFACE_SHARE * window.size)
+    depth = float(guess[2])
+    return (surface_count(window, depth - in_front_m, depth + _SURFACE_BEHIND_M)
+            >= _SURFACE_SHARE * window.size)

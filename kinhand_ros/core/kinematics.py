@@ -316,4 +316,5 @@ def warm_up() -> None:
     upper_arm(positions[0], positions[1] + 0.1, axes)
     upper_arm_angle(positions[0], positions[1] + 0.1, axes)
     unit(positions[1])
+    vector3.cross(positions[1], positions[2])     # hand_bend's, called from Python
     wrist_from_local(positions[1], axes, positions[2], 0.25)

@@ -11,6 +11,7 @@ UTD-MHAD subjects 1-4: the INFERRED wrist mean unchanged, 79 mm).
 import math
 from typing import Optional
 
+import numba
 import numpy as np
 
 from kinhand_ros.core.body_region import BodyRegion
@@ -37,7 +38,7 @@ def depth_around(region: BodyRegion, intrinsics: Intrinsics,
         The window (clipped at the region's edges), or None where ``point`` is not finite,
         not in front of the camera or projects outside the region.
     """
-    x, y, z = (float(value) for value in point)
+    x, y, z = np.asarray(point, dtype=np.float64).reshape(3).tolist()   # float() of each
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)) or z <= 0:
         return None
     u, v = intrinsics.pixel_of(x, y, z)
@@ -77,3 +78,26 @@ def hidden_guess(skeleton: BodySkeleton, chain: ArmChain,
     if not abs(length - forearm_m) <= _LENGTH_TOLERANCE_M:
         return None
     return JointEstimate(guess.copy(), Method.TRACKER_FALLBACK, HIDDEN)
+
+
+@numba.njit(cache=True, nogil=True)
+def surface_count(window: np.ndarray, low: float, high: float) -> int:
+    """``np.count_nonzero((window > 0) & (window >= low) & (window <= high))`` of a float32
+    window (``depth_around``'s) in one compiled pass: the float32 depths compared as float64,
+    as numpy compares them with a float64 bound, without five ufunc calls and their casts."""
+    count = 0
+    for row in range(window.shape[0]):
+        for column in range(window.shape[1]):
+            value = window[row, column]
+            if value > 0 and value >= low and value <= high:
+                count += 1
+    return count
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernel of this module, for the views of a
+    region's float32 depth ``depth_around`` gives (strided, or contiguous: a single row, a
+    region as narrow as the window)."""
+    depth = np.zeros((6, 6), np.float32)
+    for window in (depth[1:4, 1:4], depth[1:2, 1:4], depth):
+        surface_count(window, 0.0, 1.0)

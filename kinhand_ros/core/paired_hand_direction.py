@@ -21,7 +21,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from kinhand_ros.core.hand_assignment import near
+from kinhand_ros.core.hand_assignment import both_placed, near
 from kinhand_ros.core.hand_bend import bent_off_forearm, carried_direction
 from kinhand_ros.core.hand_cut import HandCut
 from kinhand_ros.core.hand_track import MAX_TRACK_AGE_S, HandTrack
@@ -75,8 +75,7 @@ def paired_hands(arms: dict[Side, ArmResult], skeleton: BodySkeleton,
         the other's replaced by the cut beyond its corrected wrist along its direction
         (reason ``PAIRED_REASON``), where there is one.
     """
-    if len(arms) != 2 or any(arm.hand.method == Method.FAILED or arm.wrist.method
-                             == Method.FAILED for arm in arms.values()):
+    if not both_placed(arms):
         return arms
     if not near(arms[Side.LEFT].hand.position, arms[Side.RIGHT].hand.position,
                 PAIRED_HANDS_M):

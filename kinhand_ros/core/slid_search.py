@@ -66,8 +66,10 @@ MAX_THIGH_M = 0.15
 # ...and its forearm hangs within this of the body's axis (the spine, shoulders to base).
 MAX_HANG_DEG = 35.0
 _MIN_HANG_COSINE = math.cos(math.radians(MAX_HANG_DEG))
-_THIGHS = {Side.LEFT: (Joint.HIP_LEFT, Joint.KNEE_LEFT),
-           Side.RIGHT: (Joint.HIP_RIGHT, Joint.KNEE_RIGHT)}
+# Plain ints (numpy indexes faster with them than with IntEnum members).
+_THIGHS = {Side.LEFT: (int(Joint.HIP_LEFT), int(Joint.KNEE_LEFT)),
+           Side.RIGHT: (int(Joint.HIP_RIGHT), int(Joint.KNEE_RIGHT))}
+_SPINE_BASE, _SPINE_SHOULDER = int(Joint.SPINE_BASE), int(Joint.SPINE_SHOULDER)
 REASON = 'search_slid_past_hand'
 # A hanging search hand left is cut along its carried bend where that lies within this of the
 # forearm (a hand hanging nearly straight; more bent ones are ``hand_bend``'s).
@@ -136,15 +138,17 @@ def hanging_search_hand(result: ArmResult, skeleton: BodySkeleton, usable: np.nd
     hand = result.hand
     if (hand.reason not in reasons or hand.method != Method.DEPTH_CENTROID
             or skeleton.states[chain.hand] == _TRACKED
-            or not all(usable[j] for j in (chain.elbow, Joint.SPINE_BASE, Joint.SPINE_SHOULDER,
-                                           *_THIGHS[chain.side]))):
+            or not (usable[chain.elbow] and usable[_SPINE_BASE] and usable[_SPINE_SHOULDER])):
+        return None
+    hip_joint, knee_joint = _THIGHS[chain.side]
+    if not (usable[hip_joint] and usable[knee_joint]):
         return None
     wrist = np.asarray(result.wrist.position, np.float64)
     positions = skeleton.positions
-    hip, knee = (positions[j] for j in _THIGHS[chain.side])
+    hip, knee = positions[hip_joint], positions[knee_joint]
     if not (all_finite(wrist) and all_finite(hand.position)
-            and hangs_along_body(positions[chain.elbow], wrist, positions[Joint.SPINE_SHOULDER],
-                                 positions[Joint.SPINE_BASE])
+            and hangs_along_body(positions[chain.elbow], wrist, positions[_SPINE_SHOULDER],
+                                 positions[_SPINE_BASE])
             and beside_thigh(hand.position, hip, knee)):
         return None
     return wrist
