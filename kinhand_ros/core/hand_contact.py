@@ -67,10 +67,17 @@ def _contact_kernel(rows: np.ndarray, cols: np.ndarray, depths: np.ndarray, mask
     """``contact_share`` compiled: (contact neighbours, counted neighbours)."""
     fx, fy, cx, cy, top, left = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5]
     height, width = mask.shape
-    in_hand = np.zeros((height, width), np.bool_)
+    # The hand's pixels flagged in their own box (a region-sized array is zeroed per call).
+    low_row, low_col, high_row, high_col = height, width, -1, -1
     for index in range(rows.size):
         if 0 <= rows[index] < height and 0 <= cols[index] < width:
-            in_hand[rows[index], cols[index]] = True
+            low_row, high_row = min(low_row, rows[index]), max(high_row, rows[index])
+            low_col, high_col = min(low_col, cols[index]), max(high_col, cols[index])
+    in_hand = np.zeros((max(high_row - low_row + 1, 0), max(high_col - low_col + 1, 0)),
+                       np.bool_)
+    for index in range(rows.size):
+        if 0 <= rows[index] < height and 0 <= cols[index] < width:
+            in_hand[rows[index] - low_row, cols[index] - low_col] = True
     steps = (near, -near, far, -far)
     direction = wrist - elbow
     length_sq = direction[0] ** 2 + direction[1] ** 2 + direction[2] ** 2
@@ -83,7 +90,9 @@ def _contact_kernel(rows: np.ndarray, cols: np.ndarray, depths: np.ndarray, mask
             for step in steps:
                 r = row + step if axis == 0 else row
                 c = col + step if axis == 1 else col
-                if not (0 <= r < height and 0 <= c < width) or in_hand[r, c]:
+                if not (0 <= r < height and 0 <= c < width) or (
+                        low_row <= r <= high_row and low_col <= c <= high_col
+                        and in_hand[r - low_row, c - low_col]):
                     continue
                 total += 1
                 z = np.float64(raw_depth[r, c])

@@ -391,6 +391,5 @@ def guess_on_hand(region: BodyRegion, intrinsics: Intrinsics, guess: np.ndarray,
     window = depth_around(region, intrinsics, guess)
     if window is None:
         return False
-    depth = float(guess[2])
-    return (surface_count(window, depth - in_front_m, depth + _SURFACE_BEHIND_M)
-            >= _SURFACE_SHARE * window.size)
+    low, high = float(guess[2] - in_front_m), float(guess[2] + _SURFACE_BEHIND_M)
+    return surface_count(window, low, high) >= _SURFACE_SHARE * window.size

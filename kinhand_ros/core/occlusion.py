@@ -83,8 +83,9 @@ def hidden_guess(skeleton: BodySkeleton, chain: ArmChain,
 @numba.njit(cache=True, nogil=True)
 def surface_count(window: np.ndarray, low: float, high: float) -> int:
     """``np.count_nonzero((window > 0) & (window >= low) & (window <= high))`` of a float32
-    window (``depth_around``'s) in one compiled pass: the float32 depths compared as float64,
-    as numpy compares them with a float64 bound, without five ufunc calls and their casts."""
+    window (``depth_around``'s) in one compiled pass, without five ufunc calls and their casts:
+    the depths compared as float64, as numpy compares them with a float64 bound (a float32
+    bound passed as a float orders them alike)."""
     count = 0
     for row in range(window.shape[0]):
         for column in range(window.shape[1]):

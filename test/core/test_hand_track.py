@@ -144,3 +144,17 @@ def test_guess_held_is_array_equal_to_the_last_bit():
     assert not track.guess_held(frozen_nan.copy())      # NaN equals nothing, as in numpy
     assert track.guess_moved(guess)                     # the first guess counts as moved
     assert not track.guess_moved(guess.copy())
+
+
+def test_the_velocity_is_numpy_s_smoothing_to_the_last_bit():
+    rng = np.random.default_rng(3)
+    track, velocity = HandTrack(), np.zeros(3)
+    previous, stamp = START.copy(), 0.0
+    track.update(previous, stamp)
+    for _ in range(50):
+        position, last_stamp = previous + rng.normal(0.0, 0.02, 3), stamp
+        stamp += float(rng.uniform(0.01, 0.1))
+        track.update(position, stamp)
+        velocity = velocity + 0.5 * ((position - previous) / (stamp - last_stamp) - velocity)
+        assert np.array_equal(track.velocity, velocity)
+        previous = position

@@ -4,7 +4,8 @@ import numpy as np
 
 from kinhand_ros.core.body_region import BodyRegion, Roi
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
-from kinhand_ros.core.occlusion import HIDDEN, behind_body, depth_around, hidden_guess
+from kinhand_ros.core.occlusion import (HIDDEN, behind_body, depth_around, hidden_guess,
+                                        surface_count)
 from kinhand_ros.core.types import BodySkeleton, Intrinsics, Method
 
 INTRINSICS = Intrinsics(365.0, 365.0, 256.0, 212.0, 512, 424)
@@ -68,3 +69,17 @@ def test_the_window_is_the_one_around_the_projected_pixel():
         np.testing.assert_array_equal(window, want)
     assert depth_around(region, intrinsics, np.array([np.nan, 0.0, 2.0])) is None
     assert depth_around(region, intrinsics, np.array([0.0, 0.0, -2.0])) is None
+
+
+def test_surface_count_is_numpy_s_count_of_the_band_to_the_last_bit():
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        depth = rng.uniform(0.5, 4.0, (9, 9)).astype(np.float32)
+        depth[rng.uniform(size=depth.shape) < 0.3] = 0.0
+        window = depth[2:7, 1:6]
+        guess = rng.uniform(0.5, 4.0)
+        window[0, 0], window[1, 1] = np.float32(guess - 0.04), np.float32(guess + 0.015)
+        for centre in (np.float64(guess), np.float32(guess)):
+            low, high = centre - 0.04, centre + 0.015
+            expected = np.count_nonzero((window > 0) & (window >= low) & (window <= high))
+            assert surface_count(window, float(low), float(high)) == expected
