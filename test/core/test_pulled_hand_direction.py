@@ -1,0 +1,67 @@
+"""Tests of core/pulled_hand_direction.py: the hand's direction of a guess pulled toward the hip."""
+
+import numpy as np
+
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
+from kinhand_ros.core.pulled_hand_direction import (MAX_GUESS_GAP_M, MIN_GUESS_GAP_M,
+                                                    pulled_hand_direction)
+from kinhand_ros.core.pulled_wrist import UNPULLED
+from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+
+ARM = ARMS[Side.LEFT]
+HIP = np.array([-0.10, 0.45, 2.05])
+WRIST = np.array([-0.45, -0.10, 1.90])
+HAND = np.array([-0.48, -0.15, 1.87])     # bent up and toward the camera, off the forearm
+
+
+def body(share: float, wrist_state=TrackingState.INFERRED,
+         hand_state=TrackingState.INFERRED) -> BodySkeleton:
+    """The arm's hand and wrist both pulled ``share`` of the way toward the hip."""
+    positions = np.zeros((JOINT_COUNT, 3))
+    positions[:, 2] = 2.0
+    positions[ARM.elbow] = [-0.20, 0.0, 2.0]
+    positions[ARM.wrist] = WRIST + share * (HIP - WRIST)
+    positions[ARM.hand] = HAND + share * (HIP - HAND)
+    states = np.full(JOINT_COUNT, int(TrackingState.TRACKED), np.uint8)
+    states[ARM.wrist], states[ARM.hand] = int(wrist_state), int(hand_state)
+    return BodySkeleton(1, positions, states)
+
+
+UNPULLED_WRIST = JointEstimate(WRIST, Method.KINEMATICS, UNPULLED)
+USABLE = np.ones(JOINT_COUNT, bool)
+
+
+def test_a_pulled_guess_keeps_the_true_hand_direction():
+    true = (HAND - WRIST) / np.linalg.norm(HAND - WRIST)
+    for share in (0.0, 0.3, 0.7):
+        direction = pulled_hand_direction(body(share), USABLE, ARM, UNPULLED_WRIST)
+        np.testing.assert_allclose(direction, true, atol=1e-9)
+
+
+def test_only_for_a_wrist_taken_back_from_the_pull():
+    frozen = JointEstimate(WRIST, Method.KINEMATICS, 'frozen_guess')
+    assert pulled_hand_direction(body(0.3), USABLE, ARM, frozen) is None
+
+
+def test_not_where_the_hand_or_the_wrist_is_tracked():
+    for states in ((TrackingState.TRACKED, TrackingState.INFERRED),
+                   (TrackingState.INFERRED, TrackingState.TRACKED)):
+        skeleton = body(0.3, *states)
+        assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST) is None
+
+
+def test_not_from_guesses_on_top_of_each_other_or_unusable():
+    gap = (1.0 - MIN_GUESS_GAP_M / np.linalg.norm(HAND - WRIST)) + 0.01
+    assert pulled_hand_direction(body(gap), USABLE, ARM, UNPULLED_WRIST) is None
+    usable = USABLE.copy()
+    usable[ARM.hand] = False
+    assert pulled_hand_direction(body(0.3), usable, ARM, UNPULLED_WRIST) is None
+
+
+def test_not_from_guesses_farther_apart_than_a_pull_leaves_a_hand():
+    skeleton = body(0.0)
+    wrist = skeleton.positions[ARM.wrist]
+    skeleton.positions[ARM.hand] = wrist + [0.0, -(MAX_GUESS_GAP_M + 0.005), 0.0]
+    assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST) is None
+    skeleton.positions[ARM.hand] = wrist + [0.0, -(MAX_GUESS_GAP_M - 0.005), 0.0]
+    assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST) is not None
