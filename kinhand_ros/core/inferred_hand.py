@@ -37,7 +37,7 @@ from kinhand_ros.core.hand_fusion import touches
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.narrow_hand import guess_on_narrow_hand
 from kinhand_ros.core.occlusion import depth_around
-from kinhand_ros.core.pulled_hand_direction import pulled_hand_direction
+from kinhand_ros.core.pulled_hand_direction import cut_along_guess
 from kinhand_ros.core.pulled_wrist import UNPULLED
 from kinhand_ros.core.types import ArmResult, BodySkeleton, Intrinsics, JointEstimate, Method
 from kinhand_ros.core.vector3 import all_finite, largest_difference, norm
@@ -166,15 +166,15 @@ def hand_at_wrist(skeleton: BodySkeleton, usable: np.ndarray, chain: ArmChain,
             the forearm).
 
     Returns:
-        ``result``, its hand the cut (``cut_wrist``'s wrist and reason) where there is one.
+        ``result``, its hand the cut (``cut_wrist``'s wrist and reason) where there is one;
+        at an unpulled wrist along the pulled guess's direction (``cut_along_guess``).
     """
     at = cut_wrist(skeleton.states, usable, chain, skeleton.positions, result.wrist,
                    result.hand.position, search_wrist, result.hand.reason)
-    bent = None if at is None else pulled_hand_direction(skeleton, usable, chain, result.wrist)
-    cut = None if at is None else (bent is not None and cut_along(at[0], bent)
-                                   or cut_along(at[0], None))
+    cut, reason = (None, '') if at is None else cut_along_guess(at, skeleton, usable, chain,
+                                                                result.wrist, cut_along)
     return result if cut is None else replace(
-        result, hand=estimate(cut.position, Method.DEPTH_CENTROID, at[1]),
+        result, hand=estimate(cut.position, Method.DEPTH_CENTROID, reason),
         hand_pixel_count=cut.count)
 
 

@@ -18,8 +18,9 @@ matters: a later step sees what the earlier ones made.
 10. ``hanging_hand_at_bend``: a lost hand hanging beside the thigh cut along its carried bend.
 11. ``end_over_frozen_guess``: a frozen guess's hand replaced by the arm's end reaching forward.
 12. ``raised_end``: a hand left below a frozen guess replaced by the arm's end raised to the elbow.
-13. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
-14. ``hand_ahead_of_elbow``: such a hand put back at the wrist, found ahead of the elbow.
+13. ``hand_along_pulled_guess``: a lost hand beside an unpulled wrist cut along the guess.
+14. ``within_reach``: a lost hand put back within the arm's reach of its TRACKED elbow.
+15. ``hand_ahead_of_elbow``: such a hand put back at the wrist, found ahead of the elbow.
 """
 
 from typing import Callable, Optional
@@ -38,6 +39,7 @@ from kinhand_ros.core.hand_toward_camera import hand_toward_camera
 from kinhand_ros.core.inferred_hand import hand_at_wrist
 from kinhand_ros.core.misplaced_search import end_over_search_behind, guess_over_misplaced_search
 from kinhand_ros.core.near_wrist_search import hand_beyond_search_wrist
+from kinhand_ros.core.pulled_hand_direction import hand_along_pulled_guess
 from kinhand_ros.core.pulled_wrist import pull_unshown
 from kinhand_ros.core.raised_hand_end import raised_end
 from kinhand_ros.core.slid_search import hand_slid_past, hanging_hand_at_bend
@@ -87,6 +89,7 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
                                   work.stamp_s, cut_along)
     result = end_over_frozen_guess(result, skeleton, chain, work.trackless_end)
     result = raised_end(result, skeleton, chain, work.trackless_end)
+    result = hand_along_pulled_guess(result, skeleton, usable, chain, cut_along)
     result = within_reach(result, skeleton, chain, usable, reach_m,
                           norm(work.kinematic_hand - work.wrist), predicted)
     return hand_ahead_of_elbow(result, skeleton, chain, cut_along)

@@ -10,7 +10,8 @@ from kinhand_ros.core.types import ArmResult, JointEstimate, Method
 STEPS = ('hand_at_wrist', 'hand_toward_camera', 'end_over_search_behind', 'pull_unshown',
          'guess_over_arm_end', 'guess_over_misplaced_search', 'end_on_track', 'hand_at_bend',
          'hand_beyond_search_wrist', 'hand_slid_past', 'hanging_hand_at_bend',
-         'end_over_frozen_guess', 'raised_end', 'within_reach', 'hand_ahead_of_elbow')
+         'end_over_frozen_guess', 'raised_end', 'hand_along_pulled_guess', 'within_reach',
+         'hand_ahead_of_elbow')
 
 
 def _result(reason: str) -> ArmResult:

@@ -1,12 +1,15 @@
 """Tests of core/pulled_hand_direction.py: the hand's direction of a guess pulled toward the hip."""
 
+from dataclasses import replace
+
 import numpy as np
 
 from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side, TrackingState
-from kinhand_ros.core.pulled_hand_direction import (MAX_GUESS_GAP_M, MIN_GUESS_GAP_M,
+from kinhand_ros.core.pulled_hand_direction import (MAX_GUESS_GAP_M, MIN_GUESS_GAP_M, REASON,
+                                                    cut_along_guess, hand_along_pulled_guess,
                                                     pulled_hand_direction)
 from kinhand_ros.core.pulled_wrist import UNPULLED
-from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
+from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
 
 ARM = ARMS[Side.LEFT]
 HIP = np.array([-0.10, 0.45, 2.05])
@@ -65,3 +68,57 @@ def test_not_from_guesses_farther_apart_than_a_pull_leaves_a_hand():
     assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST) is None
     skeleton.positions[ARM.hand] = wrist + [0.0, -(MAX_GUESS_GAP_M - 0.005), 0.0]
     assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST) is not None
+
+
+class _Cut:
+    """A stand-in for HandCut: where the cut was made and along what."""
+
+    def __init__(self, wrist, direction):
+        self.position = wrist + (np.array([0.0, 0.0, 0.05]) if direction is None
+                                 else 0.07 * direction)
+        self.count = 40
+
+
+def _cut_along(found=True):
+    calls = []
+
+    def cut(wrist, direction):
+        calls.append(direction)
+        return _Cut(wrist, direction) if found or direction is None else None
+    return cut, calls
+
+
+def _result(reason: str) -> ArmResult:
+    hand = JointEstimate(np.array([-0.30, 0.20, 2.0]), Method.DEPTH_CENTROID, reason)
+    return ArmResult(Side.LEFT, UNPULLED_WRIST, hand, 0, 10)
+
+
+def test_a_lost_hand_beside_an_unpulled_wrist_is_cut_along_the_guess():
+    cut, calls = _cut_along()
+    out = hand_along_pulled_guess(_result('search_slid_past_hand'), body(0.4), USABLE, ARM,
+                                  cut)
+    true = (HAND - WRIST) / np.linalg.norm(HAND - WRIST)
+    assert out.hand.reason == REASON and out.hand_pixel_count == 40
+    np.testing.assert_allclose(out.hand.position, WRIST + 0.07 * true, atol=1e-9)
+    np.testing.assert_allclose(calls[0], true, atol=1e-9)
+
+
+def test_a_searched_hand_one_cut_at_the_wrist_or_one_without_a_direction_is_kept():
+    cut, calls = _cut_along()
+    for reason in ('hand_at_corrected_wrist', REASON, ''):     # '': the paper's search
+        given = _result(reason)
+        assert hand_along_pulled_guess(given, body(0.4), USABLE, ARM, cut) is given
+    frozen = replace(_result('search_at_carried_bend'),
+                     wrist=JointEstimate(WRIST, Method.KINEMATICS, 'frozen_guess'))
+    assert hand_along_pulled_guess(frozen, body(0.4), USABLE, ARM, cut) is frozen
+    assert not calls
+
+
+def test_the_wrist_cut_falls_back_to_the_forearm_without_a_cut_along_the_guess():
+    at = (WRIST, 'hand_at_corrected_wrist')
+    cut, calls = _cut_along(found=False)
+    found, reason = cut_along_guess(at, body(0.4), USABLE, ARM, UNPULLED_WRIST, cut)
+    assert reason == 'hand_at_corrected_wrist' and calls[-1] is None and found is not None
+    cut, _ = _cut_along()
+    found, reason = cut_along_guess(at, body(0.4), USABLE, ARM, UNPULLED_WRIST, cut)
+    assert reason == REASON
