@@ -122,8 +122,11 @@ def test_an_off_centre_tracker_is_released_only_below_the_release_gap():
     state = _state()
     _learn_gaps(state, np.array([0.0, 0.0, 0.03]), 60)
     assert state.hand_off_centre
-    # A dip to 1.2 cm across (a gesture changing) keeps it.
+    # A dip to 1.2 cm across (a gesture changing) keeps it, and so does one to 0.8 cm (the
+    # Kinect v1 SDK's during a fast swing on real depth).
     _learn_gaps(state, np.array([0.0, 0.0, 0.012]), 60)
+    assert state.hand_off_centre
+    _learn_gaps(state, np.array([0.0, 0.0, 0.008]), 60)
     assert state.hand_off_centre
     _learn_gaps(state, np.array([0.0, 0.0, 0.005]), 60)
     assert not state.hand_off_centre
