@@ -32,14 +32,17 @@ from kinhand_ros.core.types import Intrinsics, JointEstimate, Method
 # part, over TRACKED frames), at least _CENTRE_ACROSS_M of it across the arm, or whose
 # steady gap across the arm alone is _OFF_ACROSS_M, reports another point than the visible
 # hand centre; it is taken for a visible-centre one again once the gap across the arm is
-# below _RELEASE_ACROSS_M (a real tracker's gap dips for a few frames as a gesture changes;
-# the Kinect v1 SDK's, in fast swings on real depth, for 35-90 frames, mostly not below
-# 0.7 cm: released at 1 cm, its hand, passed through, was wrong 9 times in 10 where the cut
-# was right 4 in 5; a sim tracker made off-centre by another body needs a release by 0.7 cm).
+# below _RELEASE_ACROSS_M (a real tracker's gap dips for a few frames as a gesture changes),
+# or, once the gap is settled over a full window of _ACROSS_SAMPLES cuts, below
+# _SETTLED_RELEASE_ACROSS_M. In fast swings on real depth the Kinect v1 SDK's settled gap
+# dipped to 0.6-0.7 cm across for 20-90 frames: released at 1 cm, its hand, passed through,
+# was then wrong 9 times in 10 where the cut was right 4 in 5. A sim tracker set off-centre
+# by the biased first cuts is released within its first window, at 0.6 cm.
 _OFF_CENTRE_M = 0.025
 _CENTRE_ACROSS_M = 0.01
 _OFF_ACROSS_M = 0.018
-_RELEASE_ACROSS_M = 0.007
+_RELEASE_ACROSS_M = 0.01
+_SETTLED_RELEASE_ACROSS_M = 0.004
 # The gap across the arm alone sets it once it holds this many cuts (the first ones, while
 # the forearm is learnt, are biased: on the walker the first 40 lie 1.8 cm off across).
 _ACROSS_SAMPLES = 60
@@ -167,7 +170,9 @@ def _learn_off_centre(state: ArmState, config: CorrectorConfig) -> None:
         return
     length, across = _steady_gap(state)
     if state.hand_off_centre:
-        state.hand_off_centre = across >= _RELEASE_ACROSS_M
+        settled = len(state.tracker_gaps) >= _ACROSS_SAMPLES
+        state.hand_off_centre = across >= (_SETTLED_RELEASE_ACROSS_M if settled
+                                           else _RELEASE_ACROSS_M)
     else:
         state.hand_off_centre = ((length >= _OFF_CENTRE_M and across >= _CENTRE_ACROSS_M)
                                  or (across >= _OFF_ACROSS_M

@@ -122,13 +122,21 @@ def test_an_off_centre_tracker_is_released_only_below_the_release_gap():
     state = _state()
     _learn_gaps(state, np.array([0.0, 0.0, 0.03]), 60)
     assert state.hand_off_centre
-    # A dip to 1.2 cm across (a gesture changing) keeps it, and so does one to 0.8 cm (the
-    # Kinect v1 SDK's during a fast swing on real depth).
+    # Its gap settled over a full window, a dip to 1.2 cm across (a gesture changing) keeps
+    # it, and so does one to 0.6 cm (the Kinect v1 SDK's in a fast swing on real depth).
     _learn_gaps(state, np.array([0.0, 0.0, 0.012]), 60)
     assert state.hand_off_centre
-    _learn_gaps(state, np.array([0.0, 0.0, 0.008]), 60)
+    _learn_gaps(state, np.array([0.0, 0.0, 0.006]), 60)
     assert state.hand_off_centre
-    _learn_gaps(state, np.array([0.0, 0.0, 0.005]), 60)
+    _learn_gaps(state, np.array([0.0, 0.0, 0.002]), 60)
+    assert not state.hand_off_centre
+
+
+def test_a_tracker_set_off_centre_by_its_first_cuts_is_released_within_its_window():
+    state = _state()
+    _learn_gaps(state, np.array([0.0, 0.0, 0.03]), CONFIG.forearm_min_samples)
+    assert state.hand_off_centre
+    _learn_gaps(state, np.array([0.0, 0.0, 0.006]), 20)
     assert not state.hand_off_centre
 
 
