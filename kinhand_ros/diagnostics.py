@@ -36,6 +36,27 @@ class RateMeter:
             self._times.popleft()
 
 
+class ReportClock:
+    """When a periodic report is due, checked from a faster timer (the node's poll).
+
+    As an rclpy timer of the period would: due once per period, a late check does not
+    shift the later ones, and after a stall longer than a period the next is a period on.
+    """
+
+    def __init__(self, period_s: float, now_s: float) -> None:
+        self.period_s = period_s
+        self._next_s = now_s + period_s
+
+    def due(self, now_s: float) -> bool:
+        """True (once) when a period has passed since the last report was due."""
+        if now_s < self._next_s:
+            return False
+        self._next_s += self.period_s
+        if self._next_s <= now_s:
+            self._next_s = now_s + self.period_s
+        return True
+
+
 class WindowPercentiles:
     """Percentiles of the values recorded over a sliding window (bounded in count)."""
 
@@ -143,6 +164,9 @@ class DepthLossMonitor:
                 unmatched_depths: int) -> None:
         """Note the synchronizer's totals at ``now_s`` (they only grow)."""
         totals = (with_depth, without_depth, unmatched_depths)
+        if totals == self._totals:  # most polls: no frame since the last one
+            self._trim(now_s)
+            return
         increments = tuple(max(0, new - old) for new, old in zip(totals, self._totals))
         self._totals = totals
         if any(increments):
@@ -205,6 +229,8 @@ class CorrectorDiagnostics:
         self._dropped_at_last_report = 0
         self._processed_at_last_report = 0
         self._sync_drops_seen: collections.Counter = collections.Counter()
+        # The counts ``new_sync_drops`` was last given.
+        self._sync_drops_last: dict[str, int] = {}
 
     def set_window(self, window_s: float) -> None:
         """Change the window of rates and percentiles (keeps the counters)."""
@@ -241,6 +267,11 @@ class CorrectorDiagnostics:
 
     def new_sync_drops(self, sync_drops: Mapping[str, int]) -> dict[str, int]:
         """Return how many of each synchronizer drop happened since the previous call."""
+        # Called for every input: nearly always the counts of the previous call, which one
+        # C-level comparison settles (``==`` would take Counter's own, in Python).
+        if dict.__eq__(self._sync_drops_last, sync_drops) is True:
+            return {}
+        self._sync_drops_last = dict(sync_drops)
         new = {reason: count - self._sync_drops_seen[reason]
                for reason, count in sync_drops.items() if count > self._sync_drops_seen[reason]}
         self._sync_drops_seen.update(new)

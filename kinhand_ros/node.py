@@ -35,7 +35,7 @@ from kinhand_ros.core.config import CorrectorConfig
 from kinhand_ros.core.corrector import HandCorrector
 from kinhand_ros.core.types import FrameResult
 from kinhand_ros.diagnostics import (ChurnDetector, CorrectorDiagnostics, DepthLossMonitor,
-                                     WarningThrottle, build_diagnostic_array)
+                                     ReportClock, WarningThrottle, build_diagnostic_array)
 from kinhand_ros.node_config import NodeConfig, all_settings
 from kinhand_ros.sync import DROP_REASONS, StampSynchronizer, SyncedFrame
 
@@ -90,11 +90,13 @@ class CorrectorNode(Node):
             'depth': self._on_depth, 'camera_info': self._on_camera_info,
             'skeleton': self._on_skeleton, 'body_index': self._on_body_index}, self._settings)
         self._outputs = node_io.create_outputs(self, self._settings)
-        node_io.warn_unused_qos_overrides(self, self._inputs['depth'].topic_name)
+        self._depth_topic = self._inputs['depth'].topic_name  # fixed once created
+        node_io.warn_unused_qos_overrides(self, self._depth_topic)
 
+        # One timer, which also sends /diagnostics when due: each timer or guard condition is
+        # one more entity in every wait of rclpy's executor (about 5 us each, in Python).
         self.create_timer(SYNC_POLL_PERIOD_S, self._on_poll, clock=self._steady)
-        self.create_timer(self._settings.diagnostics_period_s, self._on_diagnostics,
-                          clock=self._steady)
+        self._report_clock = ReportClock(self._settings.diagnostics_period_s, self._now_s())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.get_logger().info(
@@ -207,14 +209,17 @@ class CorrectorNode(Node):
                                    f'{"a" if expect else "no"} publisher')
         self._process(self._sync.poll(self._now_ns()))
         self._check_depth_loss()
-        if self._diagnostics_due and self._now_s() - self._last_frame_s >= DIAGNOSTICS_DEFER_S:
+        now_s = self._now_s()
+        if self._report_clock.due(now_s):
+            self._on_diagnostics()
+        elif self._diagnostics_due and now_s - self._last_frame_s >= DIAGNOSTICS_DEFER_S:
             self._publish_diagnostics()  # the frames stopped
 
     def _check_depth_loss(self) -> None:
         sync, now_s = self._sync, self._now_s()
         self._depth_loss.observe(now_s, sync.stamps_with_depth, sync.stamps_without_depth,
                                  sync.drops['depth_without_skeleton'])
-        depth_topic = self._inputs['depth'].topic_name
+        depth_topic = self._depth_topic
         cause = self._depth_loss.check(now_s, lambda: self.count_publishers(depth_topic))
         if cause is not None:
             self.get_logger().warning(node_io.depth_loss_advice(
@@ -228,8 +233,7 @@ class CorrectorNode(Node):
         for reason, count in self._diagnostics.new_sync_drops(self._sync.drops).items():
             if self._throttle.allow(f'sync.{reason}', self._now_s()):
                 self.get_logger().warning(f'{count} {DROP_REASONS[reason]} ({reason})'
-                                          + node_io.drop_hint(self, reason,
-                                                              self._inputs['depth'].topic_name))
+                                          + node_io.drop_hint(self, reason, self._depth_topic))
         for synced in frames:
             self._process_one(synced)
 
@@ -276,8 +280,7 @@ class CorrectorNode(Node):
                  result: FrameResult) -> None:
         if not self.context.ok():
             return  # shutting down (SIGINT/SIGTERM)
-        settings = self._settings
-        raws = decoded.raws
+        settings, raws = self._settings, decoded.raws
         frame_id = settings.output_frame_id or decoded.frame_id
         # The points and skeletons go out serialized by conversions (no message objects).
         prefix = conversions.cdr_header_of(synced.stamp_ns, frame_id)
@@ -290,9 +293,9 @@ class CorrectorNode(Node):
                     self._outputs.points[topic].publish(payload)
                 for topic, _ in points:
                     self._diagnostics.count_output(topic)
-        header = conversions.make_header(synced.stamp_ns, frame_id)  # for the markers
-        node_io.publish_extras(self._outputs, settings, self._diagnostics.count_output, header,
-                               prefix, result, raws, self._marker_style)
+        node_io.publish_extras(self._outputs, settings, self._diagnostics.count_output,
+                               (synced.stamp_ns, frame_id), prefix, result, raws,
+                               self._marker_style)
 
     def _on_diagnostics(self) -> None:
         if not self._settings.publish_diagnostics:
@@ -362,22 +365,21 @@ def main(args: Optional[list[str]] = None) -> int:
     code = 0
     try:
         node = CorrectorNode()
-        wake = node.create_guard_condition(lambda: None)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
 
         def request_stop(signum: int, frame: Any) -> None:
             stop.set()
-            wake.trigger()
+            executor.wake()  # the executor's own guard condition, in every wait
 
         signal.signal(signal.SIGINT, request_stop)
         signal.signal(signal.SIGTERM, request_stop)
-        # Everything built so far lives as long as the node: keep it out of the cyclic
-        # collector, whose full passes over it stalled a frame for about 30 ms.
+        # Everything built so far lives as long as the node: out of the cyclic collector,
+        # whose full passes over it stalled a frame for about 30 ms.
         gc.freeze()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
         while not stop.is_set():
             # No timeout: rclpy would make a timer for it in every wait. The poll timer
-            # (20 ms) and the wake guard condition end each wait soon enough.
+            # (20 ms) and the executor's guard condition end each wait soon enough.
             executor.spin_once()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

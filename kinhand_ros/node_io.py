@@ -35,7 +35,6 @@ from rclpy.qos import (HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPoli
 from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import CameraInfo, Image
-from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from kinhand_msgs.msg import CorrectionStatus, Skeleton
@@ -222,17 +221,17 @@ def point_payloads(prefix: bytes, result: FrameResult, raws: dict[int, BodySkele
                                               policy)
     if primary is None:
         return None
-    return [(topic, conversions.point_payload(prefix, position)) for topic, position
-            in conversions.publishable_points(result.bodies[primary]).items()]
+    return conversions.point_payloads_of(prefix, result.bodies[primary])
 
 
 def publish_extras(outputs: Outputs, settings: NodeConfig, count: Callable[[str], None],
-                   header: Header, prefix: bytes, result: FrameResult,
+                   stamp: tuple[int, str], prefix: bytes, result: FrameResult,
                    raws: dict[int, BodySkeleton], style: conversions.MarkerStyle) -> None:
     """Publish a frame's corrected skeletons, statuses and markers, after its points.
 
     Each is built only while someone subscribes: they cost more than the core's last step.
-    ``count(topic)`` is called for every message published.
+    ``count(topic)`` is called for every message published; ``stamp`` is the frame's stamp
+    (ns) and output frame_id, ``prefix`` their ``cdr_header_of``.
     """
     skeletons = settings.publish_skeleton and outputs.skeleton.get_subscription_count() > 0
     statuses = settings.publish_status and outputs.status.get_subscription_count() > 0
@@ -245,6 +244,7 @@ def publish_extras(outputs: Outputs, settings: NodeConfig, count: Callable[[str]
             outputs.status.publish(conversions.status_payload(prefix, body))
             count(STATUS_TOPIC)
     if settings.publish_markers and outputs.markers.get_subscription_count() > 0:
+        header = conversions.make_header(*stamp)
         outputs.markers.publish(conversions.marker_array(header, result, raws, style))
         count('markers')
 

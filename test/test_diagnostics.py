@@ -1,11 +1,13 @@
 """Diagnostics: rates, percentiles, counters, levels and the DiagnosticArray."""
 
+import collections
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from kinhand_ros.diagnostics import (ChurnDetector, CorrectorDiagnostics, DepthLossMonitor,
-                                     RateMeter,
+                                     RateMeter, ReportClock,
                                      WarningThrottle, WindowPercentiles,
                                      build_diagnostic_array)
 
@@ -109,6 +111,18 @@ def test_new_sync_drops_reports_only_what_is_new():
         'no_depth': 1, 'duplicate_depth': 1}
 
 
+def test_new_sync_drops_of_a_counter_changed_in_place():
+    diagnostics, drops = CorrectorDiagnostics(), collections.Counter()
+    assert diagnostics.new_sync_drops(drops) == {}
+    drops['no_depth'] += 1
+    assert diagnostics.new_sync_drops(drops) == {'no_depth': 1}
+    assert diagnostics.new_sync_drops(drops) == {}, 'the same counts again'
+    drops['no_depth'] += 2
+    drops['late_skeleton'] += 1
+    assert diagnostics.new_sync_drops(drops) == {'no_depth': 2, 'late_skeleton': 1}
+    assert diagnostics.new_sync_drops(collections.Counter(drops)) == {}
+
+
 def test_churn_is_new_ids_beyond_the_limit_within_the_window():
     detector = ChurnDetector(window_s=2.0, max_new_ids=3)
     assert detector.observe([1, 2], 0.0) == 0
@@ -186,3 +200,22 @@ def test_depth_loss_with_depth_images_expiring_unmatched_blames_the_stamps():
     monitor = DepthLossMonitor()
     feed(monitor, 60, lost_every=1, unmatched_every=1)
     assert monitor.check(2.0, depth_publishers=lambda: 1) == 'stamps'
+
+
+def test_a_report_is_due_once_per_period_checked_every_poll():
+    clock = ReportClock(0.25, now_s=10.0)
+    polls = [10.0 + 0.02 * index for index in range(1, 101)]  # 2 s of 20 ms polls
+    due = [now for now in polls if clock.due(now)]
+    assert len(due) == 8, due
+    # A late check does not shift the later reports: each within a poll of its period.
+    for index, now in enumerate(due, start=1):
+        assert 10.0 + 0.25 * index <= now + 1e-9 < 10.0 + 0.25 * index + 0.02
+    assert not clock.due(due[-1] + 0.01)
+
+
+def test_after_a_stall_the_next_report_is_a_period_on():
+    clock = ReportClock(1.0, now_s=0.0)
+    assert clock.due(5.5), 'overdue'
+    assert not clock.due(5.6), 'not again at once'
+    assert not clock.due(6.4)
+    assert clock.due(6.5)

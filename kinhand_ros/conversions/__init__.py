@@ -18,6 +18,7 @@ from kinhand_ros.conversions.cdr import (CdrCameraInfo, CdrHeader, CdrImage, Cdr
                                          CdrStamp, camera_info_from_cdr, cdr_header,
                                          cdr_header_of,
                                          cdr_without_stamp, image_from_cdr, point_payload,
+                                         point_payloads_of,
                                          skeleton_from_cdr, skeleton_payload, status_payload)
 from kinhand_ros.conversions.common import (NANOSECONDS, ConversionError, make_header,
                                             ns_to_stamp, stamp_to_ns)
@@ -54,7 +55,8 @@ __all__ = [
     'finite_positions', 'frame_from_messages', 'image_from_cdr', 'image_to_array',
     'intrinsics_to_camera_info', 'make_header', 'marker_array', 'marker_frame_from_msg',
     'ns_to_stamp', 'parameter_descriptor', 'point_message', 'point_messages',
-    'point_payload', 'publishable_points', 'select_primary_body', 'skeleton_from_cdr',
+    'point_payload', 'point_payloads_of', 'publishable_points', 'select_primary_body',
+    'skeleton_from_cdr',
     'skeleton_message', 'skeleton_payload', 'skeleton_to_body', 'spine_depth',
     'state_from_json', 'state_to_json', 'status_message', 'status_payload', 'stamp_to_ns',
 ]

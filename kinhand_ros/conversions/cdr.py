@@ -1,6 +1,7 @@
 """The CDR fast path: the node's inputs read and its outputs written serialized, without
 rclpy message objects."""
 
+import math
 import struct
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
@@ -13,8 +14,8 @@ from std_msgs.msg import Header
 from kinhand_msgs.msg import Skeleton
 from kinhand_ros.conversions.common import NANOSECONDS
 from kinhand_ros.conversions.outputs import finite_positions
-from kinhand_ros.core.joints import ARMS, JOINT_COUNT
-from kinhand_ros.core.types import BodyResult, BodySkeleton
+from kinhand_ros.core.joints import ARMS, JOINT_COUNT, Side
+from kinhand_ros.core.types import BodyResult, BodySkeleton, Method
 
 # Serialized (CDR) messages in.
 #
@@ -231,11 +232,36 @@ def _cdr_prefix(sec: int, nanosec: int, frame_id: str) -> bytes:
     return b''.join((_CDR_LE_HEADER, struct.pack('<iII', sec, nanosec, len(encoded)), encoded))
 
 
+_POINT = struct.Struct('<3d')
+# (side, joint name) -> the topic of the point, as ``publishable_points`` names it.
+_POINT_TOPICS = {(side, name): f'{name}_{side.value}' for side in Side
+                 for name in ('hand', 'wrist')}
+
+
 def point_payload(prefix: bytes, position: np.ndarray) -> bytes:
     """Return a serialized PointStamped at ``position``; ``prefix`` is ``cdr_header``'s."""
-    return b''.join((prefix, _cdr_padding(len(prefix), 8),
-                     struct.pack('<3d', float(position[0]), float(position[1]),
-                                 float(position[2]))))
+    # tolist: Python floats equal to float(position[i]), without three numpy scalars.
+    x, y, z = position.tolist()[:3] if isinstance(position, np.ndarray) else position[:3]
+    return b''.join((prefix, _cdr_padding(len(prefix), 8), _POINT.pack(x, y, z)))
+
+
+def point_payloads_of(prefix: bytes, result: BodyResult) -> list[tuple[str, bytes]]:
+    """``point_payload`` of each of ``publishable_points(result)``, as (topic, CDR bytes) in
+    its order, in one pass: each estimate's position is read once, in Python floats (at
+    30 Hz every numpy call starts on cold caches, and these come before the points).
+    """
+    start = prefix + _cdr_padding(len(prefix), 8)
+    payloads = []
+    for side, arm in result.arms.items():
+        for name, estimate in (('hand', arm.hand), ('wrist', arm.wrist)):
+            if estimate is None or estimate.method == Method.FAILED:
+                continue
+            position = estimate.position
+            values = position.tolist() if isinstance(position, np.ndarray) else list(position)
+            # As np.isfinite(position).all(): every value finite.
+            if all(map(math.isfinite, values)):
+                payloads.append((_POINT_TOPICS[side, name], start + _POINT.pack(*values[:3])))
+    return payloads
 
 
 def skeleton_payload(prefix: bytes, result: BodyResult, raw: BodySkeleton) -> bytes:

@@ -132,6 +132,22 @@ def test_serialized_outputs_are_the_rclpy_messages(frame_id):
                                    Skeleton) == conversions.skeleton_message(header, result, raw)
 
 
+@pytest.mark.parametrize('hand_left, hand_method', [
+    ((0.3, 0.1, 1.2), Method.DEPTH_CENTROID), ((np.nan, 0.0, 1.0), Method.DEPTH_CENTROID),
+    ((0.0, np.inf, 1.0), Method.KINEMATICS), ((0.3, 0.1, 1.2), Method.FAILED)])
+def test_the_point_payloads_in_one_pass_are_the_publishable_points(hand_left, hand_method):
+    raw, _ = conversions.skeleton_to_body(skeleton_msg(body_id=3))
+    result = body_result(raw, hand_left=hand_left, hand_method=hand_method)
+    for frame_id in ('', 'kinect2_ir_optical_frame'):
+        prefix = conversions.cdr_header_of(1_700_000_000_123_456_789, frame_id)
+        expected = [(topic, conversions.point_payload(prefix, position)) for topic, position
+                    in conversions.publishable_points(result).items()]
+        assert conversions.point_payloads_of(prefix, result) == expected
+        assert [topic for topic, _ in expected] == (
+            ['wrist_left'] if not np.isfinite(hand_left).all() or hand_method == Method.FAILED
+            else ['hand_left', 'wrist_left'])
+
+
 @pytest.mark.parametrize('stamp_ns, frame_id', [(0, ''), (1_700_000_000_123_456_789, 'kinect2_ir'),
                                                 (2**31 * 10**9 - 1, 'a' * 7), (5, 'kamera_\u00fc')])
 def test_the_header_prefix_from_a_stamp_is_the_headers(stamp_ns, frame_id):
