@@ -1,6 +1,7 @@
 """Smoke run of the benchmarks at tiny sizes: the structure is complete and every figure is
 finite. Timings are never asserted (they belong to BENCHMARKS.md, not to CI)."""
 
+import dataclasses
 import json
 import math
 import os
@@ -12,8 +13,10 @@ import rclpy
 import yaml
 from geometry_msgs.msg import PointStamped
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import serialize_message
 
-from kinhand_ros.bench import frames, messages, stats
+from kinhand_ros import conversions
+from kinhand_ros.bench import frames, messages, passthrough, stats
 from kinhand_ros.bench.__main__ import main
 from kinhand_ros.bench.passthrough import PassThroughNode
 from kinhand_ros.node_io import POINT_TOPICS
@@ -259,6 +262,32 @@ def test_the_pass_through_has_no_event_handlers_as_the_corrector_has_none():
         assert len(inputs) == 4 and len(outputs) == len(POINT_TOPICS) + 1
         assert [s.event_handlers for s in inputs] == [[]] * 4
         assert [p.event_handlers for p in outputs] == [[]] * len(outputs)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_the_pass_through_reads_a_repeated_camera_info_once_as_the_corrector(monkeypatch):
+    # The corrector skips a CameraInfo that repeats the last but for its stamp: a
+    # pass-through that decoded every one would spend on the critical path what the
+    # corrector does not, and flatter its share.
+    frame = frames.paper_frames(1)[0]
+    serialized = messages.serialize_frame(frame)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    read = []
+    decode = passthrough.conversions.camera_info_from_cdr
+    monkeypatch.setattr(passthrough.conversions, 'camera_info_from_cdr',
+                        lambda raw: read.append(raw) or decode(raw))
+    try:
+        node = PassThroughNode(context=context)
+        for stamp in range(1, 4):
+            node._on_camera_info(dict(serialized.stamped(stamp * 10**9))['depth/camera_info'])
+        assert len(read) == 1, 'the same intrinsics, restamped: read once'
+        moved = dataclasses.replace(frame.intrinsics, cx=frame.intrinsics.cx + 1.0)
+        info = conversions.intrinsics_to_camera_info(moved, conversions.make_header(5, 'x'))
+        node._on_camera_info(bytes(serialize_message(info)))
+        assert len(read) == 2, 'new intrinsics are read'
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)

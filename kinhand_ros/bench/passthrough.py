@@ -54,6 +54,7 @@ class PassThroughNode(Node):
         self._sync = StampSynchronizer(settings.sync_tolerance_ns, settings.sync_max_wait_ns,
                                        settings.sync_buffer_frames)
         self.frames_published = 0
+        self._camera_info_key: Optional[bytes] = None
         inputs = sensor_qos(settings.input_queue_depth)
         # No event handlers, as the corrector's inputs and outputs (node_io): each is one more
         # waitable in every wait of the executor, and rclpy's defaults would give this node
@@ -95,7 +96,14 @@ class PassThroughNode(Node):
                                               time.monotonic_ns()))
 
     def _on_camera_info(self, raw: bytes) -> None:
-        conversions.camera_info_from_cdr(raw)  # read, as the corrector reads a new one
+        # As the corrector: a CameraInfo that repeats the last one but for its stamp is not
+        # read again (until 2026-12-22 this node decoded every one, about 45 us a frame
+        # on the critical path that the corrector does not spend, which flattered its share).
+        key = conversions.cdr_without_stamp(raw)
+        if key is not None and key == self._camera_info_key:
+            return
+        conversions.camera_info_from_cdr(raw)
+        self._camera_info_key = key
 
     def _on_poll(self) -> None:
         expect = (self._settings.body_index_mode == 'auto'
