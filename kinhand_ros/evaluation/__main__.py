@@ -5,6 +5,7 @@
     python -m kinhand_ros.evaluation --scene crossing --offline
     python -m kinhand_ros.evaluation --bag path/to/scene_bag  # a bag written by kinhand_ros.sim
     python -m kinhand_ros.evaluation --real-depth [DIR] [--subjects 1 2] [--offline]
+    python -m kinhand_ros.evaluation --real-depth --seed 14 --inferred-model loose  # other INFERRED
     python -m kinhand_ros.evaluation --matrix [--quick]        # the simulator's model matrix
 
 Prints the paper's Table 2 and Table 3 beside ours, the wrist error, the latency and the frames
@@ -22,6 +23,7 @@ import numpy as np
 
 from kinhand_ros.evaluation.outputs import OutputTable
 from kinhand_ros.evaluation.real_depth import DEFAULT_DIR as REAL_DEPTH_DIR, DEFAULT_SEED
+from kinhand_ros.evaluation.real_depth.scene import INFERRED_MODELS
 from kinhand_ros.evaluation.report import make_report
 from kinhand_ros.sim.bag import fixture_bag, read_truth
 from kinhand_ros.sim.config import SCENES
@@ -147,7 +149,8 @@ def real_depth_main(args: argparse.Namespace) -> int:
                                                 args.out or DEFAULT_OUT / name,
                                                 offline=args.offline, speed=args.speed,
                                                 perturb=not args.all_tracked,
-                                                seed=args.seed)
+                                                seed=args.seed,
+                                                inferred_model=args.inferred_model)
     if args.no_actions:
         text = real_depth.report.format_tables(result, per_action=False)
     print(text)
@@ -175,6 +178,10 @@ def main(argv: Optional[list[str]] = None) -> int:
                         help='with --real-depth: the seed of the INFERRED drop-outs and '
                         f'episodes ({DEFAULT_SEED}, the default, is the one the figures are '
                         'of; others draw INFERRED frames the rules were not tuned on)')
+    parser.add_argument('--inferred-model', choices=INFERRED_MODELS, default='pulled',
+                        help='with --real-depth: how INFERRED hands and wrists are made: '
+                        'pulled (the default: hand and wrist pulled alike toward the hip, or '
+                        'frozen) or loose (each its own pull, and 5 mm of jitter)')
     parser.add_argument('--no-actions', action='store_true',
                         help='with --real-depth: leave the per-action table out of stdout')
     source.add_argument('--matrix', action='store_true',

@@ -156,7 +156,7 @@ def test_report_fields_are_finite_and_written(evaluated):
     assert set(result['by_arm']) == {'left', 'right'}
     written = json.loads(pathlib.Path(result['files']['json']).read_text())
     assert written['lags'] == result['lags']
-    assert written['seed'] == real_depth.DEFAULT_SEED
+    assert written['seed'] == real_depth.DEFAULT_SEED and written['inferred_model'] == 'pulled'
     assert pathlib.Path(result['files']['plot']).stat().st_size > 10_000
     assert 'by action' in text and 'push' in text
 
@@ -174,7 +174,10 @@ def test_the_seed_option_reaches_the_converter(monkeypatch, tmp_path):
                  '--offline', '--out', str(tmp_path)]) == 0
     assert seen['seed'] == 21 and seen['subjects'] == [2]
     assert main(['--real-depth', str(tmp_path), '--offline', '--out', str(tmp_path)]) == 0
-    assert seen['seed'] == real_depth.DEFAULT_SEED
+    assert seen['seed'] == real_depth.DEFAULT_SEED and seen['inferred_model'] == 'pulled'
+    assert main(['--real-depth', str(tmp_path), '--inferred-model', 'loose', '--offline',
+                 '--out', str(tmp_path)]) == 0
+    assert seen['inferred_model'] == 'loose'
 
 
 def _flat_person(camera, torso_m=2.9):
@@ -250,3 +253,39 @@ def test_inferred_hands_freeze_or_drift_toward_the_hip():
             share = np.linalg.norm(reported - sdk, axis=1) / np.linalg.norm(hip - sdk, axis=1)
             assert (np.diff(share) >= -1e-12).all() and share[-1] <= scene.DRIFT_SHARE[1]
     assert modes == {scene.MODE_FREEZE, scene.MODE_DRIFT}
+
+
+def _guess_directions(model, seed):
+    """The INFERRED episodes' wrist-to-hand guess directions against the SDK's, in degrees."""
+    n_frames = 400
+    rng = np.random.default_rng(0)
+    joints = np.zeros((n_frames, 25, 3))
+    joints[:, :, 2] = 2.9
+    joints[:, Joint.HIP_LEFT] = (0.1, 0.0, 2.9)
+    joints[:, Joint.WRIST_LEFT] = (0.3, -0.2, 2.8) + 0.01 * rng.standard_normal((n_frames, 3))
+    joints[:, Joint.HAND_LEFT] = joints[:, Joint.WRIST_LEFT] + (0.05, -0.05, -0.02)
+    front = np.zeros((n_frames, 2, 2), bool)
+    for start in range(60, n_frames - 40, 60):
+        front[start:start + 30, 0] = True
+    out = scene.tracker_output(joints, front, 30.0, seed, model)
+    both = ((out.states[:, Joint.HAND_LEFT] == TrackingState.INFERRED)
+            & (out.states[:, Joint.WRIST_LEFT] == TrackingState.INFERRED))
+    guess = out.positions[both, Joint.HAND_LEFT] - out.positions[both, Joint.WRIST_LEFT]
+    sdk = joints[both, Joint.HAND_LEFT] - joints[both, Joint.WRIST_LEFT]
+    cosine = (guess * sdk).sum(1) / np.linalg.norm(guess, axis=1) / np.linalg.norm(sdk, axis=1)
+    return np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+
+
+def test_the_pulled_model_keeps_the_guess_direction_and_the_loose_one_does_not():
+    pulled = np.concatenate([_guess_directions('pulled', seed) for seed in range(4)])
+    loose = np.concatenate([_guess_directions('loose', seed) for seed in range(4)])
+    assert pulled.size > 100 and loose.size > 100
+    assert np.median(pulled) < 1.0          # hand and wrist pulled alike, or frozen alike
+    assert np.median(loose) > 5.0           # each its own pull, and jitter
+    again = scene.tracker_output(np.zeros((50, 25, 3)), np.ones((50, 2, 2), bool), 30.0, 3,
+                                 'loose')
+    same = scene.tracker_output(np.zeros((50, 25, 3)), np.ones((50, 2, 2), bool), 30.0, 3,
+                                'loose')
+    np.testing.assert_array_equal(again.positions, same.positions)
+    with pytest.raises(ValueError, match='loose'):
+        scene.tracker_output(np.zeros((5, 25, 3)), None, 30.0, 3, 'wobbly')

@@ -24,7 +24,8 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
                       offline: bool = False, speed: float = 1.0,
                       actions: Sequence[int] = convert.ALL_ACTIONS, plot: bool = True,
                       node_module: str = 'kinhand_ros.node', perturb: bool = True,
-                      seed: int = DEFAULT_SEED) -> tuple[dict[str, Any], str]:
+                      seed: int = DEFAULT_SEED, inferred_model: str = 'pulled'
+                      ) -> tuple[dict[str, Any], str]:
     """Convert, correct and score subjects; write the JSON (and the picture).
 
     Args:
@@ -40,6 +41,8 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
             TRACKED).
         seed: the seed of the INFERRED drop-outs and episodes (another seed draws other
             INFERRED frames from the same recordings).
+        inferred_model: how the INFERRED hands and wrists are made
+            (``scene.INFERRED_MODELS``: ``pulled``, the default, or ``loose``).
 
     Returns:
         The figures and the text of the tables.
@@ -51,6 +54,7 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
     for subject in subjects:
         print(f'real depth: subject {subject}', file=sys.stderr)
         bag = convert.subject_bag(data_dir, subject, actions, perturb=perturb, seed=seed,
+                                  model=inferred_model,
                                   progress=progress_bar(f'converting s{subject}'))
         truth, info = read_truth(bag), convert.read_info(bag)
         bags[f's{subject}'] = str(bag)
@@ -69,7 +73,8 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
     result['targets'] = score.targets(result)
     result.update({'lags': lags, 'subjects': list(subjects), 'actions': list(actions),
                    'mode': 'offline' if offline else 'dds', 'latency': latency, 'node': node,
-                   'inferred_made': perturb, 'seed': seed, 'bags': bags,
+                   'inferred_made': perturb, 'seed': seed,
+                   'inferred_model': inferred_model, 'bags': bags,
                    'data': str(data_dir), 'citation': report.CITATION})
     files = {'json': str(out_dir / report.JSON_FILE)}
     if plot:

@@ -119,15 +119,17 @@ def stream_truth(stream: Stream, tracker: scene.TrackerOutput,
 
 def write_stream(data_dir: pathlib.Path, stream: Stream, out: pathlib.Path, seed: int,
                  progress: Optional[Callable[[int, int], None]] = None,
-                 perturb: bool = True) -> pathlib.Path:
+                 perturb: bool = True, model: str = 'pulled') -> pathlib.Path:
     """Write the stream's bag, ``truth.npz``, ``real_depth.npz`` and ``scene.json``.
 
-    With ``perturb`` False no joint is made INFERRED (the SDK skeleton as it is).
+    With ``perturb`` False no joint is made INFERRED (the SDK skeleton as it is); ``model``
+    is the INFERRED joints' model (``scene.INFERRED_MODELS``).
     """
     out = pathlib.Path(out)
     camera = source.intrinsics()
     config = scene_config(stream, seed)
-    tracker = scene.tracker_output(stream.joints, stream.front if perturb else None, FPS, seed)
+    tracker = scene.tracker_output(stream.joints, stream.front if perturb else None, FPS, seed,
+                                   model)
     truth = stream_truth(stream, tracker, config)
     rng = np.random.default_rng([seed, stream.subject])
     store = typestore()
@@ -164,8 +166,10 @@ def write_stream(data_dir: pathlib.Path, stream: Stream, out: pathlib.Path, seed
     return out
 
 
-def _digest(data_dir: pathlib.Path, subject: int, actions: Sequence[int], seed: int) -> str:
-    digest = hashlib.sha1(json.dumps([subject, list(actions), seed]).encode())
+def _digest(data_dir: pathlib.Path, subject: int, actions: Sequence[int], seed: int,
+            model: str) -> str:
+    key = [subject, list(actions), seed] + ([] if model == 'pulled' else [model])
+    digest = hashlib.sha1(json.dumps(key).encode())
     stat = source.subject_file(data_dir, subject).stat()
     digest.update(f'{stat.st_size}:{int(stat.st_mtime)}'.encode())
     here = pathlib.Path(__file__).resolve()
@@ -178,24 +182,25 @@ def _digest(data_dir: pathlib.Path, subject: int, actions: Sequence[int], seed: 
 
 def subject_bag(data_dir: pathlib.Path, subject: int, actions: Sequence[int] = ALL_ACTIONS,
                 seed: int = 13, progress: Optional[Callable[[int, int], None]] = None,
-                perturb: bool = True) -> pathlib.Path:
+                perturb: bool = True, model: str = 'pulled') -> pathlib.Path:
     """Return the bag of one subject, converting it into the cache on first use.
 
-    ``perturb`` False: no INFERRED joints (see ``write_stream``). The cache key covers the
-    subject's file, the actions, the seed, the converter's source and the simulator's bag
-    writer, so a changed converter never serves a stale bag.
+    ``perturb`` False: no INFERRED joints; ``model``: their model (see ``write_stream``).
+    The cache key covers the subject's file, the actions, the seed (and a model other than
+    ``pulled``), the converter's source and the simulator's bag writer, so a changed
+    converter never serves a stale bag.
 
     Raises:
         FileNotFoundError: the subject's file is absent.
     """
     name = f'utd_mhad_s{subject}' + ('' if tuple(actions) == ALL_ACTIONS else
                                      '_a' + '_'.join(str(a) for a in actions))
-    name += '' if perturb else '_tracked'
-    entry = f'{name}-{_digest(data_dir, subject, actions, seed)}'
+    name += ('' if perturb else '_tracked') + ('' if model == 'pulled' else f'_{model}')
+    entry = f'{name}-{_digest(data_dir, subject, actions, seed, model)}'
 
     def write(folder: pathlib.Path) -> None:
         write_stream(data_dir, measure_stream(data_dir, subject, actions), folder, seed,
-                     progress, perturb)
+                     progress, perturb, model)
     return cache_entry(entry, write, INFO_FILE)
 
 

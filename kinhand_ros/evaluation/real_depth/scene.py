@@ -33,6 +33,12 @@ hip by a share that grows from 0 toward ``DRIFT_SHARE`` (drawn in 0.3-0.8) of th
 the time constant ``DRIFT_TIME_CONSTANT_S`` (0.3 s), as the simulator's tracker pulls its
 INFERRED hands toward the body. An INFERRED wrist does the same as its hand; a TRACKED
 wrist stays the SDK's.
+
+That is the ``pulled`` model (the default): hand and wrist pulled by one share toward one
+point, so the guesses keep the hand's direction. The ``loose`` model (``INFERRED_MODELS``)
+draws each INFERRED joint its own share and adds ``LOOSE_JITTER_M`` (5 mm) of Gaussian noise
+per axis and frame to every INFERRED joint, frozen or drifting: a tracker whose guesses are
+not so neat. The rules were made on ``pulled``; ``loose`` shows what leans on its neatness.
 """
 
 from dataclasses import dataclass
@@ -67,6 +73,8 @@ HIPS = {SIDES[0]: Joint.HIP_LEFT, SIDES[1]: Joint.HIP_RIGHT}
 # Why a hand is INFERRED (stored per frame and side).
 CAUSE_NONE, CAUSE_FRONT, CAUSE_DROPOUT = 0, 1, 2
 MODE_NONE, MODE_FREEZE, MODE_DRIFT = 0, 1, 2
+INFERRED_MODELS = ('pulled', 'loose')
+LOOSE_JITTER_M = 0.005
 
 
 def background(camera: Intrinsics, rng: np.random.Generator) -> np.ndarray:
@@ -162,8 +170,25 @@ def inferred_causes(front: np.ndarray, warmup: int, rng: np.random.Generator) ->
     return cause
 
 
-def tracker_output(joints: np.ndarray, front: Optional[np.ndarray], fps: float, seed: int
-                   ) -> TrackerOutput:
+def _episode(positions: np.ndarray, joints: np.ndarray, frames: tuple[int, int], joint: int,
+             hip: int, drift: Optional[tuple[float, float]]) -> None:
+    """Report ``joint`` over ``frames`` (first, end): frozen (``drift`` None) or pulled.
+
+    ``drift`` is (the share of the way to ``hip`` approached, the approach per frame).
+    """
+    first, end = frames
+    if drift is None:
+        positions[first:end, joint] = joints[first - 1, joint]
+        return
+    share, approach = drift
+    pull = 0.0
+    for k in range(first, end):
+        pull += approach * (share - pull)
+        positions[k, joint] = joints[k, joint] + pull * (joints[k, hip] - joints[k, joint])
+
+
+def tracker_output(joints: np.ndarray, front: Optional[np.ndarray], fps: float, seed: int,
+                   model: str = 'pulled') -> TrackerOutput:
     """Return the reported skeletons (see the module docstring) of a whole stream.
 
     Args:
@@ -172,7 +197,10 @@ def tracker_output(joints: np.ndarray, front: Optional[np.ndarray], fps: float, 
             INFERRED (every joint as the SDK gave it).
         fps: frame rate.
         seed: seed of the drop-outs and the episodes' draws.
+        model: an ``INFERRED_MODELS`` name (see the module docstring).
     """
+    if model not in INFERRED_MODELS:
+        raise ValueError(f'unknown INFERRED model {model!r}: one of {INFERRED_MODELS}')
     rng = np.random.default_rng(seed)
     warmup = int(round(WARMUP_S * fps))
     cause = (inferred_causes(front, warmup, rng) if front is not None
@@ -198,14 +226,11 @@ def tracker_output(joints: np.ndarray, front: Optional[np.ndarray], fps: float, 
             chain = [arm.hand, arm.wrist] if with_wrist else [arm.hand]
             states[f:end, chain] = TrackingState.INFERRED
             for joint in chain:
-                pull = 0.0
-                for k in range(f, end):
-                    if freeze:
-                        positions[k, joint] = joints[f - 1, joint]
-                        continue
-                    pull += approach * (share - pull)
-                    positions[k, joint] = joints[k, joint] + pull * (
-                        joints[k, HIPS[side]] - joints[k, joint])
+                share = rng.uniform(*DRIFT_SHARE) if model == 'loose' else share
+                _episode(positions, joints, (f, end), joint, HIPS[side],
+                         None if freeze else (share, approach))
+                if model == 'loose':
+                    positions[f:end, joint] += rng.normal(0.0, LOOSE_JITTER_M, (end - f, 3))
             f = end
     for tip, hand in ((Joint.HAND_TIP_LEFT, Joint.HAND_LEFT),
                       (Joint.HAND_TIP_RIGHT, Joint.HAND_RIGHT)):
