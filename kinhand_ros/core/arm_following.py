@@ -29,6 +29,11 @@ _ELBOW_CLEARANCE_M = 0.08
 _HAND_REACH_M = 0.20
 # The upper arm is a capsule of this radius from the shoulder to the elbow.
 _UPPER_ARM_RADIUS_M = 0.06
+# The other arm's upper arm is a wider capsule: in arm cross this hand lies on the other
+# forearm below the other elbow, and the arm followed past it runs on along the other upper
+# arm, 7-9 cm off its shoulder-elbow line (real depth, subjects 1-4, INFERRED hands: 6 cm
+# -> 8 cm seed 13 +0, seed 14 +0; 10 cm +0, +17 (s1 right arm cross +15); 12 cm -2, +22).
+_OTHER_UPPER_ARM_RADIUS_M = 0.10
 # The arm's end: its points within this of the farthest (90th percentile) distance.
 _END_DEPTH_M = 0.06
 # The mean shift onto the hand: radius, steps.
@@ -42,6 +47,7 @@ _WRIST_LENGTH_TOLERANCE_M = 0.07
 _WRIST_ON_ARM_M = 0.05
 # Squared once, as the numpy code squared them.
 _UPPER_ARM_RADIUS_SQ = _UPPER_ARM_RADIUS_M ** 2
+_OTHER_UPPER_ARM_RADIUS_SQ = _OTHER_UPPER_ARM_RADIUS_M ** 2
 _HAND_RADIUS_SQ = _HAND_RADIUS_M ** 2
 _NO_UPPER_ARM = np.zeros((2, 3))
 
@@ -76,7 +82,8 @@ class ArmGeometry:
         elbow: (3,) the TRACKED elbow.
         forearm_m: the learned forearm length.
         front_depth_m: points nearer than this are in front of the body (NaN: unknown).
-        other_upper_arm: (2, 3) the other arm's shoulder and elbow, or None.
+        other_upper_arm: (2, 3) the other arm's shoulder and elbow, or None (its points,
+            within 10 cm of them, are not this arm's).
     """
 
     shoulder: np.ndarray
@@ -208,7 +215,7 @@ def _candidates_into(points: np.ndarray, shoulder: np.ndarray, elbow: np.ndarray
     upper[:] = False
     near_segment(points, shoulder, elbow, _UPPER_ARM_RADIUS_SQ, 0.9, upper)
     if has_other:
-        near_segment(points, other[0], other[1], _UPPER_ARM_RADIUS_SQ, 1.0, upper)
+        near_segment(points, other[0], other[1], _OTHER_UPPER_ARM_RADIUS_SQ, 1.0, upper)
     for index in range(count):
         keep[index] = ((distance[index] >= _ELBOW_CLEARANCE_M) & (distance[index] <= reach)
                        & (not upper[index]))

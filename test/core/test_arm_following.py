@@ -124,14 +124,18 @@ def test_arm_candidates_keep_forearm_and_hand_only():
         mid_upper + np.array([0.05, 0.0, 0.0]),   # inside its 6 cm capsule
         mid_upper + np.array([0.07, 0.0, 0.0]),   # outside it
         np.array([-0.15, 0.0, ARM_DEPTH_M]),      # on the other upper arm
+        np.array([-0.06, 0.0, ARM_DEPTH_M]),      # inside its 10 cm capsule
+        np.array([-0.04, 0.0, ARM_DEPTH_M]),      # outside it
     ])
     arm = ArmPoints(points, np.zeros(len(points), np.int64), np.zeros(len(points), np.int64),
                     0.005)
     keep, distance = arm_candidates(arm, _geometry())
-    np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, True])
+    np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, True,
+                                         True, True])
     np.testing.assert_allclose(distance, np.linalg.norm(points - ELBOW, axis=1))
     keep, _ = arm_candidates(arm, _geometry(other_upper_arm=other))
-    np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, False])
+    np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, False,
+                                         False, True])
 
 
 def test_wrist_fits_arm_accepts_a_wrist_on_the_arm_at_the_forearm_length(arm):
@@ -184,7 +188,7 @@ def _reference_follow(arm, geometry, prediction, gate_m, min_pixels):
     keep = (distance >= 0.08) & (distance <= geometry.forearm_m + 0.20)
     keep &= ~_reference_near(points, geometry.shoulder, geometry.elbow, 0.06, 0.9)
     if geometry.other_upper_arm is not None:
-        keep &= ~_reference_near(points, *geometry.other_upper_arm, 0.06)
+        keep &= ~_reference_near(points, *geometry.other_upper_arm, 0.10)
     in_front = False
     if np.isfinite(geometry.front_depth_m):
         front = keep & (points[:, 2] < geometry.front_depth_m - 0.02)
