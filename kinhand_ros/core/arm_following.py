@@ -41,6 +41,11 @@ _HAND_RADIUS_M = 0.06
 _SHIFT_STEPS = 4
 # Points nearer the camera than the body's split by this are in front of the body.
 _FRONT_MARGIN_M = 0.02
+# A hand's centre nearer the elbow than a forearm and this has its wrist this far before it:
+# the end's centre lies within the hand, 2-3 cm short of the tracker's hand joint (real depth,
+# subjects 1-4, INFERRED hands against 5 cm: 4 cm seed 13 +6, seed 14 +33, wrists 0.4 mm
+# nearer; 3 cm +8, +9 but s1 right -7 on seed 14).
+_WRIST_BEFORE_HAND_M = 0.04
 # A tracker's wrist fits the followed arm within these: its distance from the elbow against
 # the forearm length, and its distance from the nearest of the arm's points.
 _WRIST_LENGTH_TOLERANCE_M = 0.07
@@ -325,7 +330,8 @@ def _end_of(geometry: ArmGeometry, hand: np.ndarray, count: int, in_front: bool,
         return None
     along = toward / reach
     # A hand nearer than a forearm (a wrist bent back) still has its wrist before it.
-    wrist = geometry.elbow + min(geometry.forearm_m, max(reach - 0.05, 0.5 * reach)) * along
+    wrist = geometry.elbow + min(geometry.forearm_m,
+                                 max(reach - _WRIST_BEFORE_HAND_M, 0.5 * reach)) * along
     direction = hand - wrist
     norm = vector_norm(direction)
     direction = direction / norm if norm > 1e-3 else along

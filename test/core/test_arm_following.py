@@ -55,6 +55,17 @@ def test_follow_arm_finds_the_hand_at_the_arm_end_in_front_of_the_torso(arm):
     assert end.count >= 0.8 * np.pi * HAND_RADIUS_M ** 2 / (ARM_DEPTH_M / KINECT.fx) ** 2
 
 
+def test_follow_arm_puts_a_near_hands_wrist_just_before_it(arm):
+    # Told the forearm is longer than the reach to the hand's centre (a bent or foreshortened
+    # arm), the wrist lies 4 cm before that centre on the line from the elbow.
+    long_forearm = ArmGeometry(SHOULDER, ELBOW, 0.40, SPLIT_M)
+    end = follow_arm(arm, long_forearm, None, 0.1, MIN_PIXELS)
+    assert end is not None
+    reach = np.linalg.norm(end.hand - ELBOW)
+    assert np.linalg.norm(end.wrist - ELBOW) == pytest.approx(reach - 0.04, abs=1e-9)
+    np.testing.assert_allclose(end.direction, OUT, atol=0.05)
+
+
 def test_follow_arm_prefers_the_points_in_front_of_the_body(arm):
     # The torso 20 cm behind reaches 37 cm sideways within the forearm's reach of the
     # elbow, farther than the hand (32.5 cm): without a split its ring is the arm's end.
