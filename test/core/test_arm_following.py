@@ -55,6 +55,17 @@ def test_follow_arm_finds_the_hand_at_the_arm_end_in_front_of_the_torso(arm):
     assert end.count >= 0.8 * np.pi * HAND_RADIUS_M ** 2 / (ARM_DEPTH_M / KINECT.fx) ** 2
 
 
+def test_follow_arm_puts_a_near_hands_wrist_just_before_it(arm):
+    # Told the forearm is longer than the reach to the hand's centre (a bent or foreshortened
+    # arm), the wrist lies 4 cm before that centre on the line from the elbow.
+    long_forearm = ArmGeometry(SHOULDER, ELBOW, 0.40, SPLIT_M)
+    end = follow_arm(arm, long_forearm, None, 0.1, MIN_PIXELS)
+    assert end is not None
+    reach = np.linalg.norm(end.hand - ELBOW)
+    assert np.linalg.norm(end.wrist - ELBOW) == pytest.approx(reach - 0.04, abs=1e-9)
+    np.testing.assert_allclose(end.direction, OUT, atol=0.05)
+
+
 def test_follow_arm_prefers_the_points_in_front_of_the_body(arm):
     # The torso 20 cm behind reaches 37 cm sideways within the forearm's reach of the
     # elbow, farther than the hand (32.5 cm): without a split its ring is the arm's end.
@@ -124,14 +135,18 @@ def test_arm_candidates_keep_forearm_and_hand_only():
         mid_upper + np.array([0.05, 0.0, 0.0]),   # inside its 6 cm capsule
         mid_upper + np.array([0.07, 0.0, 0.0]),   # outside it
         np.array([-0.15, 0.0, ARM_DEPTH_M]),      # on the other upper arm
+        np.array([-0.06, 0.0, ARM_DEPTH_M]),      # inside its 10 cm capsule
+        np.array([-0.04, 0.0, ARM_DEPTH_M]),      # outside it
     ])
     arm = ArmPoints(points, np.zeros(len(points), np.int64), np.zeros(len(points), np.int64),
                     0.005)
     keep, distance = arm_candidates(arm, _geometry())
-    np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, True])
+    np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, True,
+                                         True, True])
     np.testing.assert_allclose(distance, np.linalg.norm(points - ELBOW, axis=1))
     keep, _ = arm_candidates(arm, _geometry(other_upper_arm=other))
-    np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, False])
+    np.testing.assert_array_equal(keep, [False, True, True, False, False, False, True, False,
+                                         False, True])
 
 
 def test_wrist_fits_arm_accepts_a_wrist_on_the_arm_at_the_forearm_length(arm):
@@ -184,7 +199,7 @@ def _reference_follow(arm, geometry, prediction, gate_m, min_pixels):
     keep = (distance >= 0.08) & (distance <= geometry.forearm_m + 0.20)
     keep &= ~_reference_near(points, geometry.shoulder, geometry.elbow, 0.06, 0.9)
     if geometry.other_upper_arm is not None:
-        keep &= ~_reference_near(points, *geometry.other_upper_arm, 0.06)
+        keep &= ~_reference_near(points, *geometry.other_upper_arm, 0.10)
     in_front = False
     if np.isfinite(geometry.front_depth_m):
         front = keep & (points[:, 2] < geometry.front_depth_m - 0.02)
