@@ -10,6 +10,7 @@ from kinhand_ros.core import kinematics
 from kinhand_ros.core.hand_track import HandTrack
 from kinhand_ros.core.inferred_wrist import WristMemory
 from kinhand_ros.core.medians import RecentValues
+from kinhand_ros.core.pulled_guess_pair import GuessPair
 from kinhand_ros.core.swing_table import SwingHalf, SwingTable
 from kinhand_ros.core.types import BodySkeleton, JointEstimate, Method
 from kinhand_ros.core.vector3 import all_finite, norm  # noqa: F401 (re-exported)
@@ -58,6 +59,8 @@ class ArmState:
     # Whether the tracker's hand joint is shown to be another point than the visible hand
     # centre (``hand_fusion``: set and released by its steady gap, with hysteresis).
     hand_off_centre: bool = False
+    # The tracker's last hand-minus-wrist guess offset (``pulled_hand_direction``'s gate).
+    guess_pair: GuessPair = field(default_factory=GuessPair)
 
     def to_dict(self) -> dict:
         """What is kept across restarts, as plain values."""

@@ -152,8 +152,8 @@ def cut_wrist(states: np.ndarray, usable: np.ndarray, chain: ArmChain, positions
 
 def hand_at_wrist(skeleton: BodySkeleton, usable: np.ndarray, chain: ArmChain,
                   search_wrist: np.ndarray, result: ArmResult,
-                  cut_along: Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
-                  ) -> ArmResult:
+                  cut_along: Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]],
+                  steady: bool) -> ArmResult:
     """The arm's result with a lost hand beside a TRACKED or trusted corrected wrist cut there.
 
     Args:
@@ -164,6 +164,7 @@ def hand_at_wrist(skeleton: BodySkeleton, usable: np.ndarray, chain: ArmChain,
         result: the arm's result so far (its wrist is the corrected one).
         cut_along: the paper's hand cut beyond a wrist along a unit direction (None: along
             the forearm).
+        steady: whether the tracker's guesses moved as one pair (``cut_along_guess``).
 
     Returns:
         ``result``, its hand the cut (``cut_wrist``'s wrist and reason) where there is one;
@@ -172,7 +173,7 @@ def hand_at_wrist(skeleton: BodySkeleton, usable: np.ndarray, chain: ArmChain,
     at = cut_wrist(skeleton.states, usable, chain, skeleton.positions, result.wrist,
                    result.hand.position, search_wrist, result.hand.reason)
     cut, reason = (None, '') if at is None else cut_along_guess(at, skeleton, usable, chain,
-                                                                result.wrist, cut_along)
+                                                                result.wrist, cut_along, steady)
     return result if cut is None else replace(
         result, hand=estimate(cut.position, Method.DEPTH_CENTROID, reason),
         hand_pixel_count=cut.count)

@@ -68,7 +68,8 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
     """
     region, intrinsics, exclude = work.view
     skeleton, chain, usable = work.skeleton, work.chain, work.usable
-    result = hand_at_wrist(skeleton, usable, chain, work.wrist, result, cut_along)
+    steady = work.state.guess_pair.observe(skeleton, chain, usable, work.stamp_s)
+    result = hand_at_wrist(skeleton, usable, chain, work.wrist, result, cut_along, steady)
     result = hand_toward_camera(result, skeleton, chain, cut_along)
     searched = result
     result = end_over_search_behind(result, skeleton, chain, work.lost_end, work.chest_front_m,
@@ -89,7 +90,7 @@ def review_lost_hand(result: ArmResult, work: ArmWork, cut_along: CutAlong,
                                   work.stamp_s, cut_along)
     result = end_over_frozen_guess(result, skeleton, chain, work.trackless_end)
     result = raised_end(result, skeleton, chain, work.trackless_end)
-    result = hand_along_pulled_guess(result, skeleton, usable, chain, cut_along)
+    result = hand_along_pulled_guess(result, skeleton, usable, chain, cut_along, steady)
     result = within_reach(result, skeleton, chain, usable, reach_m,
                           norm(work.kinematic_hand - work.wrist), predicted)
     return hand_ahead_of_elbow(result, skeleton, chain, cut_along)

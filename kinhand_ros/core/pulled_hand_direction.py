@@ -17,6 +17,12 @@ INFERRED hands 812 -> 838 of 1244 (seed 13) and 789 -> 832 of 1320 (seed 14).
 later steps placed beside such a wrist (``_PLACED``), not the paper's searched hands nor the
 followed arm's ends: 838 -> 846 (seed 13) and 832 -> 844 (seed 14). With the arm's ends too
 it made 846 and 856, but the simulator's crossing scene lost 4 of 241 INFERRED hands.
+
+A tracker's guesses need not be pulled alike (each its own share, jitter): the direction is
+taken only where the pair moved as one over the last frames (``pulled_guess_pair``). With
+each INFERRED joint its own share and 1.5 cm of jitter an axis a frame, the ungated step cost
+hands (616 -> 605, 713 -> 693 against the step left out); gated, 617 and 713, while the
+protocol keeps 839 of 846 (seed 13) and 831 of 844 (seed 14).
 """
 
 from dataclasses import replace
@@ -49,7 +55,7 @@ _TRACKED = int(TrackingState.TRACKED)
 
 
 def pulled_hand_direction(skeleton: BodySkeleton, usable: np.ndarray, chain: ArmChain,
-                          wrist: JointEstimate) -> Optional[np.ndarray]:
+                          wrist: JointEstimate, steady: bool) -> Optional[np.ndarray]:
     """The unit direction from the tracker's wrist guess to its hand guess, or None.
 
     Args:
@@ -57,15 +63,17 @@ def pulled_hand_direction(skeleton: BodySkeleton, usable: np.ndarray, chain: Arm
         usable: (25,) which joints are usable.
         chain: the arm's joints.
         wrist: the arm's corrected wrist.
+        steady: whether the guesses moved as one pair since the last frame
+            (``pulled_guess_pair.GuessPair.observe``).
 
     Returns:
-        The direction where the corrected wrist is the tracker's guess taken back from the
-        pull (reason ``UNPULLED``), both the hand and the wrist are lost (not TRACKED) and
-        usable, and their guesses lie ``MIN_GUESS_GAP_M`` to ``MAX_GUESS_GAP_M`` apart;
-        else None.
+        The direction where the pair is steady, the corrected wrist is the tracker's guess
+        taken back from the pull (reason ``UNPULLED``), both the hand and the wrist are lost
+        (not TRACKED) and usable, and their guesses lie ``MIN_GUESS_GAP_M`` to
+        ``MAX_GUESS_GAP_M`` apart; else None.
     """
     states, positions = skeleton.states, skeleton.positions
-    if (wrist.reason != UNPULLED or states[chain.hand] == _TRACKED
+    if (not steady or wrist.reason != UNPULLED or states[chain.hand] == _TRACKED
             or states[chain.wrist] == _TRACKED or not usable[chain.hand]
             or not usable[chain.wrist]):
         return None
@@ -76,14 +84,15 @@ def pulled_hand_direction(skeleton: BodySkeleton, usable: np.ndarray, chain: Arm
 
 def cut_along_guess(at: tuple[np.ndarray, str], skeleton: BodySkeleton, usable: np.ndarray,
                     chain: ArmChain, wrist: JointEstimate,
-                    cut_along: Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]]
-                    ) -> tuple[Optional[HandCut], str]:
+                    cut_along: Callable[[np.ndarray, Optional[np.ndarray]], Optional[HandCut]],
+                    steady: bool) -> tuple[Optional[HandCut], str]:
     """The cut of ``inferred_hand.hand_at_wrist`` at ``at`` (a wrist and the hand's reason).
 
-    Along ``pulled_hand_direction`` where there is one and a cut along it (reason
-    ``REASON``), else along the forearm (the reason ``at`` gave); (None, '') without a cut.
+    Along ``pulled_hand_direction`` (``steady``: its gate) where there is one and a cut along
+    it (reason ``REASON``), else along the forearm (the reason ``at`` gave); (None, '') without
+    a cut.
     """
-    direction = pulled_hand_direction(skeleton, usable, chain, wrist)
+    direction = pulled_hand_direction(skeleton, usable, chain, wrist, steady)
     cut = None if direction is None else cut_along(at[0], direction)
     if cut is not None:
         return cut, REASON
@@ -94,7 +103,7 @@ def cut_along_guess(at: tuple[np.ndarray, str], skeleton: BodySkeleton, usable: 
 def hand_along_pulled_guess(result: ArmResult, skeleton: BodySkeleton, usable: np.ndarray,
                             chain: ArmChain,
                             cut_along: Callable[[np.ndarray, Optional[np.ndarray]],
-                                                Optional[HandCut]]) -> ArmResult:
+                                                Optional[HandCut]], steady: bool) -> ArmResult:
     """``result``, a lost hand beside an unpulled wrist cut there along the guess's direction.
 
     Args:
@@ -103,6 +112,7 @@ def hand_along_pulled_guess(result: ArmResult, skeleton: BodySkeleton, usable: n
         usable: (25,) which joints are usable.
         chain: the arm's joints.
         cut_along: the paper's hand cut beyond a wrist along a unit direction.
+        steady: whether the guesses moved as one pair since the last frame.
 
     Returns:
         ``result``, its hand the cut at the corrected wrist along ``pulled_hand_direction``
@@ -111,7 +121,7 @@ def hand_along_pulled_guess(result: ArmResult, skeleton: BodySkeleton, usable: n
     """
     if result.hand.reason not in _PLACED:
         return result
-    direction = pulled_hand_direction(skeleton, usable, chain, result.wrist)
+    direction = pulled_hand_direction(skeleton, usable, chain, result.wrist, steady)
     cut = None if direction is None else cut_along(result.wrist.position, direction)
     if cut is None:
         return result

@@ -20,7 +20,8 @@ def _result(reason: str) -> ArmResult:
 
 
 def _work() -> ArmWork:
-    state = type('State', (), {'track': type('Track', (), {'bend': None})()})()
+    pair = type('Pair', (), {'observe': lambda self, *args: False})()
+    state = type('State', (), {'track': type('Track', (), {'bend': None})(), 'guess_pair': pair})()
     work = ArmWork(state, ARMS[Side.LEFT], object(), np.ones(1, dtype=bool),
                    wrist=np.zeros(3), kinematic_hand=np.array([0.0, 0.0, 0.1]), stamp_s=1.0)
     work.view = (object(), object(), np.zeros((0, 7)))

@@ -37,37 +37,37 @@ USABLE = np.ones(JOINT_COUNT, bool)
 def test_a_pulled_guess_keeps_the_true_hand_direction():
     true = (HAND - WRIST) / np.linalg.norm(HAND - WRIST)
     for share in (0.0, 0.3, 0.7):
-        direction = pulled_hand_direction(body(share), USABLE, ARM, UNPULLED_WRIST)
+        direction = pulled_hand_direction(body(share), USABLE, ARM, UNPULLED_WRIST, True)
         np.testing.assert_allclose(direction, true, atol=1e-9)
 
 
 def test_only_for_a_wrist_taken_back_from_the_pull():
     frozen = JointEstimate(WRIST, Method.KINEMATICS, 'frozen_guess')
-    assert pulled_hand_direction(body(0.3), USABLE, ARM, frozen) is None
+    assert pulled_hand_direction(body(0.3), USABLE, ARM, frozen, True) is None
 
 
 def test_not_where_the_hand_or_the_wrist_is_tracked():
     for states in ((TrackingState.TRACKED, TrackingState.INFERRED),
                    (TrackingState.INFERRED, TrackingState.TRACKED)):
         skeleton = body(0.3, *states)
-        assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST) is None
+        assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST, True) is None
 
 
 def test_not_from_guesses_on_top_of_each_other_or_unusable():
     gap = (1.0 - MIN_GUESS_GAP_M / np.linalg.norm(HAND - WRIST)) + 0.01
-    assert pulled_hand_direction(body(gap), USABLE, ARM, UNPULLED_WRIST) is None
+    assert pulled_hand_direction(body(gap), USABLE, ARM, UNPULLED_WRIST, True) is None
     usable = USABLE.copy()
     usable[ARM.hand] = False
-    assert pulled_hand_direction(body(0.3), usable, ARM, UNPULLED_WRIST) is None
+    assert pulled_hand_direction(body(0.3), usable, ARM, UNPULLED_WRIST, True) is None
 
 
 def test_not_from_guesses_farther_apart_than_a_pull_leaves_a_hand():
     skeleton = body(0.0)
     wrist = skeleton.positions[ARM.wrist]
     skeleton.positions[ARM.hand] = wrist + [0.0, -(MAX_GUESS_GAP_M + 0.005), 0.0]
-    assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST) is None
+    assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST, True) is None
     skeleton.positions[ARM.hand] = wrist + [0.0, -(MAX_GUESS_GAP_M - 0.005), 0.0]
-    assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST) is not None
+    assert pulled_hand_direction(skeleton, USABLE, ARM, UNPULLED_WRIST, True) is not None
 
 
 class _Cut:
@@ -96,7 +96,7 @@ def _result(reason: str) -> ArmResult:
 def test_a_lost_hand_beside_an_unpulled_wrist_is_cut_along_the_guess():
     cut, calls = _cut_along()
     out = hand_along_pulled_guess(_result('search_slid_past_hand'), body(0.4), USABLE, ARM,
-                                  cut)
+                                  cut, True)
     true = (HAND - WRIST) / np.linalg.norm(HAND - WRIST)
     assert out.hand.reason == REASON and out.hand_pixel_count == 40
     np.testing.assert_allclose(out.hand.position, WRIST + 0.07 * true, atol=1e-9)
@@ -107,18 +107,28 @@ def test_a_searched_hand_one_cut_at_the_wrist_or_one_without_a_direction_is_kept
     cut, calls = _cut_along()
     for reason in ('hand_at_corrected_wrist', REASON, ''):     # '': the paper's search
         given = _result(reason)
-        assert hand_along_pulled_guess(given, body(0.4), USABLE, ARM, cut) is given
+        assert hand_along_pulled_guess(given, body(0.4), USABLE, ARM, cut, True) is given
     frozen = replace(_result('search_at_carried_bend'),
                      wrist=JointEstimate(WRIST, Method.KINEMATICS, 'frozen_guess'))
-    assert hand_along_pulled_guess(frozen, body(0.4), USABLE, ARM, cut) is frozen
+    assert hand_along_pulled_guess(frozen, body(0.4), USABLE, ARM, cut, True) is frozen
     assert not calls
 
 
 def test_the_wrist_cut_falls_back_to_the_forearm_without_a_cut_along_the_guess():
     at = (WRIST, 'hand_at_corrected_wrist')
     cut, calls = _cut_along(found=False)
-    found, reason = cut_along_guess(at, body(0.4), USABLE, ARM, UNPULLED_WRIST, cut)
+    found, reason = cut_along_guess(at, body(0.4), USABLE, ARM, UNPULLED_WRIST, cut, True)
     assert reason == 'hand_at_corrected_wrist' and calls[-1] is None and found is not None
     cut, _ = _cut_along()
-    found, reason = cut_along_guess(at, body(0.4), USABLE, ARM, UNPULLED_WRIST, cut)
+    found, reason = cut_along_guess(at, body(0.4), USABLE, ARM, UNPULLED_WRIST, cut, True)
     assert reason == REASON
+
+
+def test_no_direction_from_a_pair_that_did_not_move_as_one():
+    assert pulled_hand_direction(body(0.3), USABLE, ARM, UNPULLED_WRIST, False) is None
+    cut, calls = _cut_along()
+    given = _result('search_slid_past_hand')
+    assert hand_along_pulled_guess(given, body(0.4), USABLE, ARM, cut, False) is given
+    found, reason = cut_along_guess((WRIST, 'hand_at_corrected_wrist'), body(0.4), USABLE, ARM,
+                                    UNPULLED_WRIST, cut, False)
+    assert reason == 'hand_at_corrected_wrist' and calls == [None]
