@@ -64,17 +64,14 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
         joints[subject], infos[subject] = truth.joints[:, 0], info
         lags[f's{subject}'] = [int(lag) for lag in info['lags']]
         if collected.latency_s is not None:
-            from kinhand_ros.evaluation.metrics import latency_summary
-            latency[f's{subject}'] = latency_summary(collected.latency_s)
-            node[f's{subject}'] = {key: value for key, value in collected.diagnostics.items()
-                                   if key.startswith(('frames', 'dropped', 'core time'))}
+            latency[f's{subject}'], node[f's{subject}'] = _node_figures(collected)
     rows = score.Rows.concatenate(parts)
     result = score.evaluate(rows)
     result['targets'] = score.targets(result)
     result.update({'lags': lags, 'subjects': list(subjects), 'actions': list(actions),
                    'mode': 'offline' if offline else 'dds', 'latency': latency, 'node': node,
-                   'inferred_made': perturb, 'seed': seed,
-                   'inferred_model': inferred_model, 'bags': bags,
+                   'inferred_made': perturb, 'seed': seed, 'inferred_model': inferred_model,
+                   'bags': bags,
                    'data': str(data_dir), 'citation': report.CITATION})
     files = {'json': str(out_dir / report.JSON_FILE)}
     if plot:
@@ -83,6 +80,14 @@ def evaluate_subjects(data_dir: pathlib.Path, subjects: Sequence[int], out_dir: 
     result['files'] = files
     report.write(result, out_dir)
     return result, report.format_tables(result)
+
+
+def _node_figures(collected: Any) -> tuple[dict[str, float], dict[str, Any]]:
+    """The latency summary and the node's last frame and drop counts of a DDS run."""
+    from kinhand_ros.evaluation.metrics import latency_summary
+    return latency_summary(collected.latency_s), {
+        key: value for key, value in collected.diagnostics.items()
+        if key.startswith(('frames', 'dropped', 'core time'))}
 
 
 def missing_subjects(data_dir: pathlib.Path, subjects: Sequence[int]) -> list[int]:
