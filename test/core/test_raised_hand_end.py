@@ -6,28 +6,14 @@ import pytest
 from kinhand_ros.core.arm_following import ArmEnd
 from kinhand_ros.core.arm_work import DepthHand
 from kinhand_ros.core.hand_cut import HandCut
-from kinhand_ros.core.joints import ARMS, Side, TrackingState
+from kinhand_ros.core.joints import Side, TrackingState
 from kinhand_ros.core.raised_hand_end import (AHEAD_M, BELOW_ELBOW_M, DROP_M, OUTWARD_M, REASON,
                                               WRIST_REASON, raised_end)
-from kinhand_ros.core.types import ArmResult, BodySkeleton, JointEstimate, Method
-from test_frozen_guess_end import Follow
+from kinhand_ros.core.types import ArmResult, JointEstimate, Method
+from test_frozen_guess_end import CHAIN, ELBOW, FROZEN, Follow, skeleton
 
-CHAIN = ARMS[Side.LEFT]
-ELBOW = np.array([0.2, 0.1, 2.8])             # optical frame: y points down
-FROZEN = np.array([0.25, 0.35, 2.8])          # the guess, frozen at the hip
-
-
-def skeleton(elbow_state: TrackingState = TrackingState.TRACKED,
-             hand_state: TrackingState = TrackingState.INFERRED) -> BodySkeleton:
-    positions = np.zeros((25, 3))
-    positions[:, 2] = 2.9
-    positions[CHAIN.elbow], positions[CHAIN.wrist], positions[CHAIN.hand] = (
-        ELBOW, FROZEN - [0.0, 0.05, 0.0], FROZEN)
-    states = np.full(25, int(TrackingState.TRACKED), np.uint8)
-    states[CHAIN.wrist] = int(TrackingState.INFERRED)
-    states[CHAIN.hand] = int(hand_state)
-    states[CHAIN.elbow] = int(elbow_state)
-    return BodySkeleton(1, positions, states)
+# The skeleton of test_frozen_guess_end: a TRACKED elbow at ELBOW (optical frame: y points
+# down), the hand's guess frozen at the hip (FROZEN), its wrist 5 cm above it.
 
 
 def result(wrist_reason: str = 'frozen_guess', hand_reason: str = 'hanging_hand_at_bend',
