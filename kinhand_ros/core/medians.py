@@ -68,7 +68,10 @@ def _deviation_quantile(values: np.ndarray, centre: float, share: float) -> floa
 def warm_up() -> None:
     """Compile the median and quantile kernels (or load them from numba's cache)."""
     column_medians(np.zeros((2, 3)))
-    RecentValues(2).deviation_quantile(0.0, 0.9)
+    history = RecentValues(2)
+    history.append(0.0)
+    history.medians()
+    history.deviation_quantile(0.0, 0.9)
 
 
 class RecentValues:
@@ -80,15 +83,20 @@ class RecentValues:
 
     def __init__(self, capacity: int, width: int = 1) -> None:
         """Create an empty history of ``capacity`` values of ``width`` numbers each."""
-        self._rows = np.empty((capacity, width), dtype=np.float64)
+        # The ring's rows, and one more: the value being added, before it takes its place.
+        self._rows = np.empty((capacity + 1, width), dtype=np.float64)
+        self._capacity = capacity
+        # Each column's values held, in ascending order (np.sort's: NaN last).
+        self._sorted = np.empty((width, capacity), dtype=np.float64)
         self._count = 0
         self._next = 0
         self._medians: Optional[np.ndarray] = None
 
     def append(self, value) -> None:
         """Add a value (a number, or ``width`` numbers)."""
-        self._rows[self._next] = value
-        capacity = self._rows.shape[0]
+        capacity = self._capacity
+        self._rows[capacity] = value
+        _take_in(self._rows, self._sorted, self._next, self._count)
         self._next = (self._next + 1) % capacity
         if self._count < capacity:
             self._count += 1
@@ -105,7 +113,7 @@ class RecentValues:
 
     def __iter__(self) -> Iterator:
         """The values from the oldest: floats for a width of 1, else (width,) arrays."""
-        start = self._next if self._count == len(self._rows) else 0
+        start = self._next if self._count == self._capacity else 0
         order = np.roll(np.arange(self._count), -start) if start else range(self._count)
         for index in order:
             row = self._rows[index]
@@ -115,9 +123,7 @@ class RecentValues:
         """(width,) the median of every column of the values held (at least one)."""
         medians = self._medians
         if medians is None:
-            # The first rows of the (C-contiguous, float64) ring: the kernel takes them as
-            # they are.
-            medians = self._medians = _column_medians(self._rows[:self._count])
+            medians = self._medians = _sorted_medians(self._sorted, self._count)
             medians.flags.writeable = False
         return medians
 
@@ -132,3 +138,57 @@ class RecentValues:
         is read as it lies."""
         return float(_deviation_quantile(self._rows[:self._count, 0], float(centre),
                                          float(share)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _take_in(rows: np.ndarray, ordered: np.ndarray, index: int, count: int) -> None:
+    """The ring's last row (the value added) into row ``index`` of the ``count`` held, and
+    into each column's ``ordered`` values: the row it replaces (a full ring's oldest) taken
+    out of them first, the same bits, so they hold exactly the values held."""
+    capacity = rows.shape[0] - 1
+    for column in range(rows.shape[1]):
+        values = ordered[column]
+        held = count
+        if count == capacity:
+            old = rows[index, column]
+            position = 0
+            while position < held - 1 and not _same(values[position], old):
+                position += 1
+            for later in range(position, held - 1):
+                values[later] = values[later + 1]
+            held -= 1
+        new = rows[capacity, column]
+        # After every value it does not sort before (NaN after every number, as np.sort).
+        position = held
+        while position > 0 and not _before(values[position - 1], new):
+            values[position] = values[position - 1]
+            position -= 1
+        values[position] = new
+        rows[index, column] = new
+
+
+@numba.njit(cache=True, nogil=True)
+def _same(first: float, second: float) -> bool:
+    """Whether two floats are the same value (NaN as NaN, a zero's sign told apart)."""
+    if first != first:
+        return second != second
+    return first == second and math.copysign(1.0, first) == math.copysign(1.0, second)
+
+
+@numba.njit(cache=True, nogil=True)
+def _before(first: float, second: float) -> bool:
+    """Whether ``first`` may stay before ``second`` in ascending order (NaN last)."""
+    return second != second or first <= second
+
+
+@numba.njit(cache=True, nogil=True)
+def _sorted_medians(ordered: np.ndarray, count: int) -> np.ndarray:
+    """``_column_medians`` of the ``count`` values of each column of ``ordered`` (sorted)."""
+    middle = count // 2
+    result = np.empty(ordered.shape[0])
+    for column in range(ordered.shape[0]):
+        if count % 2:
+            result[column] = ordered[column, middle]
+        else:
+            result[column] = (ordered[column, middle - 1] + ordered[column, middle]) / 2.0
+    return result

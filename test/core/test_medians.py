@@ -45,6 +45,22 @@ def test_recent_values_medians_equal_numpy_for_odd_and_even_counts_and_after_cle
     assert history.median() == 2.5
 
 
+def test_recent_values_kept_in_order_give_numpy_medians_with_ties_and_infinities():
+    # The columns are kept sorted as values come and go: ties (the oldest taken out is one
+    # of several equal values) and infinities must leave the same medians as np.median.
+    rng = np.random.default_rng(8)
+    history = medians.RecentValues(7, 3)
+    held = []
+    for step in range(300):
+        value = np.round(rng.normal(size=3), 1)
+        if step % 11 == 0:
+            value[step % 3] = np.inf if step % 2 else -np.inf
+        history.append(value)
+        held = (held + [value])[-7:]
+        np.testing.assert_array_equal(history.medians(), np.median(held, axis=0))
+    assert [row.tolist() for row in history] == [row.tolist() for row in held]
+
+
 @pytest.mark.parametrize('share', [0.0, 0.05, 0.5, 0.9, 0.95, 1.0])
 def test_quantile_linear_equals_numpy_bit_for_bit(share):
     rng = np.random.default_rng(7)
