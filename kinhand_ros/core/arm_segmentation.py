@@ -331,29 +331,59 @@ def front_connected_to(mask: np.ndarray, depth: np.ndarray, threshold: np.float3
 
 @numba.njit(cache=True, nogil=True)
 def _connected_to(candidates: np.ndarray, seeds: np.ndarray) -> np.ndarray:
-    """The 8-connected components of ``candidates`` holding a seed: a flood fill from each."""
+    """The 8-connected components of ``candidates`` holding a seed: a scanline flood fill.
+
+    A run of a row is filled whole, and the rows above and below are looked at once along
+    it (its columns and one more on each side) for the runs it touches: the same pixels as a
+    fill pixel by pixel, each read a few times rather than from each of its neighbours."""
     height, width = candidates.shape
     region = np.zeros((height, width), np.bool_)
-    stack = np.empty((height * width, 2), np.int64)
-    size = 0
+    stack = np.empty((height * width + 1, 2), np.int64)     # pixels whose run is to fill
     for seed in range(seeds.shape[0]):
         row, col = seeds[seed, 0], seeds[seed, 1]
-        if not (0 <= row < height and 0 <= col < width):
+        if not (0 <= row < height and 0 <= col < width) or not candidates[row, col]:
             continue
-        if candidates[row, col] and not region[row, col]:
-            region[row, col] = True
-            stack[size, 0], stack[size, 1] = row, col
-            size += 1
+        stack[0, 0], stack[0, 1] = row, col
+        size = 1
         while size > 0:
             size -= 1
             row, col = stack[size, 0], stack[size, 1]
-            for next_row in range(max(row - 1, 0), min(row + 2, height)):
-                for next_col in range(max(col - 1, 0), min(col + 2, width)):
-                    if candidates[next_row, next_col] and not region[next_row, next_col]:
-                        region[next_row, next_col] = True
-                        stack[size, 0], stack[size, 1] = next_row, next_col
-                        size += 1
+            if region[row, col]:
+                continue
+            left, right = col, col
+            while left > 0 and candidates[row, left - 1] and not region[row, left - 1]:
+                left -= 1
+            while (right + 1 < width and candidates[row, right + 1]
+                   and not region[row, right + 1]):
+                right += 1
+            region[row, left:right + 1] = True
+            for next_row in (row - 1, row + 1):
+                if 0 <= next_row < height:
+                    stack, size = _push_runs(candidates[next_row], region[next_row], next_row,
+                                             max(left - 1, 0), min(right + 1, width - 1),
+                                             stack, size)
     return region
+
+
+@numba.njit(cache=True, nogil=True)
+def _push_runs(candidates: np.ndarray, region: np.ndarray, row: int, first: int, last: int,
+               stack: np.ndarray, size: int) -> tuple[np.ndarray, int]:
+    """The first pixel of every run of unfilled candidates of one row within columns
+    ``first`` to ``last`` pushed on ``stack`` (grown when full): (stack, its size)."""
+    col = first
+    while col <= last:
+        if not candidates[col] or region[col]:
+            col += 1
+            continue
+        if size == stack.shape[0]:
+            grown = np.empty((2 * size, 2), np.int64)
+            grown[:size] = stack
+            stack = grown
+        stack[size, 0], stack[size, 1] = row, col
+        size += 1
+        while col <= last and candidates[col] and not region[col]:
+            col += 1
+    return stack, size
 
 
 def warm_up() -> None:
