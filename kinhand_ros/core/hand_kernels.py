@@ -1,9 +1,9 @@
 """The compiled pixel loops of the hand search (step 4), used by ``hand_centroid``.
 
 ``arm_hand_kernel`` crops one arm's hand region from its body region, grows the paper's
-region B there and runs ``hand_kernel``: the mean shift of a hand-shaped cylinder over the
-back-projected pixels, the hand grown around its core, its robust depth and the flying
-pixels at its silhouette.
+region B there and runs ``hand_kernel``: the back-projected pixels, the mean shift of a
+hand-shaped cylinder over them and the hand grown around its core (``hand_mean_shift``),
+its robust depth and the flying pixels at its silhouette.
 """
 
 import math
@@ -13,6 +13,7 @@ import numpy as np
 
 from kinhand_ros.core.arm_segmentation import front_connected_to
 from kinhand_ros.core.capsules import in_capsules
+from kinhand_ros.core.hand_mean_shift import grown_hand, guesses_across, mean_shift, within
 
 # A flying pixel may lie this far beyond the hand's kept pixels along the forearm (rounding
 # only: one in the column of the hand's last pixel lies no farther along than that pixel).
@@ -22,23 +23,28 @@ HAND_INLIER_M = 0.08
 
 
 @numba.njit(cache=True, nogil=True)
-def arm_hand_kernel(mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
-                    camera: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
-                    axis: np.ndarray, kinematic_hand: np.ndarray, starts: np.ndarray,
-                    exclude: np.ndarray, settings: np.ndarray, threshold: np.float32,
-                    kernel_steps: np.ndarray):
-    """``find_arm_hand`` compiled: (found, rows, cols, depth, hand count, hand depth, u0, v0)."""
+def _hand_crop(body_shape: tuple, camera: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
+               axis: np.ndarray, kinematic_hand: np.ndarray, starts: np.ndarray,
+               settings: np.ndarray):
+    """The crop of one arm's hand search in the body's crop, and the projected points.
+
+    The points are the kinematic hand, the reach of the search (the wrist, the capsule's
+    far end and every guess), then the seeds of region B (``settings[8:]``: fractions of
+    the way from the elbow to the kinematic hand). The crop lies around the reach's
+    projections, a margin of the crop radius at the nearest of them, clipped to the body's
+    crop.
+
+    Returns:
+        (found, top, bottom, left, right, (P, 2) pixels of the points); not found where a
+        point lies behind the camera, the kinematic hand outside the image or the crop is
+        empty.
+    """
     fx, fy, cx, cy = camera[0], camera[1], camera[2], camera[3]
     image_width, image_height, origin_top, origin_left = camera[4], camera[5], camera[6], camera[7]
-    length = settings[0]
-    crop_radius_m = settings[7]
-    fractions = settings[8:]
-    empty_rows = np.empty(0, np.int64)
-    nothing = (False, empty_rows, empty_rows, np.empty(0, np.float64), 0, np.nan, np.nan, np.nan)
-    # The points to project: the kinematic hand, the reach of the search (the wrist, the
-    # capsule's far end and every guess), the seeds of region B.
+    length, crop_radius_m, fractions = settings[0], settings[7], settings[8:]
     n_reach = 2 + starts.shape[0]
     points = np.empty((1 + n_reach + fractions.size, 3))
+    pixels = np.empty((points.shape[0], 2))
     for axis_index in range(3):
         points[0, axis_index] = kinematic_hand[axis_index]
         points[1, axis_index] = wrist[axis_index]
@@ -50,36 +56,51 @@ def arm_hand_kernel(mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
                 kinematic_hand[axis_index] - elbow[axis_index])
     for point in range(points.shape[0]):
         if not points[point, 2] > 0.1:
-            return nothing
-    pixels = np.empty((points.shape[0], 2))
+            return False, 0, 0, 0, 0, pixels
     for point in range(points.shape[0]):
         pixels[point, 0] = fx * points[point, 0] / points[point, 2] + cx
         pixels[point, 1] = fy * points[point, 1] / points[point, 2] + cy
     if not (0 <= pixels[0, 0] < image_width and 0 <= pixels[0, 1] < image_height):
-        return nothing
-    # The hand's crop: around the reach's projections, a margin of the crop radius at the
-    # nearest of them, clipped to the body's crop.
+        return False, 0, 0, 0, 0, pixels
     nearest = points[1, 2]
     low_u, low_v, high_u, high_v = pixels[1, 0], pixels[1, 1], pixels[1, 0], pixels[1, 1]
     for point in range(1, 1 + n_reach):
         nearest = min(nearest, points[point, 2])
         if not (np.isfinite(pixels[point, 0]) and np.isfinite(pixels[point, 1])):
-            return nothing
+            return False, 0, 0, 0, 0, pixels
         low_u, high_u = min(low_u, pixels[point, 0]), max(high_u, pixels[point, 0])
         low_v, high_v = min(low_v, pixels[point, 1]), max(high_v, pixels[point, 1])
     radius = crop_radius_m * fx / nearest
     low_u, high_u, low_v, high_v = low_u - radius, high_u + radius, low_v - radius, high_v + radius
     if not (np.isfinite(low_u) and np.isfinite(high_u) and np.isfinite(low_v)
             and np.isfinite(high_v)):
-        return nothing
-    body_height, body_width = mask.shape
+        return False, 0, 0, 0, 0, pixels
+    body_height, body_width = body_shape
     left = max(int(math.floor(max(low_u, -1.0))) - int(origin_left), 0)
     right = min(int(math.ceil(min(high_u, image_width + 1.0))) + 1 - int(origin_left), body_width)
     top = max(int(math.floor(max(low_v, -1.0))) - int(origin_top), 0)
     bottom = min(int(math.ceil(min(high_v, image_height + 1.0))) + 1 - int(origin_top),
                  body_height)
-    if bottom <= top or right <= left:
+    return bottom > top and right > left, top, bottom, left, right, pixels
+
+
+@numba.njit(cache=True, nogil=True)
+def arm_hand_kernel(mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
+                    camera: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
+                    axis: np.ndarray, kinematic_hand: np.ndarray, starts: np.ndarray,
+                    exclude: np.ndarray, settings: np.ndarray, threshold: np.float32,
+                    kernel_steps: np.ndarray):
+    """``find_arm_hand`` compiled: (found, rows, cols, depth, hand count, hand depth, u0, v0)."""
+    fx, fy, cx, cy = camera[0], camera[1], camera[2], camera[3]
+    origin_top, origin_left = camera[6], camera[7]
+    fractions = settings[8:]
+    empty_rows = np.empty(0, np.int64)
+    nothing = (False, empty_rows, empty_rows, np.empty(0, np.float64), 0, np.nan, np.nan, np.nan)
+    found, top, bottom, left, right, pixels = _hand_crop(
+        mask.shape, camera, elbow, wrist, axis, kinematic_hand, starts, settings)
+    if not found:
         return nothing
+    n_reach = 2 + starts.shape[0]
     crop_mask = mask[top:bottom, left:right]
     offset_top, offset_left = origin_top + top, origin_left + left
     front = np.zeros((0, 0), np.bool_)
@@ -106,28 +127,30 @@ def arm_hand_kernel(mask: np.ndarray, depth: np.ndarray, raw_depth: np.ndarray,
 
 
 @numba.njit(cache=True, nogil=True)
-def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
-                basis: np.ndarray, wrist: np.ndarray, starts: np.ndarray,
-                capsules: np.ndarray, settings: np.ndarray, kernel_steps: np.ndarray):
-    """The hand of one arm's crop: ``find_hand`` compiled, one pass per step over its pixels.
+def _reading_count(depth: np.ndarray, candidates: np.ndarray) -> int:
+    """The number of candidate pixels with a reading (counted first, so that the arrays of
+    the hand search hold those pixels only, not the whole crop)."""
+    count = 0
+    for row in range(depth.shape[0]):
+        for col in range(depth.shape[1]):
+            count += candidates[row, col] & (depth[row, col] > 0)
+    return count
 
-    Returns:
-        (rows, cols, depth) of the hand's pixels then its flying pixels, the number of hand
-        pixels (0 = no hand), and the hand's robust depth.
-    """
-    fx, fy, cx, cy, top, left, wrist_along = (settings[0], settings[1], settings[2],
-                                              settings[3], settings[4], settings[5],
-                                              settings[6])
-    length, radius, kernel, cut = settings[7], settings[8], settings[9], settings[10]
-    grow_radius, grow_depth, recover = settings[11], settings[12], settings[13] > 0.5
+
+@numba.njit(cache=True, nogil=True)
+def _projected_pixels(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
+                      basis: np.ndarray, wrist: np.ndarray, capsules: np.ndarray,
+                      settings: np.ndarray):
+    """Every candidate pixel of the crop with a reading, back-projected, along and across
+    the forearm, and those kept for the mean shift (beyond the wrist cut, within the hand's
+    length, outside the excluded parts): (row, col, z, x, y, along, re, im) each (N,), the
+    kept pixels' indices, and region B's pixel count and coordinate sums among them."""
+    fx, fy, cx, cy = settings[0], settings[1], settings[2], settings[3]
+    top, left, wrist_along = settings[4], settings[5], settings[6]
+    length, radius, cut = settings[7], settings[8], settings[10]
     height, width = depth.shape
     has_front = front.shape[0] == height and front.shape[1] == width
-    # Every candidate pixel with a reading: back-projected, along and across the forearm
-    # (counted first: the arrays hold those pixels only, not the whole crop).
-    capacity = 0
-    for row in range(height):
-        for col in range(width):
-            capacity += candidates[row, col] & (depth[row, col] > 0)
+    capacity = _reading_count(depth, candidates)
     pixel_row = np.empty(capacity, np.int64)
     pixel_col = np.empty(capacity, np.int64)
     pixel_z = np.empty(capacity, np.float64)
@@ -166,98 +189,54 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
             if cut < beyond <= length and not in_capsules(x, y, z, capsules):
                 kept[kept_count] = count
                 kept_count += 1
-                if has_front and front[row, col] and _within(re - wrist_re, im - wrist_im,
-                                                             radius):
+                if has_front and front[row, col] and within(re - wrist_re, im - wrist_im,
+                                                            radius):
                     front_count += 1
                     front_re += re
                     front_im += im
             count += 1
-    # The guesses: every start, then region B's centroid.
-    guesses = starts.shape[0] + (1 if front_count > 0 else 0)
-    guess_re = np.empty(guesses, np.float64)
-    guess_im = np.empty(guesses, np.float64)
-    for guess in range(starts.shape[0]):
-        start = starts[guess]
-        guess_re[guess] = basis[1, 0] * start[0] + basis[1, 1] * start[1] + basis[1, 2] * start[2]
-        guess_im[guess] = basis[2, 0] * start[0] + basis[2, 1] * start[1] + basis[2, 2] * start[2]
-    if front_count > 0:
-        guess_re[guesses - 1] = front_re / front_count
-        guess_im[guesses - 1] = front_im / front_count
-    # The kept pixels' coordinates across the forearm, contiguous for the passes below.
-    kept_re = np.empty(kept_count, np.float64)
-    kept_im = np.empty(kept_count, np.float64)
-    for index in range(kept_count):
+    return (pixel_row[:count], pixel_col[:count], pixel_z[:count], pixel_x[:count],
+            pixel_y[:count], pixel_along[:count], pixel_re[:count], pixel_im[:count],
+            kept[:kept_count], front_count, front_re, front_im)
+
+
+@numba.njit(cache=True, nogil=True)
+def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
+                basis: np.ndarray, wrist: np.ndarray, starts: np.ndarray,
+                capsules: np.ndarray, settings: np.ndarray, kernel_steps: np.ndarray):
+    """The hand of one arm's crop: ``find_hand`` compiled, one pass per step over its pixels.
+
+    Returns:
+        (rows, cols, depth) of the hand's pixels then its flying pixels, the number of hand
+        pixels (0 = no hand), and the hand's robust depth.
+    """
+    kernel, grow_radius, grow_depth = settings[9], settings[11], settings[12]
+    (pixel_row, pixel_col, pixel_z, pixel_x, pixel_y, pixel_along, pixel_re, pixel_im, kept,
+     front_count, front_re, front_im) = _projected_pixels(depth, candidates, front, basis,
+                                                          wrist, capsules, settings)
+    guess_re, guess_im = guesses_across(starts, basis, front_count, front_re, front_im)
+    # The kept pixels' coordinates, contiguous for the passes of the mean shift.
+    kept_re = np.empty(kept.size, np.float64)
+    kept_im = np.empty(kept.size, np.float64)
+    kept_z = np.empty(kept.size, np.float64)
+    for index in range(kept.size):
         kept_re[index] = pixel_re[kept[index]]
         kept_im[index] = pixel_im[kept[index]]
-    # The mean shift of every guess; the first to end on the most pixels wins. Its pixels
-    # are those of its last step that found some: that step's centre and reach are kept,
-    # and the pixels marked once at the end (the same test, the same pixels).
-    best_count = 0
-    best_re = 0.0
-    best_im = 0.0
-    marked_re, marked_im, marked_reach = 0.0, 0.0, 0.0
-    for guess in range(guesses):
-        centre_re, centre_im = guess_re[guess], guess_im[guess]
-        last_count = 0
-        last_re, last_im, last_reach = 0.0, 0.0, 0.0
-        for step in range(kernel_steps.size):
-            reach = kernel * kernel_steps[step]
-            step_count = 0
-            sum_re = 0.0
-            sum_im = 0.0
-            for index in range(kept_count):
-                if _within(kept_re[index] - centre_re, kept_im[index] - centre_im, reach):
-                    step_count += 1
-                    sum_re += kept_re[index]
-                    sum_im += kept_im[index]
-            if step_count == 0:
-                break
-            last_count = step_count
-            last_re, last_im, last_reach = centre_re, centre_im, reach
-            centre_re, centre_im = sum_re / step_count, sum_im / step_count
-        if last_count > best_count:
-            best_count = last_count
-            best_re, best_im = centre_re, centre_im
-            marked_re, marked_im, marked_reach = last_re, last_im, last_reach
-    hand = np.zeros(kept_count, np.bool_)
-    if best_count > 0:
-        for index in range(kept_count):
-            hand[index] = _within(kept_re[index] - marked_re, kept_im[index] - marked_im,
-                                  marked_reach)
-    empty_rows = np.empty(0, np.int64)
+        kept_z[index] = pixel_z[kept[index]]
+    best_count, best_re, best_im, marked_re, marked_im, marked_reach = mean_shift(
+        kept_re, kept_im, guess_re, guess_im, kernel, kernel_steps)
     if best_count == 0:
+        empty_rows = np.empty(0, np.int64)
         return empty_rows, empty_rows.copy(), np.empty(0, np.float64), 0, np.nan
-    # The whole hand around the narrow core: within the grow radius of the core's line and
-    # the grow depth of the core's median depth.
-    if grow_radius > 0:
-        core_depths = np.empty(best_count, np.float64)
-        filled = 0
-        for index in range(kept_count):
-            if hand[index]:
-                core_depths[filled] = pixel_z[kept[index]]
-                filled += 1
-        core_depth = np.median(core_depths)
-        for index in range(kept_count):
-            if (not hand[index]
-                    and _within(kept_re[index] - best_re, kept_im[index] - best_im,
-                                grow_radius)
-                    and abs(pixel_z[kept[index]] - core_depth) <= grow_depth):
-                hand[index] = True
-    hand_count = 0
-    for index in range(kept_count):
-        if hand[index]:
-            hand_count += 1
-    hand_pixels = np.empty(hand_count, np.int64)
-    filled = 0
-    for index in range(kept_count):
-        if hand[index]:
-            hand_pixels[filled] = kept[index]
-            filled += 1
+    hand = grown_hand(kept_re, kept_im, kept_z, best_count, best_re, best_im, marked_re,
+                      marked_im, marked_reach, grow_radius, grow_depth)
+    hand_pixels = kept[hand]
+    hand_count = hand_pixels.size
     hand_depth = robust_depth_of(pixel_z[hand_pixels], HAND_INLIER_M)
     flying = np.empty(0, np.int64)
-    if recover:
+    if settings[13] > 0.5:
         flying = flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y,
-                               pixel_along, pixel_re, pixel_im, count, hand_pixels,
+                               pixel_along, pixel_re, pixel_im, pixel_row.size, hand_pixels,
                                hand_depth, best_re, best_im, max(grow_radius, kernel),
                                grow_depth, capsules)
     total = hand_count + flying.size
@@ -270,19 +249,6 @@ def hand_kernel(depth: np.ndarray, candidates: np.ndarray, front: np.ndarray,
         cols[index] = pixel_col[pixel]
         depths[index] = pixel_z[pixel]
     return rows, cols, depths, hand_count, hand_depth
-
-
-@numba.njit(cache=True, nogil=True)
-def _within(across: float, other: float, reach: float) -> bool:
-    """``math.hypot(across, other) <= reach``, with hypot only where the plain squared sum
-    is too close to tell (within a relative 1e-9, far beyond the rounding of either)."""
-    squared = across * across + other * other
-    limit = reach * reach
-    if squared < limit * (1.0 - 1e-9):
-        return True
-    if squared > limit * (1.0 + 1e-9):
-        return False
-    return math.hypot(across, other) <= reach
 
 
 @numba.njit(cache=True, nogil=True)
@@ -332,24 +298,7 @@ def flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y, pixel_
         row, col = pixel_row[pixel], pixel_col[pixel]
         if not beside[row, col] or is_hand[row, col] or not own > hand_depth + margin:
             continue
-        near = False
-        nearest = np.float32(depth[row, col])
-        farthest = nearest
-        twin = False
-        for row_step in range(-1, 2):
-            for col_step in range(-1, 2):
-                if row_step == 0 and col_step == 0:
-                    continue
-                around_row, around_col = row + row_step, col + col_step
-                reading = np.float32(0.0)
-                if 0 <= around_row < height and 0 <= around_col < width:
-                    reading = depth[around_row, around_col]
-                    near = near or is_hand[around_row, around_col]
-                if reading > 0:
-                    nearest = min(nearest, reading)
-                farthest = max(farthest, reading)
-                twin = twin or abs(reading - own) <= margin
-        if not near or twin or not (own > nearest + margin and own < farthest - margin):
+        if not _mixed_beside_hand(depth, is_hand, row, col, own, margin):
             continue
         # The same ray at the hand's depth, within the hand's extent along the forearm (a
         # mixed pixel past the fingertips shows what lies beyond the hand) and its cylinder.
@@ -365,6 +314,33 @@ def flying_kernel(depth, pixel_row, pixel_col, pixel_z, pixel_x, pixel_y, pixel_
         found[found_count] = pixel
         found_count += 1
     return found[:found_count]
+
+
+@numba.njit(cache=True, nogil=True)
+def _mixed_beside_hand(depth: np.ndarray, is_hand: np.ndarray, row: int, col: int,
+                       own: float, margin: float) -> bool:
+    """Whether the pixel's depth ``own`` looks mixed beside the hand: a hand pixel among its
+    8 neighbours, none of them within ``margin`` of its depth, and it lies between its
+    nearest and farthest neighbour in depth, clear of both by ``margin``."""
+    height, width = depth.shape
+    near = False
+    nearest = np.float32(depth[row, col])
+    farthest = nearest
+    twin = False
+    for row_step in range(-1, 2):
+        for col_step in range(-1, 2):
+            if row_step == 0 and col_step == 0:
+                continue
+            around_row, around_col = row + row_step, col + col_step
+            reading = np.float32(0.0)
+            if 0 <= around_row < height and 0 <= around_col < width:
+                reading = depth[around_row, around_col]
+                near = near or is_hand[around_row, around_col]
+            if reading > 0:
+                nearest = min(nearest, reading)
+            farthest = max(farthest, reading)
+            twin = twin or abs(reading - own) <= margin
+    return near and not twin and own > nearest + margin and own < farthest - margin
 
 
 @numba.njit(cache=True, nogil=True)

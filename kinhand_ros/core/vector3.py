@@ -1,9 +1,13 @@
-"""3-vector arithmetic for the compiled steps, rounded as numpy rounds it here.
+"""3-vector arithmetic for the compiled steps, rounded as numpy rounds it on most hosts.
 
-numpy's dot of two 3-vectors (OpenBLAS's ddot) is a chain of fused multiply-adds from zero,
-fma(x2, y2, fma(x1, y1, fma(x0, y0, 0))), not the plain sum of products (which also differs
-in the sign of a zero); ``dot`` is that chain, so a compiled step gives the numpy code's
-results bit for bit.
+numpy's dot of two 3-vectors (OpenBLAS's ddot) is, with the kernel OpenBLAS picks on Intel
+hosts (Haswell), a chain of fused multiply-adds from zero, fma(x2, y2, fma(x1, y1, fma(x0,
+y0, 0))), not the plain sum of products (which also differs in the sign of a zero); ``dot``
+is that chain, so a compiled step gives the numpy code's results bit for bit there. The
+kernel is chosen per CPU at run time: on an AMD EPYC host (2026-12-22) numpy's dot is the
+plain sum, and ``dot`` differs from it in the last bit on about a third of random inputs.
+The core is deterministic on one host either way; figures may differ in the last bit
+between hosts (the tests hold ``dot`` to numpy's within one ulp).
 """
 
 import math
