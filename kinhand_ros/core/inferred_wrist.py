@@ -12,8 +12,8 @@ of the ball, the true wrist included; a guess inside the ball moved outward is n
 the true wrist unless the direction is far off. On real depth (UTD-MHAD, subjects 1-4)
 this lowers every subject-arm's INFERRED wrist error below the guess it starts from.
 
-A guess that has not moved since the last frame is frozen where the arm was last seen
-(``WristMemory``): a wrist made from it is then averaged with the wrist of the last TRACKED
+A guess that stays where it stood, within the tracker's jitter, is frozen where the arm was
+last seen (``WristMemory``, ``frozen_guess``): a wrist made from it is then averaged with the wrist of the last TRACKED
 elbow bend carried along with the upper arm (forward kinematics in the upper-arm frame).
 Neither is reliable alone on real gestures; on real depth their mean beats the first in
 every subject-arm. On the first two frozen frames the last TRACKED motion is carried on
@@ -33,6 +33,7 @@ import numpy as np
 
 from kinhand_ros.core import kinematics
 from kinhand_ros.core.body_region import BodyRegion
+from kinhand_ros.core.frozen_guess import FrozenGuess
 from kinhand_ros.core.joints import ArmChain, TrackingState
 from kinhand_ros.core.pose_bend import PoseBends, toward_pose_bend
 from kinhand_ros.core.pulled_wrist import UNPULLED, segment_off_share, unpull
@@ -67,8 +68,6 @@ _STALE_FROZEN_FRAMES = 4
 # last TRACKED velocity, damped with this time constant (two frames at 30 Hz).
 _EXTRAPOLATED_FRAMES = 3
 _EXTRAPOLATION_S = 2.0 / 30.0
-# A guess that moved less than this since the last frame is frozen.
-_FROZEN_M = 0.001
 _TRACKED = int(TrackingState.TRACKED)
 # A guess within this of the forearm length is kept, however steady the TRACKED lengths: on
 # the simulator's trackers, whose INFERRED guesses stay close, a smaller margin moves good
@@ -102,7 +101,8 @@ class WristMemory:
     Attributes:
         tracked_local: (3,) the forearm's direction in the upper-arm frame on the last frame
             whose elbow and wrist were TRACKED, or None.
-        previous_guess: (3,) the tracker's wrist on the previous frame, or None.
+        guess_test: whether the tracker's INFERRED wrist guess is frozen
+            (``frozen_guess.FrozenGuess``, which keeps the earlier guesses).
         previous_wrist, previous_elbow: (3,) the wrist put out and the elbow on the last
             frame the wrist step ran, or None; ``previous_stamp_s`` its time.
         frozen_frames: how many frames in a row the guess has been frozen.
@@ -112,7 +112,7 @@ class WristMemory:
     """
 
     tracked_local: Optional[np.ndarray] = None
-    previous_guess: Optional[np.ndarray] = None
+    guess_test: FrozenGuess = field(default_factory=FrozenGuess)
     previous_wrist: Optional[np.ndarray] = None
     previous_elbow: Optional[np.ndarray] = None
     previous_stamp_s: float = -np.inf
@@ -140,7 +140,8 @@ class WristMemory:
         INFERRED guess is frozen."""
         states, positions = skeleton.states, skeleton.positions
         guess = positions[chain.wrist]
-        previous, self.previous_guess = self.previous_guess, guess.copy()
+        frozen = self.guess_test.observe(guess, states[chain.wrist] == _TRACKED)
+        self.frozen_frames = self.guess_test.frames
         if states[chain.wrist] == _TRACKED:
             if states[chain.elbow] == _TRACKED and upper_frame is not None:
                 local = kinematics.forearm_local(upper_frame, positions[chain.elbow], guess)
@@ -150,11 +151,6 @@ class WristMemory:
             if states[chain.elbow] == _TRACKED:
                 self.tracked_offsets = (self.tracked_offsets[-1:]
                                         + ((guess - positions[chain.elbow], stamp_s),))
-            self.frozen_frames = 0
-            return False
-        frozen = (previous is not None and all_finite(guess)
-                  and norm(guess - previous) < _FROZEN_M)
-        self.frozen_frames = self.frozen_frames + 1 if frozen else 0
         return frozen
 
 

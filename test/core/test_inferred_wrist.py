@@ -111,7 +111,9 @@ def test_a_guess_that_does_not_move_is_frozen_and_the_tracked_bend_is_remembered
     np.testing.assert_allclose(upper_frame().T @ memory.tracked_local, bend, atol=1e-12)
     inferred = skeleton(ELBOW + FOREARM_M * bend)
     assert memory.observe(inferred, ARM, upper_frame())        # the same place: frozen
-    moved = skeleton(ELBOW + FOREARM_M * bend + np.array([0.0, 0.01, 0.0]))
+    jittered = skeleton(ELBOW + FOREARM_M * bend + np.array([0.0, 0.008, 0.0]))
+    assert memory.observe(jittered, ARM, upper_frame())        # within the jitter: frozen
+    moved = skeleton(ELBOW + FOREARM_M * bend + np.array([0.0, 0.04, 0.0]))
     assert not memory.observe(moved, ARM, upper_frame())
 
 
@@ -174,7 +176,7 @@ def test_the_final_wrist_blends_a_frozen_guess_and_remembers_what_it_put_out():
     state = ArmState(SwingTable(), forearm())
     state.wrist_memory.tracked_local = upper_frame() @ np.array([0.0, 0.6, -0.8])
     body = skeleton(ELBOW + np.array([0.0, 0.25, 0.0]))
-    state.wrist_memory.previous_guess = body.positions[ARM.wrist].copy()   # frozen
+    state.wrist_memory.guess_test.observe(body.positions[ARM.wrist], False)   # frozen
     depth = np.zeros((424, 512), np.float32)
     region = BodyRegion(Roi(0, 0, 424, 512), depth > 0, depth, 'body_index', depth)
     wrist = final_wrist(passed_on(body), body, ARM, USABLE, state, upper_frame(),

@@ -1,0 +1,87 @@
+"""Whether a tracker's INFERRED guess of one joint is frozen, under the tracker's jitter.
+
+A tracker that loses a joint often holds it where it was last seen. Some hold it to the last
+bit; others (a Kinect SDK, the real-depth evaluation's ``loose`` model) hold it only near
+there, with a few millimetres of noise a frame, so that the frame-to-frame step of a frozen
+guess is as large as that of a slowly moving one. What tells them apart is that the jitter
+does not accumulate: a frozen guess stays within a noise bound of where it stood, while a
+drifting one (pulled toward the body, or moving with the arm) leaves it.
+
+``FrozenGuess`` keeps the mean of the guesses since the joint was last TRACKED (that TRACKED
+position the first) and calls the guess frozen while it lies within ``NOISE_M`` of that mean.
+Once a guess has left the bound it moves, and for the rest of the INFERRED spell only a guess
+that did not move since the last frame (less than ``STILL_M``) is frozen, as a tracker that
+repeats its joint is. A guess repeated to within ``STILL_M`` is frozen whatever its spell.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from kinhand_ros.core.vector3 import all_finite, norm
+
+# A guess that moved less than this since the last frame is frozen (metres).
+STILL_M = 0.001
+# A guess within this of the mean of its spell's guesses is frozen (metres): 5 mm of jitter
+# per axis lies beyond 15 mm on 3 frames in 100 and beyond 20 mm on 1 in 1000.
+NOISE_M = 0.018
+
+
+@dataclass
+class FrozenGuess:
+    """What the frozen-guess test remembers of one joint's guesses.
+
+    Attributes:
+        previous: (3,) the guess on the last frame seen, or None.
+        anchor_sum: (3,) the sum of the spell's guesses that stood within the bound (the last
+            TRACKED position the first), or None.
+        anchor_count: how many guesses ``anchor_sum`` adds up.
+        moving: whether a guess of this spell left the bound.
+        frames: how many frames in a row the guess has been frozen.
+    """
+
+    previous: Optional[np.ndarray] = None
+    anchor_sum: Optional[np.ndarray] = None
+    anchor_count: int = 0
+    moving: bool = False
+    frames: int = 0
+
+    def observe(self, guess: np.ndarray, tracked: bool) -> bool:
+        """Take this frame's guess (once a frame); whether it is a frozen INFERRED guess.
+
+        Args:
+            guess: (3,) the tracker's joint.
+            tracked: whether the tracker TRACKED the joint on this frame (never frozen; it
+                starts a new spell's anchor).
+
+        Returns:
+            True when the joint is not TRACKED and its guess moved less than ``STILL_M``
+            since the last frame, or lies within ``NOISE_M`` of the mean of its spell's
+            guesses while none of them left that bound.
+        """
+        guess = np.asarray(guess, dtype=np.float64)
+        previous, self.previous = self.previous, guess.copy()
+        if tracked or not all_finite(guess):
+            self._restart(guess if tracked else None)
+            return False
+        frozen = previous is not None and norm(guess - previous) < STILL_M
+        if self.anchor_sum is None:
+            self._restart(guess)
+        elif not self.moving:
+            if norm(guess - self.anchor_sum / self.anchor_count) <= NOISE_M:
+                frozen = True
+                self.anchor_sum = self.anchor_sum + guess
+                self.anchor_count += 1
+            else:
+                self.moving = True
+        self.frames = self.frames + 1 if frozen else 0
+        return frozen
+
+    def _restart(self, anchor: Optional[np.ndarray]) -> None:
+        """Start a new spell from ``anchor`` (None: from the next guess)."""
+        finite = anchor is not None and all_finite(anchor)
+        self.anchor_sum = anchor.copy() if finite else None
+        self.anchor_count = 1 if finite else 0
+        self.moving = False
+        self.frames = 0
