@@ -11,7 +11,9 @@ drifting one (pulled toward the body, or moving with the arm) leaves it.
 position the first) and calls the guess frozen while it lies within ``NOISE_M`` of that mean.
 Once a guess has left the bound it moves, and for the rest of the INFERRED spell only a guess
 that did not move since the last frame (less than ``STILL_M``) is frozen, as a tracker that
-repeats its joint is. A guess repeated to within ``STILL_M`` is frozen whatever its spell.
+repeats its joint is. A guess repeated to within ``STILL_M`` is frozen whatever its spell,
+and a tracker seen to repeat a guess so holds its guesses to the bit: from then on only a
+repeated guess is frozen (a step within the bound is then a move, not jitter).
 """
 
 from dataclasses import dataclass
@@ -39,6 +41,7 @@ class FrozenGuess:
         anchor_count: how many guesses ``anchor_sum`` adds up.
         moving: whether a guess of this spell left the bound.
         frames: how many frames in a row the guess has been frozen.
+        repeats: whether an INFERRED guess was seen repeated (within ``STILL_M``).
     """
 
     previous: Optional[np.ndarray] = None
@@ -46,6 +49,7 @@ class FrozenGuess:
     anchor_count: int = 0
     moving: bool = False
     frames: int = 0
+    repeats: bool = False
 
     def observe(self, guess: np.ndarray, tracked: bool) -> bool:
         """Take this frame's guess (once a frame); whether it is a frozen INFERRED guess.
@@ -58,7 +62,7 @@ class FrozenGuess:
         Returns:
             True when the joint is not TRACKED and its guess moved less than ``STILL_M``
             since the last frame, or lies within ``NOISE_M`` of the mean of its spell's
-            guesses while none of them left that bound.
+            guesses while none of them left that bound and no guess was seen repeated.
         """
         guess = np.asarray(guess, dtype=np.float64)
         previous, self.previous = self.previous, guess.copy()
@@ -66,9 +70,10 @@ class FrozenGuess:
             self._restart(guess if tracked else None)
             return False
         frozen = previous is not None and norm(guess - previous) < STILL_M
+        self.repeats = self.repeats or frozen
         if self.anchor_sum is None:
             self._restart(guess)
-        elif not self.moving:
+        elif not self.moving and not self.repeats:
             if norm(guess - self.anchor_sum / self.anchor_count) <= NOISE_M:
                 frozen = True
                 self.anchor_sum = self.anchor_sum + guess

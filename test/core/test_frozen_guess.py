@@ -35,7 +35,6 @@ def test_a_drifting_guess_is_not_frozen_once_it_left_the_bound_even_if_it_slows(
     assert test.observe(START + step, False)                  # not yet told from jitter
     assert not test.observe(START + 3 * step, False)
     assert not test.observe(START + 3.5 * step, False)        # back within NOISE_M of the last
-    assert test.observe(START + 3.5 * step, False)            # but repeated: frozen
     assert not test.observe(START + 3.5 * step + [0, 0, 0.005], False)
     test.observe(START, True)                                 # a new spell
     assert test.observe(START + [0.0, 0.0, 0.01], False)
@@ -47,3 +46,12 @@ def test_a_spell_without_a_tracked_start_is_anchored_at_its_first_guess():
     assert test.observe(START + [0.01, 0.0, 0.0], False)
     assert not test.observe(np.full(3, np.nan), False) and test.frames == 0
     assert not test.observe(START, False)
+
+
+def test_a_tracker_seen_repeating_its_guesses_is_held_to_the_bit():
+    test = FrozenGuess()
+    test.observe(START, True)
+    assert test.observe(START, False) and test.repeats       # repeated: held to the bit
+    test.observe(START, True)
+    assert not test.observe(START + [0.0, 0.0, 0.005], False)  # a step is a move now
+    assert test.observe(START + [0.0, 0.0, 0.005], False)
