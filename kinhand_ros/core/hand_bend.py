@@ -130,7 +130,9 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
         track.bend = bend_of(elbow, positions[chain.wrist], positions[chain.hand],
                              stamp_s) or track.bend
     bend, wrist = track.bend, result.wrist.position
-    frozen = track.guess_held(positions[chain.hand])
+    held = track.guess_held(positions[chain.hand])
+    frozen = track.guess_frozen(positions[chain.hand], states[chain.hand] == _TRACKED,
+                                stamp_s) or held
     if (bend is None or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
             or not all_finite(wrist)):
         return result

@@ -3,7 +3,8 @@
 The track is a seed and a gate for the hand search: a hand moves at most a few metres a
 second, so it does not jump 30 cm in 33 ms. It forgets itself after a gap. It also keeps the
 tracker's own last hand guess: a guess that has not moved at all since the last frame is a
-frozen one (a tracker holding the last position it saw), whatever the hand did.
+frozen one (a tracker holding the last position it saw), whatever the hand did, and so is one
+that jitters about where it stood (``frozen_guess``).
 """
 
 from dataclasses import dataclass, field
@@ -11,6 +12,7 @@ from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
+from kinhand_ros.core.frozen_guess import FrozenGuess
 from kinhand_ros.core.vector3 import all_finite
 
 if TYPE_CHECKING:
@@ -44,6 +46,9 @@ class HandTrack:
             (``hand_bend.HandBend``), or None.
         last_guess: (3,) the tracker's hand joint at the last ``guess_held`` call, or None.
         coasted: how many updates in a row took the track's own hand (``coast``).
+        guess_test: whether the tracker's INFERRED hand guess is frozen, under its jitter
+            (``frozen_guess.FrozenGuess``); ``frozen_stamp_s`` and ``frozen`` the frame it
+            last answered for and its answer.
     """
 
     position: Optional[np.ndarray] = None
@@ -53,6 +58,17 @@ class HandTrack:
     bend: Optional['HandBend'] = None
     last_guess: Optional[np.ndarray] = None
     coasted: int = 0
+    guess_test: FrozenGuess = field(default_factory=FrozenGuess)
+    frozen_stamp_s: float = float('nan')
+    frozen: bool = False
+
+    def guess_frozen(self, guess: np.ndarray, tracked: bool, stamp_s: float) -> bool:
+        """Whether the tracker's hand ``guess`` at ``stamp_s`` is a frozen INFERRED guess
+        (``frozen_guess.FrozenGuess``; a second call for the same frame repeats the answer)."""
+        if stamp_s != self.frozen_stamp_s:
+            self.frozen = self.guess_test.observe(guess, tracked)
+            self.frozen_stamp_s = stamp_s
+        return self.frozen
 
     def guess_moved(self, guess: np.ndarray) -> bool:
         """Whether the tracker's hand ``guess`` differs from the one it gave last time.
@@ -131,6 +147,8 @@ class HandTrack:
         self.bend = None
         self.last_guess = None
         self.coasted = 0
+        self.guess_test = FrozenGuess(repeats=self.guess_test.repeats)
+        self.frozen_stamp_s, self.frozen = float('nan'), False
 
 
 def _equal(first: np.ndarray, second: np.ndarray) -> bool:

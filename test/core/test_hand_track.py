@@ -158,3 +158,15 @@ def test_the_velocity_is_numpy_s_smoothing_to_the_last_bit():
         velocity = velocity + 0.5 * ((position - previous) / (stamp - last_stamp) - velocity)
         assert np.array_equal(track.velocity, velocity)
         previous = position
+
+
+def test_a_jittering_guess_is_frozen_once_a_frame_and_forgotten_with_the_track():
+    track = HandTrack()
+    assert not track.guess_frozen(START, True, 1.0)
+    jittered = START + np.array([0.004, -0.003, 0.005])
+    assert track.guess_frozen(jittered, False, 1.033)
+    # A second look at the frame repeats the answer, whatever it is shown.
+    assert track.guess_frozen(START + np.array([0.2, 0.0, 0.0]), False, 1.033)
+    assert not track.guess_frozen(START + np.array([0.05, 0.0, 0.0]), False, 1.067)
+    track.reset()
+    assert not track.guess_frozen(jittered, False, 1.1)
