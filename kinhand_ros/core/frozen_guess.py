@@ -5,7 +5,9 @@ bit; others (a Kinect SDK, the real-depth evaluation's ``loose`` model) hold it 
 there, with a few millimetres of noise a frame, so that the frame-to-frame step of a frozen
 guess is as large as that of a slowly moving one. What tells them apart is that the jitter
 does not accumulate: a frozen guess stays within a noise bound of where it stood, while a
-drifting one (pulled toward the body, or moving with the arm) leaves it.
+drifting one (pulled toward the body, or moving with the arm) leaves it. A guess that stays
+put while the arm does too may be right, and is not called frozen until the TRACKED elbow
+has moved.
 
 ``FrozenGuess`` keeps the mean of the guesses since the joint was last TRACKED (that TRACKED
 position the first) and calls the guess frozen while it lies within ``NOISE_M`` of that mean.
@@ -28,6 +30,9 @@ STILL_M = 0.001
 # A guess within this of the mean of its spell's guesses is frozen (metres): 5 mm of jitter
 # per axis lies beyond 15 mm on 3 frames in 100 and beyond 20 mm on 1 in 1000.
 NOISE_M = 0.018
+# A guess that stays put is frozen only once the TRACKED elbow moved this far from where it
+# stood at the spell's start (metres): a guess standing still with the arm tells nothing.
+ARM_MOVED_M = 0.04
 
 
 @dataclass
@@ -42,6 +47,8 @@ class FrozenGuess:
         moving: whether a guess of this spell left the bound.
         frames: how many frames in a row the guess has been frozen.
         repeats: whether an INFERRED guess was seen repeated (within ``STILL_M``).
+        elbow_anchor: (3,) the elbow at the spell's start, or None; ``arm_moved`` whether it
+            moved ``ARM_MOVED_M`` from there since.
     """
 
     previous: Optional[np.ndarray] = None
@@ -50,43 +57,60 @@ class FrozenGuess:
     moving: bool = False
     frames: int = 0
     repeats: bool = False
+    elbow_anchor: Optional[np.ndarray] = None
+    arm_moved: bool = False
 
-    def observe(self, guess: np.ndarray, tracked: bool) -> bool:
+    def observe(self, guess: np.ndarray, tracked: bool,
+                elbow: Optional[np.ndarray] = None) -> bool:
         """Take this frame's guess (once a frame); whether it is a frozen INFERRED guess.
 
         Args:
             guess: (3,) the tracker's joint.
             tracked: whether the tracker TRACKED the joint on this frame (never frozen; it
                 starts a new spell's anchor).
+            elbow: (3,) the arm's TRACKED elbow, or None (not TRACKED: only a repeated guess
+                is frozen).
 
         Returns:
             True when the joint is not TRACKED and its guess moved less than ``STILL_M``
             since the last frame, or lies within ``NOISE_M`` of the mean of its spell's
-            guesses while none of them left that bound and no guess was seen repeated.
+            guesses while none of them left that bound, no guess was seen repeated, and the
+            elbow moved ``ARM_MOVED_M`` from where it was at the spell's start.
         """
         guess = np.asarray(guess, dtype=np.float64)
         previous, self.previous = self.previous, guess.copy()
+        elbow = elbow if elbow is not None and all_finite(elbow) else None
         if tracked or not all_finite(guess):
-            self._restart(guess if tracked else None)
+            self._restart(guess if tracked else None, elbow)
             return False
         frozen = previous is not None and norm(guess - previous) < STILL_M
         self.repeats = self.repeats or frozen
         if self.anchor_sum is None:
-            self._restart(guess)
+            self._restart(guess, elbow)
         elif not self.moving and not self.repeats:
             if norm(guess - self.anchor_sum / self.anchor_count) <= NOISE_M:
-                frozen = True
                 self.anchor_sum = self.anchor_sum + guess
                 self.anchor_count += 1
+                frozen = frozen or self._arm_moved(elbow)
             else:
                 self.moving = True
         self.frames = self.frames + 1 if frozen else 0
         return frozen
 
-    def _restart(self, anchor: Optional[np.ndarray]) -> None:
-        """Start a new spell from ``anchor`` (None: from the next guess)."""
+    def _arm_moved(self, elbow: Optional[np.ndarray]) -> bool:
+        """Whether the elbow has moved ``ARM_MOVED_M`` from where it stood at the spell's
+        start, on this frame or an earlier one of the spell."""
+        if self.elbow_anchor is None:
+            self.elbow_anchor = None if elbow is None else elbow.copy()
+        elif elbow is not None and norm(elbow - self.elbow_anchor) >= ARM_MOVED_M:
+            self.arm_moved = True
+        return self.arm_moved
+
+    def _restart(self, anchor: Optional[np.ndarray], elbow: Optional[np.ndarray]) -> None:
+        """Start a new spell from ``anchor`` (None: from the next guess) and ``elbow``."""
         finite = anchor is not None and all_finite(anchor)
         self.anchor_sum = anchor.copy() if finite else None
         self.anchor_count = 1 if finite else 0
-        self.moving = False
+        self.elbow_anchor = None if elbow is None else elbow.copy()
+        self.moving = self.arm_moved = False
         self.frames = 0

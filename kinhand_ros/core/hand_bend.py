@@ -132,6 +132,7 @@ def hand_at_bend(track: HandTrack, skeleton: BodySkeleton, usable: np.ndarray,
     bend, wrist = track.bend, result.wrist.position
     held = track.guess_held(positions[chain.hand])
     frozen = track.guess_frozen(positions[chain.hand], states[chain.hand] == _TRACKED,
+                                elbow if states[chain.elbow] == _TRACKED else None,
                                 stamp_s) or held
     if (bend is None or not 0.0 <= stamp_s - bend.stamp_s <= MAX_TRACK_AGE_S
             or not all_finite(wrist)):

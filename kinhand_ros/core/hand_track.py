@@ -62,11 +62,13 @@ class HandTrack:
     frozen_stamp_s: float = float('nan')
     frozen: bool = False
 
-    def guess_frozen(self, guess: np.ndarray, tracked: bool, stamp_s: float) -> bool:
+    def guess_frozen(self, guess: np.ndarray, tracked: bool, elbow: Optional[np.ndarray],
+                     stamp_s: float) -> bool:
         """Whether the tracker's hand ``guess`` at ``stamp_s`` is a frozen INFERRED guess
-        (``frozen_guess.FrozenGuess``; a second call for the same frame repeats the answer)."""
+        (``frozen_guess.FrozenGuess``, with the arm's TRACKED ``elbow`` or None; a second
+        call for the same frame repeats the answer)."""
         if stamp_s != self.frozen_stamp_s:
-            self.frozen = self.guess_test.observe(guess, tracked)
+            self.frozen = self.guess_test.observe(guess, tracked, elbow)
             self.frozen_stamp_s = stamp_s
         return self.frozen
 

@@ -274,7 +274,7 @@ def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
                 and guess_on_narrow_hand(segment, intrinsics, guess, elbow, wrist))
     found = segment.position
     # A frozen guess is not on the hand's track, however near its prediction it lies.
-    frozen = state.track.guess_frozen(guess, False, stamp_s)
+    frozen = state.track.guess_frozen(guess, False, elbow, stamp_s)
     moved = state.track.guess_moved(guess) and not frozen
     predicted = state.track.predict(stamp_s) if moved else None
     agreed = agreed_hand(region, intrinsics, guess, found, wrist, wrist_fits_arm,

@@ -12,9 +12,10 @@ of the ball, the true wrist included; a guess inside the ball moved outward is n
 the true wrist unless the direction is far off. On real depth (UTD-MHAD, subjects 1-4)
 this lowers every subject-arm's INFERRED wrist error below the guess it starts from.
 
-A guess that stays where it stood, within the tracker's jitter, is frozen where the arm was
-last seen (``WristMemory``, ``frozen_guess``): a wrist made from it is then averaged with the wrist of the last TRACKED
-elbow bend carried along with the upper arm (forward kinematics in the upper-arm frame).
+A guess that stays where it stood, within the tracker's jitter, while the arm moves, is frozen
+where the arm was last seen (``WristMemory``, ``frozen_guess``): a wrist made from it is then
+averaged with the wrist of the last TRACKED elbow bend carried along with the upper arm
+(forward kinematics in the upper-arm frame).
 Neither is reliable alone on real gestures; on real depth their mean beats the first in
 every subject-arm. On the first two frozen frames the last TRACKED motion is carried on
 instead (``extrapolated``); from the fourth on the guess is stale, and the bend alone is
@@ -140,7 +141,8 @@ class WristMemory:
         INFERRED guess is frozen."""
         states, positions = skeleton.states, skeleton.positions
         guess = positions[chain.wrist]
-        frozen = self.guess_test.observe(guess, states[chain.wrist] == _TRACKED)
+        elbow = positions[chain.elbow] if states[chain.elbow] == _TRACKED else None
+        frozen = self.guess_test.observe(guess, states[chain.wrist] == _TRACKED, elbow)
         self.frozen_frames = self.guess_test.frames
         if states[chain.wrist] == _TRACKED:
             if states[chain.elbow] == _TRACKED and upper_frame is not None:

@@ -7,6 +7,7 @@ from kinhand_ros.core.hand_track import (MAX_HAND_SPEED_MPS, MAX_TRACK_AGE_S, MI
                                          HandTrack)
 
 START = np.array([0.3, 0.1, 1.8])
+ELBOW = np.array([0.25, 0.3, 1.9])
 
 
 def test_a_new_track_predicts_nothing_and_gates_at_the_minimum():
@@ -162,11 +163,11 @@ def test_the_velocity_is_numpy_s_smoothing_to_the_last_bit():
 
 def test_a_jittering_guess_is_frozen_once_a_frame_and_forgotten_with_the_track():
     track = HandTrack()
-    assert not track.guess_frozen(START, True, 1.0)
+    assert not track.guess_frozen(START, True, ELBOW, 1.0)
     jittered = START + np.array([0.004, -0.003, 0.005])
-    assert track.guess_frozen(jittered, False, 1.033)
+    assert track.guess_frozen(jittered, False, ELBOW + [0.05, 0.0, 0.0], 1.033)
     # A second look at the frame repeats the answer, whatever it is shown.
-    assert track.guess_frozen(START + np.array([0.2, 0.0, 0.0]), False, 1.033)
-    assert not track.guess_frozen(START + np.array([0.05, 0.0, 0.0]), False, 1.067)
+    assert track.guess_frozen(START + np.array([0.2, 0.0, 0.0]), False, ELBOW, 1.033)
+    assert not track.guess_frozen(START + np.array([0.05, 0.0, 0.0]), False, ELBOW, 1.067)
     track.reset()
-    assert not track.guess_frozen(jittered, False, 1.1)
+    assert not track.guess_frozen(jittered, False, ELBOW, 1.1)

@@ -110,7 +110,7 @@ def test_a_guess_that_does_not_move_is_frozen_and_the_tracked_bend_is_remembered
     assert not memory.observe(tracked, ARM, upper_frame())
     np.testing.assert_allclose(upper_frame().T @ memory.tracked_local, bend, atol=1e-12)
     jittered = skeleton(ELBOW + FOREARM_M * bend + np.array([0.0, 0.008, 0.0]))
-    assert memory.observe(jittered, ARM, upper_frame())        # within the jitter: frozen
+    assert not memory.observe(jittered, ARM, upper_frame())    # within the jitter, arm still
     assert memory.observe(jittered, ARM, upper_frame())        # the same place: frozen
     moved = skeleton(ELBOW + FOREARM_M * bend + np.array([0.0, 0.04, 0.0]))
     assert not memory.observe(moved, ARM, upper_frame())
