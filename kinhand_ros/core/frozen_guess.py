@@ -49,6 +49,8 @@ class FrozenGuess:
         repeats: whether an INFERRED guess was seen repeated (within ``STILL_M``).
         elbow_anchor: (3,) the elbow at the spell's start, or None; ``arm_moved`` whether it
             moved ``ARM_MOVED_M`` from there since.
+        standing: whether the last guess seen stood where it stood (repeated, or within the
+            bound of a spell whose guesses stayed there), the arm moved or not.
     """
 
     previous: Optional[np.ndarray] = None
@@ -59,6 +61,7 @@ class FrozenGuess:
     repeats: bool = False
     elbow_anchor: Optional[np.ndarray] = None
     arm_moved: bool = False
+    standing: bool = False
 
     def observe(self, guess: np.ndarray, tracked: bool,
                 elbow: Optional[np.ndarray] = None) -> bool:
@@ -82,15 +85,18 @@ class FrozenGuess:
         elbow = elbow if elbow is not None and all_finite(elbow) else None
         if tracked or not all_finite(guess):
             self._restart(guess if tracked else None, elbow)
+            self.standing = False
             return False
         frozen = previous is not None and norm(guess - previous) < STILL_M
         self.repeats = self.repeats or frozen
+        self.standing = frozen
         if self.anchor_sum is None:
             self._restart(guess, elbow)
         elif not self.moving and not self.repeats:
             if norm(guess - self.anchor_sum / self.anchor_count) <= NOISE_M:
                 self.anchor_sum = self.anchor_sum + guess
                 self.anchor_count += 1
+                self.standing = True
                 frozen = frozen or self._arm_moved(elbow)
             else:
                 self.moving = True

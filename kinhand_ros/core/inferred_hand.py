@@ -273,9 +273,10 @@ def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
         return (moved and centre_like
                 and guess_on_narrow_hand(segment, intrinsics, guess, elbow, wrist))
     found = segment.position
-    # A frozen guess is not on the hand's track, however near its prediction it lies.
-    frozen = state.track.guess_frozen(guess, False, elbow, stamp_s)
-    moved = state.track.guess_moved(guess) and not frozen
+    # A frozen guess is not on the hand's track, however near its prediction it lies, nor
+    # one standing where it stood within the tracker's jitter (``frozen_guess``).
+    state.track.guess_frozen(guess, False, elbow, stamp_s)
+    moved = state.track.guess_moved(guess) and not state.track.guess_test.standing
     predicted = state.track.predict(stamp_s) if moved else None
     agreed = agreed_hand(region, intrinsics, guess, found, wrist, wrist_fits_arm,
                          predicted, touching, on_narrow_hand)

@@ -63,3 +63,11 @@ def test_a_tracker_seen_repeating_its_guesses_is_held_to_the_bit():
     test.observe(START, True, ELBOW)
     assert not test.observe(START + [0.0, 0.0, 0.005], False, MOVED_ELBOW)   # a step: moved
     assert test.observe(START + [0.0, 0.0, 0.005], False, MOVED_ELBOW)
+
+
+def test_a_guess_standing_with_a_still_arm_stands_but_is_not_frozen():
+    test = FrozenGuess()
+    test.observe(START, True, ELBOW)
+    assert not test.observe(START + [0.0, 0.006, 0.0], False, ELBOW) and test.standing
+    assert not test.observe(START + [0.0, 0.05, 0.0], False, ELBOW) and not test.standing
+    assert not test.observe(START, True, ELBOW) and not test.standing
