@@ -28,7 +28,10 @@ from kinhand_ros.core.vector3 import all_finite, norm
 # A guess that moved less than this since the last frame is frozen (metres).
 STILL_M = 0.001
 # A guess within this of the mean of its spell's guesses is frozen (metres): 5 mm of jitter
-# per axis lies beyond 15 mm on 3 frames in 100 and beyond 20 mm on 1 in 1000.
+# per axis lies beyond 18 mm on 5 frames in 1000, beyond 24 mm on 4 in 100000. Real depth,
+# loose model, seeds 13/14, INFERRED hands against main: 14 mm +17/+10, 18 mm +18/+13, 24 mm
+# +23/+14, 30 mm +23/+14; but 24 mm costs the pulled model's seed 15 3 hands (a drift's first
+# frames, before the tracker was seen to repeat a guess) and walk/mixed_wide 1, 30 mm 4 cells.
 NOISE_M = 0.018
 # A guess that stays put is frozen only once the TRACKED elbow moved this far from where it
 # stood at the spell's start (metres): a guess standing still with the arm tells nothing.
