@@ -9,8 +9,7 @@ lies within a few centimetres of the hand found in the depth: then the two are a
 the guess is kept as it is where that hand touches another surface (the desk, the body: its
 segment may hold part of it) and the tracker's TRACKED hands have sat on the visible hand
 centre (their steady gap across the arm from the hand cut is small).
-A guess that froze where the hand was, or drifted toward the hip, fails one of these, and the
-depth's hand is kept.
+A guess that froze where the hand was, or drifted toward the hip, fails one of these.
 
 A hand lost beside a TRACKED wrist is the paper's hand cut at that wrist along the forearm
 (``hand_at_tracked_wrist``): a drifted or frozen guess says nothing of the hand's direction,
@@ -273,8 +272,8 @@ def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
         return (moved and centre_like
                 and guess_on_narrow_hand(segment, intrinsics, guess, elbow, wrist))
     found = segment.position
-    # A frozen guess is not on the hand's track, however near its prediction it lies, nor
-    # one standing where it stood within the tracker's jitter (``frozen_guess``).
+    # A frozen guess, or one standing within the tracker's jitter (``frozen_guess``), is not
+    # on the hand's track, however near its prediction it lies.
     state.track.guess_frozen(guess, False, elbow, stamp_s)
     moved = state.track.guess_moved(guess) and not state.track.guess_test.standing
     predicted = state.track.predict(stamp_s) if moved else None
