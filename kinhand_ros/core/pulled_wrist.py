@@ -46,8 +46,11 @@ _BEFORE_GUESS = 0.95
 # wrists 7-11 cm off without it.
 _JUMP_HANDICAP_PER_M = 2.0
 # The take-back is at most this many times the guess's distance from the anchor (a pull of
-# at most half the way); longer ones come from rays nearly tangent to the sphere.
-_MAX_TAKE_BACK = 1.0
+# at most two thirds of the way); longer ones come from rays nearly tangent to the sphere.
+# At 1 (half the way) a guess pulled further lost its take-back to the forearm length along
+# its own direction, ~20 cm off: real depth, loose INFERRED model, seed 13 INFERRED wrist
+# 55.6 -> 50.6 mm (4: 50.6 mm, some cells 0.1-0.2 mm worse than at 2).
+_MAX_TAKE_BACK = 2.0
 # The guess must lie this much nearer the elbow than the forearm is long.
 _MIN_INSIDE_M = 0.01
 # The tracker's INFERRED hand guess must be this far from the corrected hand, farther for a

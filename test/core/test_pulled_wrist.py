@@ -145,6 +145,20 @@ def test_a_pulled_guess_whose_hand_disagrees_with_the_depth_is_taken_back():
     assert np.linalg.norm(wrist.position - TRUE_WRIST) < 0.01
 
 
+def test_a_guess_pulled_past_half_the_way_is_taken_back_too():
+    # A tracker's guess pulled 0.6 of the way is taken back 1.5 times its distance from the
+    # hip; a hip beside the elbow keeps such a guess inside the forearm's sphere.
+    hip = np.array([0.0, 0.10, 2.0])
+    guess = TRUE_WRIST + 0.6 * (hip - TRUE_WRIST)
+    skeleton = body(guess, guess + [0.0, 0.08, 0.0])
+    skeleton.positions[Joint.HIP_LEFT] = hip
+    hand = found(TRUE_WRIST + [0.0, 0.08, 0.0])
+    wrist = unpull(passed_on(guess), skeleton, ARM, usable(), forearm_estimator(), hand,
+                   arm_region(), INTRINSICS)
+    assert wrist.reason == UNPULLED
+    assert np.linalg.norm(wrist.position - TRUE_WRIST) < 0.01
+
+
 def test_a_guess_the_depth_hand_bears_out_is_kept():
     guess = pulled(0.4)
     hand = guess + [0.0, 0.08, 0.0]
