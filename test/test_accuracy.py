@@ -28,7 +28,8 @@ def scene_samples(name: str, n_frames: int = SCENE_FRAMES, noise_free: bool = Fa
     With ``noise_free`` the tracker's joints carry no noise (the sensor keeps its own).
     """
     corrector = HandCorrector()
-    samples = {side: {'raw': [], 'corrected': [], 'truth': [], 'state': []} for side in Side}
+    samples = {side: {'raw': [], 'corrected': [], 'truth': [], 'state': [], 'raw_wrist': [],
+                      'wrist': [], 'true_wrist': [], 'wrist_state': []} for side in Side}
     scene = SCENES[name].replace(n_frames=n_frames)
     if noise_free:
         scene = scene.replace(tracker_noise=False)
@@ -40,15 +41,19 @@ def scene_samples(name: str, n_frames: int = SCENE_FRAMES, noise_free: bool = Fa
         for skeleton in sim.frame.skeletons:
             truth = sim.truth.bodies[skeleton.body_id]
             for side in Side:
-                hand = ARMS[side].hand
+                hand, wrist = ARMS[side].hand, ARMS[side].wrist
                 arm = bodies[skeleton.body_id].arms.get(side)
-                corrected = (arm.hand.position if arm is not None
-                             and arm.hand.method != Method.FAILED else np.full(3, np.nan))
+                found = arm is not None and arm.hand.method != Method.FAILED
                 record = samples[side]
                 record['raw'].append(skeleton.positions[hand])
-                record['corrected'].append(corrected)
+                record['corrected'].append(arm.hand.position if found else np.full(3, np.nan))
                 record['truth'].append(truth.hands[side].visible_centre)
                 record['state'].append(int(skeleton.states[hand]))
+                record['raw_wrist'].append(skeleton.positions[wrist])
+                record['wrist'].append(arm.wrist.position if arm is not None
+                                       else np.full(3, np.nan))
+                record['true_wrist'].append(truth.joints[wrist])
+                record['wrist_state'].append(int(skeleton.states[wrist]))
     return {side: {key: np.array(values) for key, values in record.items()}
             for side, record in samples.items()}
 
@@ -107,6 +112,24 @@ def test_every_scored_sample_has_an_output(name):
         assert np.all(np.isfinite(scene_samples(name)[side]['corrected']))
 
 
+def inferred_wrist_errors(name: str, side: Side) -> tuple[float, float, int]:
+    """Mean 3D error (m) of the raw and the corrected wrist over the scene's samples whose
+    wrist the tracker reports INFERRED, and their count (a wrist without output: NaN)."""
+    record = scene_samples(name)[side]
+    inferred = record['wrist_state'] == TrackingState.INFERRED
+    raw, ours = (np.linalg.norm(record[which][inferred] - record['true_wrist'][inferred],
+                                axis=1) for which in ('raw_wrist', 'wrist'))
+    return float(np.mean(raw)), float(np.mean(ours)), int(np.count_nonzero(inferred))
+
+
+@pytest.mark.parametrize('name', ['paper', 'out_of_plane'])
+def test_inferred_wrists_are_better_than_the_trackers(name):
+    for side in Side:
+        raw, ours, count = inferred_wrist_errors(name, side)
+        assert count > 0, 'the scene has no INFERRED wrist'
+        assert ours < raw, f'{side.value} INFERRED wrist {ours * 1e3:.1f} mm, raw {raw * 1e3:.1f}'
+
+
 def test_a_noise_free_tracked_hand_is_not_made_worse():
     record = scene_samples('paper', 150, noise_free=True)
     for side in Side:
@@ -135,6 +158,12 @@ def main() -> None:
                 print(f'{name:14s} {side.value:6s} {state.name:9s} {count:4d} '
                       f'{accuracy(name, side, state, "raw"):7.1f} '
                       f'{accuracy(name, side, state):7.1f} {TARGETS[state]:7.1f}')
+    print('INFERRED wrists, mean 3D error (mm), raw -> corrected (n)')
+    for name in ('paper', 'out_of_plane', 'two_bodies', 'crossing'):
+        figures = [inferred_wrist_errors(name, side) for side in Side]
+        print(f'{name:14s} ' + '  '.join(
+            f'{side.value} {raw * 1e3:.1f} -> {ours * 1e3:.1f} ({count})'
+            for side, (raw, ours, count) in zip(Side, figures)))
 
 
 if __name__ == '__main__':
