@@ -164,7 +164,8 @@ class ArmCorrector:
             work.agreed_hand = borne_out_guess(
                 work.state, work.stamp_s, region, intrinsics, tracked_hand, work.segment,
                 elbow, wrist, partial(self._guess_wrist_fits, work, region, intrinsics,
-                                      forearm_length))
+                                      forearm_length),
+                elbow_tracked=work.skeleton.states[chain.elbow] == _TRACKED)
         if work.hand_tracked and work.segment is not None:
             work.contact = partial(contact_share, work.segment, region, intrinsics, elbow, wrist)
         if work.wrist_method == _KINEMATICS and work.arm_points is None:

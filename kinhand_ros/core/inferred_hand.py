@@ -73,8 +73,6 @@ _CENTRE_SAMPLES = 10
 # are at 100% and no other cell changes for the worse.
 _ON_TRACK_M = 0.03
 _OFF_TRACK_M = 0.045
-
-
 _TRACKED = int(TrackingState.TRACKED)
 # The cut's depth is seeded this far beyond the wrist along the forearm (mid-palm).
 _SEED_BEYOND_WRIST_M = 0.07
@@ -243,7 +241,8 @@ def hand_at_tracked_wrist(points: ArmPoints, elbow: np.ndarray, wrist: np.ndarra
 def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
                     intrinsics: Intrinsics, guess: np.ndarray, segment: HandSegment,
                     elbow: np.ndarray, wrist: np.ndarray,
-                    wrist_fits_arm: Callable[[], bool]) -> Optional[JointEstimate]:
+                    wrist_fits_arm: Callable[[], bool], *,
+                    elbow_tracked: bool) -> Optional[JointEstimate]:
     """The INFERRED hand from the tracker's guess, where the depth bears it out (``agreed_hand``).
 
     Args:
@@ -256,6 +255,7 @@ def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
         elbow: (3,) the arm's elbow.
         wrist: (3,) the wrist used for this arm.
         wrist_fits_arm: see ``agreed_hand``.
+        elbow_tracked: whether the elbow is TRACKED (its motion tells a frozen guess).
 
     Returns:
         A DEPTH_REFINED estimate with ``agreed_hand``'s reason, or None.
@@ -272,9 +272,8 @@ def borne_out_guess(state: ArmState, stamp_s: float, region: BodyRegion,
         return (moved and centre_like
                 and guess_on_narrow_hand(segment, intrinsics, guess, elbow, wrist))
     found = segment.position
-    # A frozen guess, or one standing within the tracker's jitter (``frozen_guess``), is not
-    # on the hand's track, however near its prediction it lies.
-    state.track.guess_frozen(guess, False, elbow, stamp_s)
+    # A guess frozen or standing within the jitter (``frozen_guess``) is off the hand's track.
+    state.track.guess_frozen(guess, False, elbow if elbow_tracked else None, stamp_s)
     moved = state.track.guess_moved(guess) and not state.track.guess_test.standing
     predicted = state.track.predict(stamp_s) if moved else None
     agreed = agreed_hand(region, intrinsics, guess, found, wrist, wrist_fits_arm,

@@ -172,13 +172,13 @@ def test_a_frozen_guess_is_not_on_the_track():
     jumped = HAND + [0.0, 0.12, 0.0]
     state = _state(HAND)
     first = borne_out_guess(state, 0.033, region(1.48), INTRINSICS, HAND, _segment(jumped),
-                            WRIST - [0.0, 0.2, 0.0], WRIST, fits()[0])
+                            WRIST - [0.0, 0.2, 0.0], WRIST, fits()[0], elbow_tracked=True)
     assert first.reason == 'tracker_hand_on_track'
     np.testing.assert_allclose(first.position, HAND)
     # The same guess to the last bit the next frame: a frozen tracker, the depth's hand stays.
     assert borne_out_guess(state, 0.066, region(1.48), INTRINSICS, HAND.copy(),
                            _segment(jumped), WRIST - [0.0, 0.2, 0.0], WRIST,
-                           fits()[0]) is None
+                           fits()[0], elbow_tracked=True) is None
 
 
 def test_a_lost_hand_beside_a_tracked_wrist_is_cut_along_the_forearm():
